@@ -1,0 +1,174 @@
+"""Monte-Carlo benches on the pure core: N seeded in-process runs of a scenario, summarised."""
+
+from __future__ import annotations
+
+import concurrent.futures as futures
+import multiprocessing
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .scenario import Scenario
+from .sim import EpisodeResult, run_episode
+
+__all__ = ["run_bench", "summarise", "format_summary", "episode_record"]
+
+
+def episode_record(result: EpisodeResult) -> dict[str, Any]:
+    """The per-run entry of a bench report."""
+    stats = list(result.stats.values())
+    return {
+        "seed": result.seed,
+        "caught": result.caught,
+        "outcome": result.outcome,
+        "steps": result.ticks,
+        "collisions": result.collisions_obstacle + result.collisions_robot,
+        "collisions_obstacle": result.collisions_obstacle,
+        "collisions_robot": result.collisions_robot,
+        "min_clearance": _finite_or_none(result.min_clearance),
+        "path_length": float(sum(s.path_length for s in stats)),
+        "detected": sorted(set().union(*(s.detected for s in stats)), key=_natural),
+        "robots": {
+            rid: {
+                "caught": s.caught,
+                "catch_tick": s.catch_tick,
+                "path_length": s.path_length,
+                "min_clearance": _finite_or_none(s.min_clearance),
+                "collisions_obstacle": s.collisions_obstacle,
+                "collisions_robot": s.collisions_robot,
+                "detected": sorted(s.detected, key=_natural),
+            }
+            for rid, s in result.stats.items()
+        },
+    }
+
+
+def _natural(text: str) -> tuple:
+    return (0, int(text), "") if text.isdigit() else (1, 0, text)
+
+
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def _one_run(scenario: Scenario, seed: int) -> tuple[dict[str, Any], np.ndarray]:
+    result = run_episode(scenario, seed)
+    return episode_record(result), np.asarray(result.plan_seconds, dtype=np.float64)
+
+
+def run_bench(
+    scenario: Scenario,
+    runs: int,
+    *,
+    seed: int | None = None,
+    jobs: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Run seeds ``seed, seed+1, …, seed+runs-1`` (default: the scenario's seed) and summarise them."""
+    base = scenario.seed if seed is None else seed
+    seeds = [base + i for i in range(runs)]
+    records: list[dict[str, Any] | None] = [None] * runs
+    plan_times: list[np.ndarray] = []
+    started = time.perf_counter()
+    done = 0
+    if jobs <= 1:
+        for i, s in enumerate(seeds):
+            records[i], times = _one_run(scenario, s)
+            plan_times.append(times)
+            done += 1
+            if progress:
+                progress(done, runs)
+    else:
+        # spawn, not fork: the parent may have imported libraries that do not survive a fork (e.g. zenoh)
+        context = multiprocessing.get_context("spawn")
+        with futures.ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+            pending = {pool.submit(_one_run, scenario, s): i for i, s in enumerate(seeds)}
+            for future in futures.as_completed(pending):
+                records[pending[future]], times = future.result()
+                plan_times.append(times)
+                done += 1
+                if progress:
+                    progress(done, runs)
+    summary = summarise([r for r in records if r is not None], np.concatenate(plan_times) if plan_times else np.zeros(0))
+    summary.update(scenario=scenario.name, source=scenario.source, base_seed=base, jobs=jobs)
+    summary["moving_step"] = sorted({r.moving_step for r in scenario.robots})
+    summary["wall_s"] = round(time.perf_counter() - started, 3)
+    return summary
+
+
+def summarise(records: list[dict[str, Any]], plan_seconds: np.ndarray) -> dict[str, Any]:
+    caught_steps = [r["steps"] for r in records if r["caught"]]
+    clearances = [r["min_clearance"] for r in records if r["min_clearance"] is not None]
+    plan_ms = plan_seconds * 1e3
+
+    def stat(values: list[float], how: Callable) -> float | None:
+        return float(how(values)) if values else None
+
+    detected_counts: dict[str, int] = {}
+    for r in records:
+        for body in r["detected"]:
+            detected_counts[body] = detected_counts.get(body, 0) + 1
+    return {
+        "runs": len(records),
+        "caught": len(caught_steps),
+        "success_rate": len(caught_steps) / len(records) if records else 0.0,
+        "collisions": sum(r["collisions"] for r in records),
+        "collisions_obstacle": sum(r["collisions_obstacle"] for r in records),
+        "collisions_robot": sum(r["collisions_robot"] for r in records),
+        "steps": {"min": stat(caught_steps, np.min), "median": stat(caught_steps, np.median), "max": stat(caught_steps, np.max)},
+        "min_clearance": stat(clearances, np.min),
+        "path_length": {"median": stat([r["path_length"] for r in records], np.median)},
+        "plan_ms": {
+            "p50": float(np.percentile(plan_ms, 50)) if plan_ms.size else None,
+            "p99": float(np.percentile(plan_ms, 99)) if plan_ms.size else None,
+            "count": int(plan_ms.size),
+        },
+        "detected_in_runs": dict(sorted(detected_counts.items(), key=lambda kv: _natural(kv[0]))),
+        "per_run": records,
+    }
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    steps, plan = summary["steps"], summary["plan_ms"]
+
+    def num(value: float | None, fmt: str = "{:.0f}") -> str:
+        return "-" if value is None else fmt.format(value)
+
+    rows = [
+        ("scenario", f"{summary['scenario']} (moving step {', '.join(f'{m:g}' for m in summary['moving_step'])} m)"),
+        ("runs", f"{summary['runs']} (seeds {summary['base_seed']}..{summary['base_seed'] + summary['runs'] - 1})"),
+        ("caught", f"{summary['caught']}/{summary['runs']} ({100 * summary['success_rate']:.1f} %)"),
+        ("collisions", f"{summary['collisions']} (obstacle {summary['collisions_obstacle']}, robot {summary['collisions_robot']})"),
+        ("steps min/median/max", f"{num(steps['min'])} / {num(steps['median'], '{:g}')} / {num(steps['max'])}"),
+        ("min clearance", f"{num(summary['min_clearance'], '{:.3f}')} m"),
+        ("plan ms p50/p99", f"{num(plan['p50'], '{:.3f}')} / {num(plan['p99'], '{:.3f}')}"),
+        ("detected (runs)", ", ".join(f"{k}:{v}" for k, v in summary["detected_in_runs"].items()) or "none"),
+        ("wall time", f"{summary['wall_s']:.1f} s"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def progress_printer(stream=sys.stderr, label: str = "runs") -> Callable[[int, int], None]:
+    """A bar on a terminal; on a pipe, a line every 10 %."""
+    interactive = stream.isatty()
+    last = [-1]
+
+    def show(done: int, total: int) -> None:
+        if interactive:
+            filled = int(30 * done / total)
+            stream.write(f"\r[{'#' * filled}{'.' * (30 - filled)}] {done}/{total} {label}")
+            if done == total:
+                stream.write("\n")
+            stream.flush()
+        else:
+            decile = int(10 * done / total)
+            if decile != last[0]:
+                last[0] = decile
+                stream.write(f"{done}/{total} {label}\n")
+                stream.flush()
+
+    return show

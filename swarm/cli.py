@@ -1,0 +1,171 @@
+"""The ``swarm`` command line. Thin: parse, call the core, print. Bad input → one line on stderr, exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from .scenario import Scenario, ScenarioError, load_scenario
+
+__all__ = ["main"]
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """A problem with what the user asked for; printed as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, not usage + traceback-like noise
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def _scenario(args: argparse.Namespace) -> Scenario:
+    scenario = load_scenario(args.scenario)
+    return scenario.with_overrides(
+        seed=getattr(args, "seed", None),
+        moving_step=getattr(args, "moving_step", None),
+        max_ticks=getattr(args, "max_ticks", None),
+    )
+
+
+def _write_json(path: str | None, payload: dict[str, Any]) -> None:
+    if path is None:
+        return
+    target = Path(path)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise UsageError(f"cannot write report {path}: {exc.strerror}") from None
+
+
+# -- verbs ---------------------------------------------------------------------------------------------------------
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import format_summary, progress_printer, run_bench
+
+    scenario = _scenario(args)
+    progress = None if args.quiet else progress_printer()
+    summary = run_bench(scenario, args.runs, seed=args.seed, jobs=args.jobs, progress=progress)
+    print(format_summary(summary))
+    _write_json(args.report, summary)
+    if args.report:
+        print(f"report: {args.report}")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    for path in args.scenarios:
+        scenario = load_scenario(path)
+        print(
+            f"{path}: ok: {len(scenario.robots)} robot(s), {len(scenario.obstacles)} obstacle(s), "
+            f"{len(scenario.targets)} target(s), max {scenario.max_ticks} ticks of {scenario.dt:g} s"
+        )
+    return 0
+
+
+def cmd_perf_planner(args: argparse.Namespace) -> int:
+    from .perf import planner_benchmark
+
+    result = planner_benchmark(args.obstacles, args.repeat, seed=args.seed)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        ms = result["plan_ms"]
+        print(f"{result['planner']} with {result['obstacles']} obstacles, {result['repeat']} plans: "
+              f"p50 {ms['p50']:.3f} ms, p99 {ms['p99']:.3f} ms, mean {ms['mean']:.3f} ms")
+    return 0
+
+
+# -- parser --------------------------------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="swarm", description="Swarm robots that flow like water: SOMA on an imaginary map.")
+    verbs = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
+    verbs.required = True
+
+    bench = verbs.add_parser("bench", help="Monte-Carlo runs of a scenario in-process (no network)",
+                             description="Run N seeded runs of SCENARIO on the pure core and summarise them.")
+    bench.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml)")
+    bench.add_argument("--runs", type=_positive_int, default=20, help="number of runs (default 20)")
+    bench.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
+    bench.add_argument("--seed", type=_non_negative_int, default=None,
+                       help="first seed; run i uses seed+i (default: the scenario's seed)")
+    bench.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
+    bench.add_argument("--max-ticks", type=_positive_int, default=None, help="override the scenario's max ticks")
+    bench.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here")
+    bench.add_argument("--quiet", action="store_true", help="no progress output")
+    bench.set_defaults(func=cmd_bench)
+
+    validate = verbs.add_parser("validate", help="check scenario files",
+                                description="Parse and validate scenario files; one line per file.")
+    validate.add_argument("scenarios", metavar="SCENARIO", nargs="+")
+    validate.set_defaults(func=cmd_validate)
+
+    perf = verbs.add_parser("perf", help="benchmarks (speed and memory)", description="Benchmarks.")
+    perf_verbs = perf.add_subparsers(dest="perf_verb", metavar="WHAT", parser_class=_Parser)
+    perf_verbs.required = True
+    planner = perf_verbs.add_parser("planner", help="time one SOMA plan",
+                                    description="Time one plan of the SOMA planner (Table 3 parameters).")
+    planner.add_argument("--obstacles", type=_non_negative_int, default=10, help="obstacles in view (default 10)")
+    planner.add_argument("--repeat", type=_positive_int, default=500, help="plans to time (default 500)")
+    planner.add_argument("--seed", type=_non_negative_int, default=0)
+    planner.add_argument("--json", action="store_true", help="print JSON")
+    planner.set_defaults(func=cmd_perf_planner)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except (ScenarioError, UsageError) as exc:
+        print(f"swarm {args.verb}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"swarm {args.verb}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

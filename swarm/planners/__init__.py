@@ -1,0 +1,10 @@
+"""Planners, registered by name; a scenario or the CLI picks one (``planner = { name = "soma" }``)."""
+
+from .base import Plan, Planner, RobotBody, planner_class, planner_names, register_planner
+from . import soma as _soma  # noqa: F401  (registers "soma")
+
+__all__ = ["Plan", "Planner", "RobotBody", "planner_class", "planner_names", "register_planner", "make_planner"]
+
+
+def make_planner(body: RobotBody, planner: str, params, rng) -> Planner:
+    return planner_class(planner)(body, params, rng)

@@ -1,0 +1,75 @@
+"""The planner interface and the registry that maps scenario names (``planner = "soma"``) to classes."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..observation import Observation
+
+__all__ = ["RobotBody", "Plan", "Planner", "register_planner", "planner_class", "planner_names"]
+
+
+@dataclass(frozen=True)
+class RobotBody:
+    """The fixed facts about a robot that a planner may rely on."""
+
+    robot_id: str
+    radius: float
+    moving_step: float  # metres per tick, at most
+    dt: float  # seconds per tick
+    bounds: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax of the robot's centre + radius
+
+
+@dataclass
+class Plan:
+    """A planner's answer for one tick: the waypoint, plus what it looked at (for recordings and tests)."""
+
+    waypoint: np.ndarray  # (2,) absolute, metres
+    fitness: float = float("nan")
+    population: np.ndarray | None = None  # (P, 2) absolute candidate points of the final population
+    trapped: bool = False  # a trap was detected at this tick and the hills were raised
+    info: dict[str, Any] | None = None
+
+
+class Planner:
+    """One robot's planner. Stateful (memory of past observations) but free of I/O and global state."""
+
+    name: ClassVar[str] = "abstract"
+    params_type: ClassVar[type]
+
+    def __init__(self, body: RobotBody, params: Any, rng: np.random.Generator):
+        self.body = body
+        self.params = params
+        self.rng = rng
+
+    def plan(self, observation: Observation) -> Plan:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+_REGISTRY: dict[str, type[Planner]] = {}
+
+
+def register_planner(name: str) -> Callable[[type[Planner]], type[Planner]]:
+    def decorate(cls: type[Planner]) -> type[Planner]:
+        if name in _REGISTRY:
+            raise ValueError(f"planner {name!r} is registered twice ({_REGISTRY[name].__name__}, {cls.__name__})")
+        cls.name = name
+        _REGISTRY[name] = cls
+        return cls
+
+    return decorate
+
+
+def planner_class(name: str) -> type[Planner]:
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise KeyError(f"unknown planner {name!r} (known: {', '.join(sorted(_REGISTRY))})") from None
+
+
+def planner_names() -> list[str]:
+    return sorted(_REGISTRY)

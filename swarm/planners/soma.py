@@ -1,0 +1,177 @@
+"""The paper's planner: descend the imaginary map (eq. 1) one moving step at a time with SOMA (eqs. 2-4).
+
+Beyond the paper, for safety (documented in docs/method.md):
+- hills sit at each detected body's *predicted* next position (velocity from the robot's own successive
+  observations), not where it was seen;
+- a hard clearance ``margin``: a candidate whose surface gap to a predicted body is below it pays a steep
+  linear penalty, so SOMA picks a safe waypoint whenever one exists, and the least unsafe one otherwise;
+- world bounds are a wall the waypoint may not cross.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import spec
+from ..fitness import MapTerms, map_cost
+from ..observation import Observation, Sensed
+from ..soma import SomaSettings, soma_minimize
+from ..tracking import BodyMemory, Recalled
+from .base import Plan, Planner, RobotBody, register_planner
+
+__all__ = ["SomaParams", "SomaPlanner"]
+
+
+@dataclass(frozen=True)
+class SomaParams:
+    # Table 3 of the paper
+    pop_size: int = spec(40, min=2, doc="SOMA PopSize")
+    migrations: int = spec(10, min=1, max=1000, doc="SOMA Migration")
+    path_length: float = spec(2.7, exclusive_min=0.0, max=100.0, doc="SOMA PathLength")
+    prt: float = spec(0.1, exclusive_min=0.0, max=1.0, doc="SOMA PRT")
+    step: float = spec(0.11, exclusive_min=0.0, doc="SOMA Step")
+    # Eq. (1)
+    alpha: float = spec(1.0, exclusive_min=0.0, doc="sunken coefficient of the target (per metre)")
+    b: float = spec(2.0, exclusive_min=0.0, doc="influential coefficient of obstacles (m^2)")
+    c: float = spec(1.0, min=0.0, doc="dynamic influential coefficient of obstacles")
+    # Safety, beyond the paper
+    margin: float = spec(0.1, min=0.0, doc="hard clearance kept to every predicted body surface (m)")
+    penalty: float = spec(1000.0, min=0.0, doc="cost per metre of clearance below the margin")
+    predict: bool = spec(True, doc="use bodies' estimated velocities (else: assume they stand still)")
+    inertia: float = spec(0.1, min=0.0, doc="cost per metre of change from the previous move (commits to a side)")
+    memory: int = spec(200, min=0, doc="ticks a detected obstacle stays on the map after it left sensor range")
+    keep_right: float = spec(0.0, min=0.0, doc="lean to the right (cost per metre of leftward move) while a body is close: breaks head-on symmetry")
+    # Trap escape (Fig. 3)
+    trap_window: int = spec(10, min=2, doc="ticks over which progress toward the target is judged")
+    trap_progress: float = spec(0.05, min=0.0, max=1.0, doc="trapped when the mean progress per tick is below this fraction of the moving step")
+    trap_gain: float = spec(3.0, min=1.0, doc="factor applied to c of the surrounding obstacles when trapped")
+    trap_max_gain: float = spec(100.0, min=1.0, doc="cap on the accumulated factor")
+    trap_decay: float = spec(0.9, min=0.0, max=1.0, doc="per-tick decay of the factor once free again")
+    trap_hold: int = spec(150, min=0, doc="ticks at most that raised hills stay up before they decay")
+    trap_lean: float = spec(0.3, min=0.0, doc="lean to the right while escaping (cost per metre of leftward move)")
+
+    @property
+    def soma(self) -> SomaSettings:
+        return SomaSettings(self.pop_size, self.migrations, self.path_length, self.prt, self.step)
+
+
+@register_planner("soma")
+class SomaPlanner(Planner):
+    params_type = SomaParams
+    params: SomaParams
+
+    def __init__(self, body: RobotBody, params: SomaParams, rng: np.random.Generator):
+        super().__init__(body, params, rng)
+        self._settings = params.soma
+        self._obstacles = BodyMemory(body.dt, recall=params.memory)
+        self._peers = BodyMemory(body.dt)  # peers move as fast as we do: no recall out of view
+        self._target = BodyMemory(body.dt)
+        self._trap = TrapMonitor(params, body.moving_step)
+        self._last: tuple[int, np.ndarray] | None = None  # (tick, position) of the previous plan
+
+    def plan(self, observation: Observation) -> Plan:
+        body, params = self.body, self.params
+        here = np.asarray(observation.position, dtype=float)
+        if observation.target is None:
+            return Plan(waypoint=here.copy())
+        target = np.asarray(observation.target, dtype=float)
+        seen_target = self._target.update(observation.tick, Sensed(("target",), target[None, :], np.zeros(1)))
+        predicted_target = target + seen_target.velocities[0] * body.dt
+
+        obstacles = self._obstacles.update(observation.tick, observation.obstacles)
+        peers = self._peers.update(observation.tick, observation.peers, prefix="robot:")
+        ids = obstacles.ids + peers.ids
+        positions = np.concatenate([obstacles.positions, peers.positions])
+        velocities = np.concatenate([obstacles.velocities, peers.velocities])
+        radii = np.concatenate([obstacles.radii, peers.radii])
+        if not params.predict:
+            velocities = np.zeros_like(velocities)
+        still = np.concatenate([obstacles.still, peers.still])
+        trapped = self._trap.update(observation.tick, float(np.hypot(*(target - here))), tuple(i for i, s in zip(ids, still) if s))
+        gains = self._trap.gains(ids)
+
+        terms = MapTerms.relative_to(
+            here,
+            target=predicted_target,
+            centres=positions + velocities * body.dt,
+            radii=radii,
+            c=params.c * gains,
+            robot_radius=body.radius,
+            alpha=params.alpha,
+            b=params.b,
+            margin=params.margin,
+            penalty=params.penalty,
+            bounds=body.bounds,
+            reach=body.moving_step,
+            inertia=params.inertia,
+            keep_right=params.keep_right,
+            lean_right=params.trap_lean if self._trap.escaping else 0.0,
+            last_move=self._last_move(observation.tick, here),
+        )
+        result = soma_minimize(lambda z: map_cost(z, terms), body.moving_step, self._settings, self.rng)
+        waypoint = here + np.array([result.best.real, result.best.imag])
+        self._last = (observation.tick, here)
+        population = here + np.stack([result.population.real, result.population.imag], axis=1).astype(float)
+        return Plan(waypoint=waypoint, fitness=result.best_cost, population=population, trapped=trapped)
+
+
+    def _last_move(self, tick: int, here: np.ndarray) -> np.ndarray | None:
+        """The move actually made since the previous tick (None on the first tick or after a gap)."""
+        if self._last is None or tick - self._last[0] != 1:
+            return None
+        return here - self._last[1]
+
+
+class TrapMonitor:
+    """Trap escape (the paper's Fig. 3): raise c of the surrounding hills while the robot makes no progress.
+
+    Rule: the robot is *trapped* when its distance to the target shrank by less than
+    ``trap_progress * moving_step * trap_window`` over the last ``trap_window`` ticks (it is stopped, pushed
+    back, or only creeping) while bodies that stand still are on its map. Then the c-factor of each of those
+    still bodies (sensed now or remembered) is multiplied by ``trap_gain`` (capped at ``trap_max_gain``) and
+    the window restarts. Moving bodies are left alone: a pocket of moving bodies opens by itself, and raising
+    a body that drifts over the target would only push the robot away from it.
+    The raised hills stay up until the robot is closer to the target than it was when it got trapped (so it
+    does not flow straight back into the pocket), or for ``trap_hold`` ticks at most; then each factor decays
+    toward 1 by ``trap_decay`` per tick. While any hill is raised the robot also leans to its right
+    (``trap_lean``), so it leaves a symmetric pocket by one side instead of balancing on its axis.
+    """
+
+    def __init__(self, params: SomaParams, moving_step: float):
+        self.window = params.trap_window
+        self.min_progress = params.trap_progress * moving_step * params.trap_window
+        self.gain, self.max_gain, self.decay = params.trap_gain, params.trap_max_gain, params.trap_decay
+        self.hold = params.trap_hold
+        self.history: deque[float] = deque(maxlen=self.window + 1)
+        self.factors: dict[str, float] = {}
+        self.release_distance = np.inf  # below this distance to the target the hills may come down
+        self.trapped_at = -1  # tick of the latest escape
+        self.escapes = 0
+
+    def update(self, tick: int, distance: float, still_ids: tuple[str, ...]) -> bool:
+        """Feed one tick; True when a trap was detected now and hills were raised."""
+        self.history.append(distance)
+        if distance < self.release_distance or tick - self.trapped_at > self.hold:
+            self.release_distance = np.inf
+            self.factors = {k: 1.0 + (f - 1.0) * self.decay for k, f in self.factors.items() if f > 1.0 + 1e-3}
+        full = len(self.history) == self.history.maxlen
+        if not (full and still_ids and self.history[0] - distance < self.min_progress):
+            return False
+        for body_id in still_ids:
+            self.factors[body_id] = min(self.factors.get(body_id, 1.0) * self.gain, self.max_gain)
+        self.release_distance = min(self.release_distance, distance) - self.min_progress
+        self.history.clear()
+        self.trapped_at = tick
+        self.escapes += 1
+        return True
+
+    @property
+    def escaping(self) -> bool:
+        """Hills are raised: the robot is leaving a trap."""
+        return bool(self.factors)
+
+    def gains(self, ids: tuple[str, ...]) -> np.ndarray:
+        return np.array([self.factors.get(i, 1.0) for i in ids])

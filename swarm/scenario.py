@@ -1,0 +1,361 @@
+"""Scenario files (TOML): parsing and validation into frozen, pure data.
+
+Every error is a :class:`ScenarioError` whose message is one line: ``FILE: table.field: what is wrong``.
+The reference of the format is docs/scenarios.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import ConfigError, as_identifier, as_number, as_point, build, check_keys
+from .expr import ExprError
+from .motion import ExprMotion, LinearMotion, Motion, StaticMotion, WaypointMotion
+from .planners import planner_class
+from .planners.base import RobotBody
+
+__all__ = [
+    "ScenarioError",
+    "RobotSpec",
+    "ObstacleSpec",
+    "TargetSpec",
+    "Scenario",
+    "load_scenario",
+    "parse_scenario",
+]
+
+MAX_BODIES = 10_000
+MAX_TICKS = 10_000_000
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used; ``str()`` is the one line to show the user."""
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    id: str
+    start: tuple[float, float]
+    radius: float
+    sensor_range: float
+    moving_step: float
+    target: str | None
+    planner: str
+    planner_params: Any
+
+
+@dataclass(frozen=True)
+class ObstacleSpec:
+    id: str
+    radius: float
+    motion: Motion
+
+
+@dataclass(frozen=True)
+class TargetSpec:
+    id: str
+    motion: Motion
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    seed: int
+    max_ticks: int
+    dt: float
+    bounds: tuple[float, float, float, float]
+    end: str  # "all" targets caught, or "any" robot catches its target
+    catch_radius: float | None  # None: each robot's own radius
+    robots: tuple[RobotSpec, ...]
+    obstacles: tuple[ObstacleSpec, ...]
+    targets: tuple[TargetSpec, ...]
+    source: str = "<memory>"
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def robot(self, robot_id: str) -> RobotSpec:
+        for robot in self.robots:
+            if robot.id == robot_id:
+                return robot
+        raise KeyError(f"no robot {robot_id!r} in scenario {self.name!r} (robots: {', '.join(r.id for r in self.robots)})")
+
+    def body(self, robot: RobotSpec) -> RobotBody:
+        return RobotBody(robot.id, robot.radius, robot.moving_step, self.dt, self.bounds)
+
+    def catch_radius_of(self, robot: RobotSpec) -> float:
+        return robot.radius if self.catch_radius is None else self.catch_radius
+
+    def with_overrides(self, *, seed: int | None = None, moving_step: float | None = None, max_ticks: int | None = None) -> "Scenario":
+        """A copy with CLI overrides applied (``--seed``, ``--moving-step``, ``--max-ticks``)."""
+        changes: dict[str, Any] = {}
+        if seed is not None:
+            changes["seed"] = int(seed)
+        if max_ticks is not None:
+            changes["max_ticks"] = int(max_ticks)
+        if moving_step is not None:
+            changes["robots"] = tuple(dataclasses.replace(r, moving_step=float(moving_step)) for r in self.robots)
+        return dataclasses.replace(self, **changes)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# parsing
+
+_TOP_KEYS = (
+    "name", "description", "seed", "max_ticks", "dt", "bounds", "end", "catch_radius",
+    "robot_defaults", "robots", "obstacles", "targets",
+)  # fmt: skip
+_ROBOT_KEYS = ("id", "start", "radius", "sensor_range", "moving_step", "target", "planner")
+_OBSTACLE_KEYS = ("id", "start", "radius", "motion")
+_TARGET_KEYS = ("id", "start", "motion")
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file. Raises :class:`ScenarioError` (one line) on any problem."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: is a directory, not a scenario file") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
+    return parse_scenario(text, source=str(path))
+
+
+def parse_scenario(text: str, source: str = "<memory>") -> Scenario:
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
+    try:
+        return _scenario_from_table(table, source)
+    except ConfigError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def _table(value: Any, where: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ConfigError(where, f"expected a table, got {type(value).__name__}")
+    return value
+
+
+def _array_of_tables(table: Mapping[str, Any], key: str) -> list[Mapping[str, Any]]:
+    value = table.get(key, [])
+    if not isinstance(value, list):
+        raise ConfigError(key, f"expected an array of tables ([[{key}]]), got {type(value).__name__}")
+    if len(value) > MAX_BODIES:
+        raise ConfigError(key, f"{len(value)} entries (at most {MAX_BODIES})")
+    return [_table(v, f"{key}[{i}]") for i, v in enumerate(value)]
+
+
+def _positive(value: Any, where: str) -> float:
+    number = as_number(value, where)
+    if number <= 0:
+        raise ConfigError(where, f"must be > 0, got {number!r}")
+    return number
+
+
+def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
+    check_keys(table, _TOP_KEYS, "")
+    name = table.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise ConfigError("name", f"expected a string, got {type(name).__name__}")
+    description = table.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError("description", f"expected a string, got {type(description).__name__}")
+    seed = as_number(table.get("seed", 0), "seed", integer=True)
+    if not 0 <= seed < 2**63:
+        raise ConfigError("seed", f"must be in [0, 2**63), got {seed}")
+    max_ticks = as_number(table.get("max_ticks", 1000), "max_ticks", integer=True)
+    if not 1 <= max_ticks <= MAX_TICKS:
+        raise ConfigError("max_ticks", f"must be in [1, {MAX_TICKS}], got {max_ticks}")
+    dt = _positive(table.get("dt", 1.0), "dt")
+    end = table.get("end", "all")
+    if end not in ("all", "any"):
+        raise ConfigError("end", f"expected 'all' (every target caught) or 'any' (one catch ends the run), got {end!r}")
+    catch_radius = None if "catch_radius" not in table else _positive(table["catch_radius"], "catch_radius")
+    if "bounds" not in table:
+        raise ConfigError("bounds", "missing required key (bounds = [xmin, ymin, xmax, ymax] in metres)")
+    bounds_value = table["bounds"]
+    if not isinstance(bounds_value, list) or len(bounds_value) != 4:
+        raise ConfigError("bounds", f"expected [xmin, ymin, xmax, ymax], got {bounds_value!r}"[:200])
+    bounds = tuple(as_number(v, f"bounds[{i}]") for i, v in enumerate(bounds_value))
+    if not (bounds[0] < bounds[2] and bounds[1] < bounds[3]):
+        raise ConfigError("bounds", f"expected xmin < xmax and ymin < ymax, got {list(bounds)}")
+
+    targets = tuple(_target(t, f"targets[{i}]") for i, t in enumerate(_array_of_tables(table, "targets")))
+    _unique([t.id for t in targets], "targets")
+    target_ids = [t.id for t in targets]
+
+    defaults = _table(table.get("robot_defaults", {}), "robot_defaults")
+    check_keys(defaults, _ROBOT_KEYS[1:], "robot_defaults")
+    robot_tables = _array_of_tables(table, "robots")
+    if not robot_tables:
+        raise ConfigError("robots", "no robots: add at least one [[robots]] table")
+    robots = tuple(_robot(r, defaults, f"robots[{i}]", target_ids, bounds) for i, r in enumerate(robot_tables))
+    _unique([r.id for r in robots], "robots")
+
+    obstacles = tuple(_obstacle(o, f"obstacles[{i}]") for i, o in enumerate(_array_of_tables(table, "obstacles")))
+    _unique([o.id for o in obstacles], "obstacles")
+
+    scenario = Scenario(
+        name=name,
+        description=description,
+        seed=seed,
+        max_ticks=max_ticks,
+        dt=dt,
+        bounds=bounds,  # type: ignore[arg-type]
+        end=end,
+        catch_radius=catch_radius,
+        robots=robots,
+        obstacles=obstacles,
+        targets=targets,
+        source=source,
+        raw=table,
+    )
+    _check_motions(scenario)
+    return scenario
+
+
+def _unique(ids: list[str], key: str) -> None:
+    seen: dict[str, int] = {}
+    for i, body_id in enumerate(ids):
+        if body_id in seen:
+            raise ConfigError(f"{key}[{i}].id", f"duplicate id {body_id!r} (also {key}[{seen[body_id]}])")
+        seen[body_id] = i
+
+
+def _robot(
+    table: Mapping[str, Any],
+    defaults: Mapping[str, Any],
+    where: str,
+    target_ids: list[str],
+    bounds: tuple[float, ...],
+) -> RobotSpec:
+    check_keys(table, _ROBOT_KEYS, where)
+    merged = {**defaults, **table}
+
+    def need(key: str) -> Any:
+        if key not in merged:
+            raise ConfigError(f"{where}.{key}", "missing required key (set it here or in [robot_defaults])")
+        return merged[key]
+
+    robot_id = as_identifier(need("id"), f"{where}.id")
+    start = as_point(need("start"), f"{where}.start")
+    radius = _positive(need("radius"), f"{where}.radius")
+    sensor_range = as_number(need("sensor_range"), f"{where}.sensor_range")
+    if sensor_range < 0:
+        raise ConfigError(f"{where}.sensor_range", f"must be >= 0, got {sensor_range}")
+    moving_step = _positive(need("moving_step"), f"{where}.moving_step")
+    if not (bounds[0] + radius <= start[0] <= bounds[2] - radius and bounds[1] + radius <= start[1] <= bounds[3] - radius):
+        raise ConfigError(f"{where}.start", f"{list(start)} puts the robot (radius {radius}) outside bounds {list(bounds)}")
+    target = merged.get("target", target_ids[0] if len(target_ids) == 1 else None)
+    if target is not None:
+        target = as_identifier(target, f"{where}.target")
+        if target not in target_ids:
+            raise ConfigError(f"{where}.target", f"no target with id {target!r} (targets: {', '.join(target_ids) or 'none'})")
+    elif target_ids:
+        raise ConfigError(f"{where}.target", f"missing: several targets exist ({', '.join(target_ids)}), name one")
+
+    planner_table = {**_table(defaults.get("planner", {}), "robot_defaults.planner"), **_table(table.get("planner", {}), f"{where}.planner")}
+    planner_name = planner_table.pop("name", "soma")
+    try:
+        cls = planner_class(planner_name)
+    except KeyError as exc:
+        raise ConfigError(f"{where}.planner.name", str(exc.args[0])) from None
+    params = build(cls.params_type, planner_table, f"{where}.planner")
+    return RobotSpec(robot_id, start, radius, sensor_range, moving_step, target, planner_name, params)
+
+
+def _obstacle(table: Mapping[str, Any], where: str) -> ObstacleSpec:
+    check_keys(table, _OBSTACLE_KEYS, where)
+    for key in ("id", "start", "radius"):
+        if key not in table:
+            raise ConfigError(f"{where}.{key}", "missing required key")
+    obstacle_id = as_identifier(table["id"], f"{where}.id")
+    start = as_point(table["start"], f"{where}.start")
+    radius = _positive(table["radius"], f"{where}.radius")
+    return ObstacleSpec(obstacle_id, radius, _motion(table.get("motion"), start, f"{where}.motion"))
+
+
+def _target(table: Mapping[str, Any], where: str) -> TargetSpec:
+    check_keys(table, _TARGET_KEYS, where)
+    for key in ("id", "start"):
+        if key not in table:
+            raise ConfigError(f"{where}.{key}", "missing required key")
+    target_id = as_identifier(table["id"], f"{where}.id")
+    start = as_point(table["start"], f"{where}.start")
+    return TargetSpec(target_id, _motion(table.get("motion"), start, f"{where}.motion"))
+
+
+_MOTION_KEYS = {
+    "static": ("type",),
+    "linear": ("type", "velocity"),
+    "waypoints": ("type", "points", "speed", "loop"),
+    "expr": ("type", "x", "y"),
+}
+
+
+def _motion(table: Any, start: tuple[float, float], where: str) -> Motion:
+    if table is None:
+        return StaticMotion(start)
+    table = _table(table, where)
+    kind = table.get("type")
+    if kind not in _MOTION_KEYS:
+        raise ConfigError(f"{where}.type", f"expected one of {', '.join(map(repr, _MOTION_KEYS))}, got {kind!r}")
+    check_keys(table, _MOTION_KEYS[kind], where)
+    if kind == "static":
+        return StaticMotion(start)
+    if kind == "linear":
+        if "velocity" not in table:
+            raise ConfigError(f"{where}.velocity", "missing required key ([vx, vy] in m/s)")
+        return LinearMotion(start, as_point(table["velocity"], f"{where}.velocity"))
+    if kind == "waypoints":
+        points = table.get("points")
+        if not isinstance(points, list) or not points:
+            raise ConfigError(f"{where}.points", "expected a non-empty array of [x, y] points")
+        if "speed" not in table:
+            raise ConfigError(f"{where}.speed", "missing required key (m/s)")
+        speed = as_number(table["speed"], f"{where}.speed")
+        if speed < 0:
+            raise ConfigError(f"{where}.speed", f"must be >= 0, got {speed}")
+        loop = table.get("loop", False)
+        if not isinstance(loop, bool):
+            raise ConfigError(f"{where}.loop", f"expected true or false, got {loop!r}")
+        pts = tuple(as_point(p, f"{where}.points[{i}]") for i, p in enumerate(points))
+        return WaypointMotion(start, pts, speed, loop)
+    for axis in ("x", "y"):
+        if axis not in table:
+            raise ConfigError(f"{where}.{axis}", "missing required key (an expression in t, e.g. \"t/10\"; \"0\" for none)")
+    try:
+        ExprMotion(start, table["x"], "0")
+    except ExprError as exc:
+        raise ConfigError(f"{where}.x", str(exc)) from None
+    try:
+        return ExprMotion(start, table["x"], table["y"])
+    except ExprError as exc:
+        raise ConfigError(f"{where}.y", str(exc)) from None
+
+
+def _check_motions(scenario: Scenario) -> None:
+    """Every motion must give finite positions over the whole run (catches log(-t), 1/(t-5), overflow)."""
+    times = np.arange(scenario.max_ticks + 1, dtype=float) * scenario.dt if scenario.max_ticks <= 100_000 else np.linspace(0, scenario.max_ticks * scenario.dt, 100_001)
+    for key, bodies in (("obstacles", scenario.obstacles), ("targets", scenario.targets)):
+        for i, body in enumerate(bodies):
+            positions = body.motion.positions(times)
+            bad = ~np.isfinite(positions).all(axis=1)
+            if bad.any():
+                t = float(times[int(np.argmax(bad))])
+                raise ConfigError(f"{key}[{i}].motion", f"position is not finite at t = {t:g} s")
+            if np.abs(positions).max() > 1e9:
+                raise ConfigError(f"{key}[{i}].motion", "position exceeds 1e9 m within the run")

@@ -1,0 +1,107 @@
+"""SOMA AllToOne (Zelinka 2004; Diep et al. 2019, eqs. 2-4) over a disk of the plane.
+
+Points are complex numbers ``x + iy`` relative to the disk's centre, so one numpy call handles both
+coordinates. The optimiser is generic: it minimises any vectorised ``cost(z) -> ndarray`` of the same shape.
+
+Rules (documented in docs/method.md):
+- Initial population (eq. 2): ``Pos_i = centre + U(-1, 1) * Pos_max`` per axis with ``Pos_max = radius``,
+  then projected radially onto the disk.
+- Every migration, the leader is the best individual and stays fixed during that migration (AllToOne).
+- Each individual jumps toward the leader at ``t = Step, 2*Step, ... <= PathLength`` (eq. 4). The PRT vector
+  (eq. 3) is redrawn at every jump; when it comes out all zeros, one dimension chosen at random is set to 1,
+  so no jump is wasted in place. The joint law of that rule is drawn with one uniform number per jump.
+- A jump that lands outside the disk (the moving step) is projected radially back onto its boundary, so every
+  evaluated candidate is a reachable waypoint.
+- Each individual moves to the best point of its path (or stays where it is if none is better).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SomaSettings", "SomaResult", "soma_minimize", "jump_lengths"]
+
+Cost = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class SomaSettings:
+    pop_size: int = 40
+    migrations: int = 10
+    path_length: float = 2.7
+    prt: float = 0.1
+    step: float = 0.11
+
+
+@dataclass
+class SomaResult:
+    best: complex  # relative to the centre
+    best_cost: float
+    population: np.ndarray  # final population, complex, relative to the centre
+    evaluations: int
+
+
+def jump_lengths(settings: SomaSettings) -> np.ndarray:
+    """t = Step, 2*Step, ... up to PathLength inclusive (24 jumps for Table 3)."""
+    count = int(np.floor(settings.path_length / settings.step + 1e-9))
+    return settings.step * np.arange(1, count + 1, dtype=float)
+
+
+def _prt_masks(u: np.ndarray, prt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-axis PRT masks from one uniform per jump, with the all-zero case mapped to one random axis."""
+    p_both = prt * prt
+    p_x_only = prt * (1.0 - prt) + 0.5 * (1.0 - prt) ** 2  # x alone, or all-zero resolved to x
+    mask_x = u < p_both + p_x_only
+    mask_y = (u < p_both) | ~mask_x
+    return mask_x, mask_y
+
+
+def soma_minimize(
+    cost: Cost, radius: float, settings: SomaSettings, rng: np.random.Generator, dtype: type = np.float32
+) -> SomaResult:
+    """Minimise ``cost`` over the disk |z| <= radius (z complex, relative to the centre).
+
+    ``cost`` receives a 1-D complex array (``complex64`` for the default float32 ``dtype``) and returns
+    one value per point. Coordinates are relative to the disk's centre, so single precision keeps
+    micrometre resolution while halving memory traffic in the hot loop.
+    """
+    pop_size, migrations = settings.pop_size, settings.migrations
+    t = jump_lengths(settings).astype(dtype)
+    n_jumps = t.size
+    complex_type = np.result_type(dtype, np.complex64)
+
+    # Every random number of this plan in two calls: cheaper than many small draws, and the stream stays
+    # the same whatever the cost function does.
+    init = rng.uniform(-1.0, 1.0, size=(pop_size, 2))
+    u = rng.random((migrations, pop_size, n_jumps))
+    mask_x, mask_y = _prt_masks(u, settings.prt)
+    step_x = (mask_x * t).astype(dtype)  # t_k * PRTVector_x, (M, P, J)
+    step_y = (mask_y * t).astype(dtype)
+
+    population = _project((radius * (init[:, 0] + 1j * init[:, 1])).astype(complex_type), radius)
+    fitness = np.array(cost(population))  # a copy: a cost function may reuse its output buffer
+    evaluations = pop_size
+    flat_rows = np.arange(pop_size) * n_jumps
+    candidates = np.empty((pop_size, n_jumps), dtype=complex_type)
+    for m in range(migrations):
+        delta = population[int(fitness.argmin())] - population  # toward the leader, (P,)
+        np.add(population.real[:, None], delta.real[:, None] * step_x[m], out=candidates.real)
+        np.add(population.imag[:, None], delta.imag[:, None] * step_y[m], out=candidates.imag)
+        flat = _project(candidates.reshape(-1), radius)
+        values = cost(flat)
+        evaluations += values.size
+        best = flat_rows + values.reshape(pop_size, n_jumps).argmin(axis=1)  # flat index of each path's best
+        best_values = values[best]
+        better = best_values < fitness
+        population = np.where(better, flat[best], population)
+        fitness = np.where(better, best_values, fitness)
+    best = int(fitness.argmin())
+    return SomaResult(complex(population[best]), float(fitness[best]), population, evaluations)
+
+
+def _project(z: np.ndarray, radius: float) -> np.ndarray:
+    """Radially project points onto the disk |z| <= radius (a new array)."""
+    return z * (radius / np.maximum(np.abs(z), radius))

@@ -1,0 +1,271 @@
+"""Ground truth and its stepping: pure, deterministic, no I/O.
+
+One tick: every active robot moves to its commanded waypoint (clipped to its moving step and the bounds; no
+command means it holds), then obstacles and targets move to their positions at the new time, then collisions,
+clearances, catches and detections are evaluated on the new state. The world process (Zenoh) and the in-process
+bench both drive this class, which is why their trajectories are identical.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .observation import Observation, Sensed
+from .scenario import Scenario
+
+__all__ = ["World", "Event", "RobotStats"]
+
+_CHUNK = 512  # ticks of obstacle/target motion sampled at once
+
+
+@dataclass(frozen=True)
+class Event:
+    tick: int
+    kind: str  # detect | collision | catch | hold | lost | rejoin
+    robot: str
+    other: str = ""
+    detail: str = ""
+
+
+@dataclass
+class RobotStats:
+    steps: int = 0  # ticks in which the robot was active and moved (or held)
+    path_length: float = 0.0
+    collisions_obstacle: int = 0
+    collisions_robot: int = 0
+    min_clearance: float = float("inf")  # surface to surface, to obstacles and robots, over the run
+    min_clearance_obstacle: float = float("inf")
+    min_clearance_robot: float = float("inf")
+    missed_ticks: int = 0
+    caught: bool = False
+    catch_tick: int | None = None
+    detected: set[str] = field(default_factory=set)
+    status: str = "active"  # active | caught | done | lost
+
+
+class World:
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        self.robot_ids = tuple(r.id for r in scenario.robots)
+        self.obstacle_ids = tuple(o.id for o in scenario.obstacles)
+        self.target_ids = tuple(t.id for t in scenario.targets)
+        self.robot_radii = np.array([r.radius for r in scenario.robots], dtype=float)
+        self.sensor_ranges = np.array([r.sensor_range for r in scenario.robots], dtype=float)
+        self.moving_steps = np.array([r.moving_step for r in scenario.robots], dtype=float)
+        self.catch_radii = np.array([scenario.catch_radius_of(r) for r in scenario.robots], dtype=float)
+        self.obstacle_radii = np.array([o.radius for o in scenario.obstacles], dtype=float)
+        self.robot_target = np.array(
+            [self.target_ids.index(r.target) if r.target is not None else -1 for r in scenario.robots], dtype=int
+        )
+        self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
+        self.reset()
+
+    # -- state -------------------------------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        self.tick = 0
+        self.robot_positions = np.array([r.start for r in self.scenario.robots], dtype=float).reshape(-1, 2)
+        self.active = np.ones(len(self.robot_ids), dtype=bool)
+        self.target_caught = np.zeros(len(self.target_ids), dtype=bool)
+        self.stats = {rid: RobotStats() for rid in self.robot_ids}
+        self.events: list[Event] = []
+        self._chunk_start = -1
+        self._obstacle_chunk = np.zeros((0, len(self.obstacle_ids), 2))
+        self._target_chunk = np.zeros((0, len(self.target_ids), 2))
+        self._overlap_obstacle = np.zeros((len(self.robot_ids), len(self.obstacle_ids)), dtype=bool)
+        self._overlap_robot = np.zeros((len(self.robot_ids),) * 2, dtype=bool)
+        self._evaluate()
+
+    @property
+    def time(self) -> float:
+        return self.tick * self.scenario.dt
+
+    @property
+    def obstacle_positions(self) -> np.ndarray:
+        return self._sample(self.tick)[0]
+
+    @property
+    def target_positions(self) -> np.ndarray:
+        return self._sample(self.tick)[1]
+
+    @property
+    def done(self) -> bool:
+        return self.outcome is not None
+
+    @property
+    def outcome(self) -> str | None:
+        """``caught`` when the end rule is met, ``timeout`` at max_ticks, ``no_robots`` when none is left."""
+        if self._end_rule_met():
+            return "caught"
+        if self.tick >= self.scenario.max_ticks:
+            return "timeout"
+        if not self.active.any():
+            return "no_robots"
+        return None
+
+    def _end_rule_met(self) -> bool:
+        if not len(self.target_ids):
+            return False
+        if self.scenario.end == "any":
+            return bool(self.target_caught.any())
+        return bool(self.target_caught.all())
+
+    def index_of(self, robot_id: str) -> int:
+        return self._index[robot_id]
+
+    def _sample(self, tick: int) -> tuple[np.ndarray, np.ndarray]:
+        start = tick - tick % _CHUNK
+        if start != self._chunk_start:
+            times = np.arange(start, start + _CHUNK, dtype=float) * self.scenario.dt
+            self._obstacle_chunk = _positions(self.scenario.obstacles, times)
+            self._target_chunk = _positions(self.scenario.targets, times)
+            self._chunk_start = start
+        return self._obstacle_chunk[tick - start], self._target_chunk[tick - start]
+
+    # -- sensing -----------------------------------------------------------------------------------------------
+
+    def observe(self, robot_id: str) -> Observation:
+        """What robot ``robot_id`` senses now: bodies whose surface is within its sensor range of its centre."""
+        i = self._index[robot_id]
+        here = self.robot_positions[i]
+        obstacles, targets = self._sample(self.tick)
+        seen = self._detected_obstacles[i]
+        peers = self._detected_peers[i]
+        target_index = self.robot_target[i]
+        target = None
+        if target_index >= 0 and not self.target_caught[target_index]:
+            target = targets[target_index].copy()
+        return Observation(
+            tick=self.tick,
+            time=self.time,
+            robot_id=robot_id,
+            position=here.copy(),
+            target=target,
+            obstacles=Sensed(
+                tuple(self.obstacle_ids[k] for k in np.flatnonzero(seen)), obstacles[seen].copy(), self.obstacle_radii[seen].copy()
+            ),
+            peers=Sensed(
+                tuple(self.robot_ids[k] for k in np.flatnonzero(peers)),
+                self.robot_positions[peers].copy(),
+                self.robot_radii[peers].copy(),
+            ),
+        )
+
+    # -- stepping ----------------------------------------------------------------------------------------------
+
+    def step(self, commands: Mapping[str, np.ndarray | None]) -> list[Event]:
+        """Advance one tick. ``commands`` maps robot id → waypoint (2,) or None (hold). Returns this tick's events."""
+        if self.done:
+            raise RuntimeError(f"the run is over ({self.outcome}); reset() to start again")
+        self.events = []
+        previous = self.robot_positions.copy()
+        xmin, ymin, xmax, ymax = self.scenario.bounds
+        for i, robot_id in enumerate(self.robot_ids):
+            if not self.active[i]:
+                continue
+            stats = self.stats[robot_id]
+            stats.steps += 1
+            waypoint = commands.get(robot_id)
+            if waypoint is None:
+                stats.missed_ticks += 1
+                self.events.append(Event(self.tick + 1, "hold", robot_id, detail="no command"))
+                continue
+            here = previous[i]
+            move = np.asarray(waypoint, dtype=float) - here
+            length = float(np.hypot(move[0], move[1]))
+            if not np.isfinite(length):
+                stats.missed_ticks += 1
+                self.events.append(Event(self.tick + 1, "hold", robot_id, detail="non-finite waypoint"))
+                continue
+            if length > self.moving_steps[i]:
+                move *= self.moving_steps[i] / length
+            r = self.robot_radii[i]
+            target = np.clip(here + move, [xmin + r, ymin + r], [xmax - r, ymax - r])
+            stats.path_length += float(np.hypot(*(target - here)))
+            self.robot_positions[i] = target
+        self.tick += 1
+        self._evaluate()
+        return self.events
+
+    def remove_robot(self, robot_id: str, status: str = "lost") -> None:
+        """Take a robot out of the run (its process died); its body stays where it was as an obstacle."""
+        i = self._index[robot_id]
+        if self.active[i]:
+            self.active[i] = False
+            self.stats[robot_id].status = status
+            self.events.append(Event(self.tick, status, robot_id))
+
+    def _evaluate(self) -> None:
+        """Collisions, clearances, catches and detections on the current state."""
+        obstacles, targets = self._sample(self.tick)
+        robots = self.robot_positions
+        n = len(self.robot_ids)
+        gap_obstacle = _gaps(robots, obstacles, self.robot_radii, self.obstacle_radii)  # (n, m)
+        gap_robot = _gaps(robots, robots, self.robot_radii, self.robot_radii)  # (n, n)
+        np.fill_diagonal(gap_robot, np.inf)
+
+        # Detection: the body's surface lies within sensor range of the robot's centre.
+        self._detected_obstacles = gap_obstacle + self.robot_radii[:, None] <= self.sensor_ranges[:, None]
+        self._detected_peers = gap_robot + self.robot_radii[:, None] <= self.sensor_ranges[:, None]
+
+        overlap_obstacle = gap_obstacle < 0.0
+        overlap_robot = gap_robot < 0.0
+        new_obstacle = overlap_obstacle & ~self._overlap_obstacle
+        new_robot = overlap_robot & ~self._overlap_robot
+        self._overlap_obstacle, self._overlap_robot = overlap_obstacle, overlap_robot
+
+        for i, robot_id in enumerate(self.robot_ids):
+            stats = self.stats[robot_id]
+            if self.active[i]:
+                for k in np.flatnonzero(self._detected_obstacles[i]):
+                    if self.obstacle_ids[k] not in stats.detected:
+                        stats.detected.add(self.obstacle_ids[k])
+                        self.events.append(Event(self.tick, "detect", robot_id, self.obstacle_ids[k]))
+            for k in np.flatnonzero(new_obstacle[i]):
+                stats.collisions_obstacle += 1
+                self.events.append(Event(self.tick, "collision", robot_id, self.obstacle_ids[k], f"depth {-gap_obstacle[i, k]:.3f} m"))
+            for k in np.flatnonzero(new_robot[i]):
+                stats.collisions_robot += 1
+                if i < k:  # one event per pair
+                    self.events.append(Event(self.tick, "collision", robot_id, "robot:" + self.robot_ids[k], f"depth {-gap_robot[i, k]:.3f} m"))
+            if gap_obstacle.shape[1]:
+                stats.min_clearance_obstacle = min(stats.min_clearance_obstacle, float(gap_obstacle[i].min()))
+            if n > 1:
+                stats.min_clearance_robot = min(stats.min_clearance_robot, float(gap_robot[i].min()))
+            stats.min_clearance = min(stats.min_clearance_obstacle, stats.min_clearance_robot)
+
+        for i, robot_id in enumerate(self.robot_ids):
+            t = self.robot_target[i]
+            if not self.active[i] or t < 0 or self.target_caught[t]:
+                continue
+            if np.hypot(*(robots[i] - targets[t])) <= self.catch_radii[i]:
+                self.target_caught[t] = True
+                stats = self.stats[robot_id]
+                stats.caught, stats.catch_tick, stats.status = True, self.tick, "caught"
+                self.events.append(Event(self.tick, "catch", robot_id, self.target_ids[t]))
+        # Robots whose target is caught (by themselves or a teammate) are done and stop.
+        for i, robot_id in enumerate(self.robot_ids):
+            t = self.robot_target[i]
+            if self.active[i] and t >= 0 and self.target_caught[t]:
+                self.active[i] = False
+                if self.stats[robot_id].status == "active":
+                    self.stats[robot_id].status = "done"
+        if self._end_rule_met():
+            self.active[:] = False
+
+
+def _positions(bodies, times: np.ndarray) -> np.ndarray:
+    if not bodies:
+        return np.zeros((times.size, 0, 2))
+    return np.stack([b.motion.positions(times) for b in bodies], axis=1)
+
+
+def _gaps(a: np.ndarray, b: np.ndarray, ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
+    """Surface-to-surface distances between discs (negative when they overlap)."""
+    if a.size == 0 or b.size == 0:
+        return np.zeros((a.shape[0], b.shape[0]))
+    d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    return d - ra[:, None] - rb[None, :]
