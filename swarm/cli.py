@@ -101,6 +101,24 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_floor(args: argparse.Namespace) -> int:
+    from .floor import steps_floor
+
+    scenario = _scenario(args)
+    try:
+        robots = scenario.robots if args.robot is None else (scenario.robot(args.robot),)
+    except KeyError as exc:
+        raise UsageError(exc.args[0]) from None
+    results = []
+    for robot in robots:
+        result = steps_floor(scenario, robot, resolution=args.resolution)
+        results.append({"robot": robot.id, "moving_step": robot.moving_step, "floor_ticks": result.ticks, "resolution": args.resolution})
+        when = f"tick {result.ticks}" if result.ticks is not None else f"not within {scenario.max_ticks} ticks"
+        print(f"{robot.id}: earliest possible catch {when} (moving step {robot.moving_step:g} m, grid {args.resolution:g} m, perfect knowledge)")
+    _write_json(args.report, {"scenario": scenario.name, "floors": results})
+    return 0
+
+
 def cmd_perf_planner(args: argparse.Namespace) -> int:
     from .perf import planner_benchmark
 
@@ -139,6 +157,17 @@ def build_parser() -> argparse.ArgumentParser:
                                 description="Parse and validate scenario files; one line per file.")
     validate.add_argument("scenarios", metavar="SCENARIO", nargs="+")
     validate.set_defaults(func=cmd_validate)
+
+    floor = verbs.add_parser("floor", help="earliest catch any planner could achieve (space-time search)",
+                             description="Lower bound on steps: a space-time reachability sweep with perfect "
+                                         "knowledge of every obstacle's motion (each robot alone, peers ignored).")
+    floor.add_argument("scenario", metavar="SCENARIO")
+    floor.add_argument("--robot", default=None, help="only this robot id")
+    floor.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
+    floor.add_argument("--max-ticks", type=_positive_int, default=None)
+    floor.add_argument("--resolution", type=_positive_float, default=0.05, help="grid cell (m, default 0.05)")
+    floor.add_argument("--report", metavar="PATH", default=None, help="write JSON here")
+    floor.set_defaults(func=cmd_floor)
 
     perf = verbs.add_parser("perf", help="benchmarks (speed and memory)", description="Benchmarks.")
     perf_verbs = perf.add_subparsers(dest="perf_verb", metavar="WHAT", parser_class=_Parser)

@@ -42,7 +42,9 @@ def check_keys(table: Mapping[str, Any], allowed: typing.Iterable[str], where: s
     allowed = list(allowed)
     for key in table:
         if key not in allowed:
-            close = difflib.get_close_matches(str(key), allowed, n=1)
+            close = difflib.get_close_matches(str(key), allowed, n=1) or [
+                a for a in allowed if a.startswith(str(key)) or str(key).startswith(a)
+            ][:1]
             hint = f"; did you mean {close[0]!r}?" if close else f" (known: {', '.join(allowed)})"
             raise ConfigError(_join(where, str(key)), f"unknown key{hint}")
 

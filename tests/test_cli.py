@@ -1,0 +1,40 @@
+import json
+import subprocess
+
+from .conftest import ROOT, SCENARIOS, swarm_command
+
+
+def run(*args, timeout=120):
+    return subprocess.run(swarm_command() + list(args), capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+def test_every_verb_has_help():
+    for verb in (["bench"], ["validate"], ["perf"], ["perf", "planner"]):
+        result = run(*verb, "--help")
+        assert result.returncode == 0 and "usage:" in result.stdout
+
+
+def test_bench_writes_the_report(tmp_path):
+    report = tmp_path / "out" / "bench.json"
+    result = run("bench", str(SCENARIOS / "paper.toml"), "--runs", "2", "--jobs", "2", "--moving-step", "0.4", "--report", str(report))
+    assert result.returncode == 0, result.stderr
+    assert "caught" in result.stdout
+    data = json.loads(report.read_text())
+    assert data["runs"] == 2 and data["caught"] == 2 and data["collisions"] == 0
+    assert data["moving_step"] == [0.4]
+    assert len(data["per_run"]) == 2
+
+
+def test_perf_planner_json():
+    result = run("perf", "planner", "--obstacles", "10", "--repeat", "20", "--json")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["obstacles"] == 10 and data["plan_ms"]["p50"] > 0 and data["plan_ms"]["p99"] >= data["plan_ms"]["p50"]
+
+
+def test_unwritable_report_is_one_line(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    result = run("bench", str(SCENARIOS / "paper.toml"), "--runs", "1", "--max-ticks", "5", "--report", str(blocker / "r.json"), "--quiet")
+    assert result.returncode == 2
+    assert len(result.stderr.strip().splitlines()) == 1 and "cannot write report" in result.stderr

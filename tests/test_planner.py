@@ -1,0 +1,110 @@
+import dataclasses
+
+import numpy as np
+import pytest
+
+from swarm.bench import run_bench
+from swarm.observation import Observation, Sensed
+from swarm.planners import make_planner, planner_names
+from swarm.planners.base import RobotBody
+from swarm.planners.soma import SomaParams
+from swarm.scenario import load_scenario
+from swarm.seeding import robot_rng
+from swarm.sim import run_episode
+
+from .conftest import SCENARIOS
+
+BODY = RobotBody("r", radius=0.8, moving_step=0.3, dt=1.0, bounds=(-50, -50, 50, 50))
+
+
+def planner(seed=0, **params):
+    return make_planner(BODY, "soma", SomaParams(**params), robot_rng(seed, "r"))
+
+
+def observation(tick, here=(0.0, 0.0), target=(10.0, 0.0), obstacles=()):
+    ids = tuple(o[0] for o in obstacles)
+    positions = np.array([o[1] for o in obstacles], dtype=float).reshape(-1, 2)
+    radii = np.array([o[2] for o in obstacles], dtype=float)
+    return Observation(tick, float(tick), "r", np.array(here, float), np.array(target, float), Sensed(ids, positions, radii))
+
+
+def test_registry_lists_soma():
+    assert "soma" in planner_names()
+
+
+def test_free_space_goes_straight_one_full_step():
+    plan = planner().plan(observation(0))
+    assert np.hypot(*plan.waypoint) == pytest.approx(0.3, abs=1e-3)
+    assert plan.waypoint[0] == pytest.approx(0.3, abs=0.01)
+
+
+def test_waypoint_within_one_moving_step_always():
+    p = planner(seed=3)
+    rng = np.random.default_rng(0)
+    for tick in range(50):
+        obstacles = [(f"o{k}", rng.uniform(-4, 4, 2), rng.uniform(0.2, 0.8)) for k in range(8)]
+        plan = p.plan(observation(tick, obstacles=obstacles))
+        assert np.hypot(*plan.waypoint) <= 0.3 + 1e-6
+
+
+def test_uses_predicted_position_of_a_moving_obstacle():
+    # an obstacle crossing from the south at 0.5 m/tick; after two sightings the planner knows its velocity
+    p = planner()
+    p.plan(observation(0, obstacles=[("x", (1.6, -3.0), 0.5)]))
+    plan = p.plan(observation(1, obstacles=[("x", (1.6, -2.5), 0.5)]))
+    predicted = np.array([1.6, -2.0])
+    gap = np.hypot(*(plan.waypoint - predicted)) - 0.5 - 0.8
+    assert gap >= 0.1 - 1e-4
+
+
+def test_same_seed_same_plan():
+    obstacles = [("a", (1.5, 0.4), 0.5), ("b", (1.0, -1.5), 0.4)]
+    a = planner(seed=5).plan(observation(0, obstacles=obstacles))
+    b = planner(seed=5).plan(observation(0, obstacles=obstacles))
+    assert np.array_equal(a.waypoint, b.waypoint) and np.array_equal(a.population, b.population)
+
+
+def test_paper_run_catches_the_target_without_collision():
+    scenario = load_scenario(SCENARIOS / "paper.toml").with_overrides(moving_step=0.4)
+    result = run_episode(scenario, seed=11)
+    stats = result.stats["r0"]
+    assert result.outcome == "caught"
+    assert stats.collisions_obstacle == 0 and stats.min_clearance > 0
+    assert stats.catch_tick <= 104  # the paper: 93-104 steps; the space-time optimum is 91
+    assert {"1", "5", "6"} <= stats.detected and not {"8", "9"} & stats.detected
+
+
+def test_trap_escape_gets_out_of_the_u():
+    scenario = load_scenario(SCENARIOS / "trap.toml")
+    escaped = run_episode(scenario, seed=0)
+    assert escaped.outcome == "caught" and escaped.collisions_obstacle == 0
+
+    no_escape = dataclasses.replace(
+        scenario,
+        max_ticks=300,
+        robots=tuple(dataclasses.replace(r, planner_params=dataclasses.replace(r.planner_params, trap_gain=1.0, trap_lean=0.0)) for r in scenario.robots),
+    )
+    stuck = run_episode(no_escape, seed=0)
+    assert stuck.outcome == "timeout"  # without the change of c the robot stays in the pocket
+
+
+def test_bench_is_reproducible_and_parallel_equals_serial():
+    scenario = load_scenario(SCENARIOS / "paper.toml").with_overrides(moving_step=0.4, max_ticks=200)
+    serial = run_bench(scenario, 3, seed=100, jobs=1)
+    parallel = run_bench(scenario, 3, seed=100, jobs=2)
+    strip = lambda s: [{k: v for k, v in r.items()} for r in s["per_run"]]  # noqa: E731
+    assert strip(serial) == strip(parallel)
+    assert [r["seed"] for r in serial["per_run"]] == [100, 101, 102]
+    for key in ("runs", "caught", "success_rate", "collisions", "steps", "min_clearance", "plan_ms", "per_run"):
+        assert key in serial
+    assert set(serial["steps"]) == {"min", "median", "max"} and set(serial["plan_ms"]) >= {"p50", "p99"}
+    for record in serial["per_run"]:
+        assert set(record) >= {"seed", "caught", "steps", "collisions", "min_clearance", "path_length", "detected"}
+
+
+def test_different_seeds_give_different_trajectories():
+    scenario = load_scenario(SCENARIOS / "paper.toml").with_overrides(moving_step=0.4, max_ticks=30)
+    a = run_episode(scenario, seed=1, keep_trajectories=True).trajectories["r0"]
+    b = run_episode(scenario, seed=2, keep_trajectories=True).trajectories["r0"]
+    c = run_episode(scenario, seed=1, keep_trajectories=True).trajectories["r0"]
+    assert np.array_equal(a, c) and not np.array_equal(a, b)

@@ -1,0 +1,152 @@
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swarm.cli import main
+from swarm.motion import ExprMotion, LinearMotion, StaticMotion, WaypointMotion
+from swarm.scenario import ScenarioError, load_scenario, parse_scenario
+
+from .conftest import ROOT, SCENARIOS, swarm_command
+
+BAD = sorted((Path(__file__).parent / "bad_scenarios").glob("*.toml"))
+
+
+def expectation(path: Path) -> str:
+    first = path.read_bytes().split(b"\n", 1)[0].decode()
+    assert first.startswith("# expect: "), path
+    return first[len("# expect: ") :]
+
+
+def test_there_are_many_malformed_files():
+    assert len(BAD) >= 30
+
+
+@pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
+def test_malformed_scenario_gives_one_clear_line(path):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith(str(path) + ":")
+    assert expectation(path) in message
+
+
+@pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
+def test_cli_exit_code_2_without_traceback(path, capsys):
+    assert main(["validate", str(path)]) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in captured.err
+    assert expectation(path) in lines[0]
+
+
+def test_cli_subprocess_bad_file_and_missing_file(tmp_path):
+    bad = BAD[0]
+    for target in (bad, tmp_path / "missing.toml", tmp_path):
+        result = subprocess.run(swarm_command() + ["bench", str(target), "--runs", "1"], capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert result.returncode == 2
+        assert "Traceback" not in result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+@pytest.mark.parametrize("flags", [["--runs", "0"], ["--runs", "many"], ["--moving-step", "-1"], ["--moving-step", "nan"], ["--jobs", "0"], ["--bogus"]])
+def test_bad_flags_one_line(flags):
+    result = subprocess.run(swarm_command() + ["bench", str(SCENARIOS / "paper.toml")] + flags, capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert result.returncode == 2
+    assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_paper_scenario_matches_the_paper(paper_path):
+    s = load_scenario(paper_path)
+    robot = s.robots[0]
+    assert robot.start == (1.0, 1.0) and robot.radius == 0.8 and robot.sensor_range == 3.5 and robot.moving_step == 0.3
+    p = robot.planner_params
+    assert (p.pop_size, p.migrations, p.path_length, p.prt, p.step) == (40, 10, 2.7, 0.1, 0.11)
+    table1 = {
+        "1": (3, 10, 2.1), "2": (17, 8, 2.4), "3": (8, 22, 2.0), "4": (34, 10, 2.3), "5": (15, 3, 2.0),
+        "6": (15, 17, 1.8), "7": (8, 16, 2.2), "8": (25, 4, 2.5), "9": (13, 26, 2.3),
+    }  # fmt: skip
+    assert [o.id for o in s.obstacles] == list(table1)
+    for o in s.obstacles:
+        x, y, r = table1[o.id]
+        assert o.radius == r
+        # Table 2 offsets are zero at t = 0 except obstacle 4's y = cos(t/20), which starts at 1
+        np.testing.assert_allclose(o.motion.position(0.0), (x, y + (1.0 if o.id == "4" else 0.0)), atol=1e-12)
+    for o in s.obstacles[6:]:
+        assert isinstance(o.motion, StaticMotion)
+    # Table 2, obstacle 1 at t = 26 s: pos0 + (2 sin(t/13)^2 + t/20, -t/10)
+    t = 26.0
+    np.testing.assert_allclose(s.obstacles[0].motion.position(t), (3 + 2 * np.sin(t / 13) ** 2 + t / 20, 10 - t / 10))
+    np.testing.assert_allclose(s.targets[0].motion.position(0.0), (25.0, 25.0))
+    np.testing.assert_allclose(s.targets[0].motion.position(900.0), (24.0, 25 + 0.25 * np.sin(900 / 13) ** 2 - 1.2))
+
+
+def test_every_shipped_scenario_is_valid():
+    for path in sorted(SCENARIOS.glob("*.toml")):
+        load_scenario(path)
+
+
+def test_overrides():
+    s = load_scenario(SCENARIOS / "paper.toml").with_overrides(seed=7, moving_step=0.4, max_ticks=50)
+    assert s.seed == 7 and s.max_ticks == 50 and s.robots[0].moving_step == 0.4
+
+
+MINIMAL = """
+bounds = [0, 0, 100, 100]
+[[robots]]
+id = "a"
+start = [1, 1]
+radius = 0.5
+sensor_range = 3
+moving_step = 0.5
+[[targets]]
+id = "t"
+start = [50, 50]
+"""
+
+
+def test_motions_parse():
+    text = MINIMAL + """
+[[obstacles]]
+id = "lin"
+start = [10, 10]
+radius = 1
+motion = { type = "linear", velocity = [0.5, -0.25] }
+[[obstacles]]
+id = "way"
+start = [0, 20]
+radius = 1
+motion = { type = "waypoints", points = [[10, 20], [10, 30]], speed = 2.0, loop = true }
+[[obstacles]]
+id = "still"
+start = [30, 30]
+radius = 1
+"""
+    s = parse_scenario(text)
+    lin, way, still = s.obstacles
+    assert isinstance(lin.motion, LinearMotion) and isinstance(way.motion, WaypointMotion) and isinstance(still.motion, StaticMotion)
+    np.testing.assert_allclose(lin.motion.position(4.0), (12.0, 9.0))
+    np.testing.assert_allclose(way.motion.position(2.5), (5.0, 20.0))  # 5 m along the first leg
+    np.testing.assert_allclose(way.motion.position(7.5), (10.0, 25.0))  # 5 m into the second leg
+    perimeter = 10 + 10 + np.hypot(10, 10)
+    np.testing.assert_allclose(way.motion.position(perimeter / 2.0), (0.0, 20.0), atol=1e-9)  # looped back to start
+    np.testing.assert_allclose(still.motion.positions(np.arange(3.0)), [[30, 30]] * 3)
+    assert s.robots[0].target == "t"  # the only target is the default
+
+
+def test_expr_motion_pickles():
+    import pickle
+
+    motion = ExprMotion((1.0, 2.0), "t/2", "sin(t)")
+    clone = pickle.loads(pickle.dumps(motion))
+    np.testing.assert_allclose(clone.position(3.0), motion.position(3.0))
+
+
+def test_several_targets_need_a_choice():
+    text = MINIMAL + '[[targets]]\nid = "u"\nstart = [5, 5]\n'
+    with pytest.raises(ScenarioError, match=r"robots\[0\].target: missing: several targets"):
+        parse_scenario(text)

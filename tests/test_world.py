@@ -1,0 +1,129 @@
+import numpy as np
+import pytest
+
+from swarm.scenario import parse_scenario
+from swarm.world import World
+
+BASE = """
+bounds = [0, 0, 40, 40]
+max_ticks = 50
+[robot_defaults]
+radius = 0.5
+sensor_range = 2.0
+moving_step = 1.0
+[[robots]]
+id = "a"
+start = [5, 5]
+[[robots]]
+id = "b"
+start = [5, 9]
+target = "t"
+[[targets]]
+id = "t"
+start = [30, 5]
+[[obstacles]]
+id = "rock"
+start = [8, 5]
+radius = 1.0
+"""
+
+
+def world(extra: str = "") -> World:
+    return World(parse_scenario(BASE + extra))
+
+
+def test_moves_are_clipped_to_the_moving_step_and_bounds():
+    w = world()
+    w.step({"a": np.array([5.0, 100.0]), "b": np.array([-50.0, 9.0])})
+    np.testing.assert_allclose(w.robot_positions[0], [5.0, 6.0])  # 1 m toward the waypoint
+    np.testing.assert_allclose(w.robot_positions[1], [4.0, 9.0])
+    for _ in range(10):
+        w.step({"a": np.array([5.0, 6.0]), "b": np.array([-50.0, 9.0])})
+    np.testing.assert_allclose(w.robot_positions[1], [0.5, 9.0])  # stopped by the bound, centre = xmin + radius
+    assert w.stats["b"].path_length == pytest.approx(4.5)
+
+
+def test_no_command_holds_and_counts_a_miss():
+    w = world()
+    events = w.step({"a": None, "b": np.array([5.0, 9.0])})
+    np.testing.assert_allclose(w.robot_positions[0], [5.0, 5.0])
+    assert w.stats["a"].missed_ticks == 1 and w.stats["b"].missed_ticks == 0
+    assert any(e.kind == "hold" and e.robot == "a" for e in events)
+    w.step({"a": np.array([np.nan, 1.0]), "b": None})
+    assert w.stats["a"].missed_ticks == 2  # a non-finite waypoint is no command
+
+
+def test_obstacle_collision_is_one_event_per_contact():
+    w = world()
+    assert w.stats["a"].min_clearance_obstacle == pytest.approx(1.5)
+    w.step({"a": np.array([6.0, 5.0]), "b": None})  # gap 2 - 1.5 = 0.5
+    assert w.stats["a"].collisions_obstacle == 0
+    w.step({"a": np.array([7.0, 5.0]), "b": None})  # centres 1 m apart, radii sum 1.5: overlap
+    w.step({"a": np.array([7.0, 5.0]), "b": None})  # still overlapping: same contact
+    assert w.stats["a"].collisions_obstacle == 1
+    assert w.stats["a"].min_clearance_obstacle == pytest.approx(-0.5)
+    w.step({"a": np.array([5.0, 5.0]), "b": None})
+    w.step({"a": np.array([7.0, 5.0]), "b": None})  # a second contact
+    assert w.stats["a"].collisions_obstacle == 2
+
+
+def test_robot_robot_collision_counts_for_both():
+    w = world()
+    w.step({"a": np.array([5.0, 6.0]), "b": np.array([5.0, 8.0])})  # 2 m apart, radii 0.5 each
+    assert w.stats["a"].collisions_robot == 0
+    w.step({"a": np.array([5.0, 7.0]), "b": np.array([5.0, 7.5])})  # 0.5 m apart
+    assert w.stats["a"].collisions_robot == 1 and w.stats["b"].collisions_robot == 1
+    assert [e.kind for e in w.events].count("collision") == 1  # one event for the pair
+
+
+def test_detection_is_surface_within_sensor_range():
+    w = world()
+    # robot a at (5,5), rock surface at 7: 2.0 m from a's centre = sensor range -> detected
+    assert w.observe("a").obstacles.ids == ("rock",)
+    # robot b at (5,9): distance to rock centre 5, surface 4 > 2
+    assert w.observe("b").obstacles.ids == ()
+    # peers: b's surface is 4 - 0.5 = 3.5 from a's centre > 2
+    assert w.observe("a").peers.ids == ()
+    w.step({"a": np.array([5.0, 6.0]), "b": np.array([5.0, 8.0])})
+    assert w.observe("a").peers.ids == ("b",)
+    assert w.stats["a"].detected == {"rock"}
+
+
+def test_catch_and_end_rule():
+    w = World(parse_scenario(BASE.replace("[[targets]]\nid = \"t\"\nstart = [30, 5]", "[[targets]]\nid = \"t\"\nstart = [6.5, 5]")))
+    w.step({"a": np.array([6.0, 5.0]), "b": None})  # 0.5 from the target = radius: caught
+    assert w.stats["a"].caught and w.stats["a"].catch_tick == 1
+    assert w.done and w.outcome == "caught"
+    assert w.stats["b"].status == "done"  # b shared the target
+    with pytest.raises(RuntimeError):
+        w.step({})
+
+
+def test_timeout():
+    w = World(parse_scenario(BASE.replace("max_ticks = 50", "max_ticks = 2")))
+    w.step({})
+    w.step({})
+    assert w.outcome == "timeout"
+
+
+def test_obstacles_move_with_time_and_observations_are_copies():
+    text = BASE.replace('radius = 1.0\n', 'radius = 1.0\nmotion = { type = "linear", velocity = [0.0, 1.0] }\n')
+    w = World(parse_scenario(text))
+    obs = w.observe("a")
+    obs.position[0] = 999.0  # a planner cannot corrupt ground truth
+    w.step({})
+    np.testing.assert_allclose(w.obstacle_positions[0], [8.0, 6.0])
+    np.testing.assert_allclose(w.robot_positions[0], [5.0, 5.0])
+    for _ in range(600):  # beyond one sampling chunk
+        if w.done:
+            break
+        w.step({})
+    assert w.tick == 50
+
+
+def test_lost_robot_stops_but_stays_an_obstacle():
+    w = world()
+    w.remove_robot("b")
+    w.step({"a": np.array([5.0, 6.0]), "b": np.array([5.0, 0.0])})
+    np.testing.assert_allclose(w.robot_positions[1], [5.0, 9.0])
+    assert w.stats["b"].status == "lost"
