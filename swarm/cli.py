@@ -119,6 +119,71 @@ def cmd_floor(args: argparse.Namespace) -> int:
     return 0
 
 
+def _endpoint(text: str) -> str:
+    from .net import EndpointError, check_endpoint
+
+    try:
+        return check_endpoint(text)
+    except EndpointError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _run_id(text: str) -> str:
+    from .protocol import valid_id
+
+    if not valid_id(text):
+        raise argparse.ArgumentTypeError(f"run id {text!r} must be 1-64 letters, digits, '_', '-', '.'")
+    return text
+
+
+def cmd_world(args: argparse.Namespace) -> int:
+    from world.server import WorldOptions, serve_world
+
+    scenario = _scenario(args)
+    options = WorldOptions(
+        listen=args.listen, run_id=args.run_id, mode=args.mode, tick_period=args.tick_period,
+        step_timeout=args.step_timeout, join_timeout=args.join_timeout, report=args.report,
+        trajectories=args.trajectories, zenoh_config=args.zenoh_config,
+    )  # fmt: skip
+    try:
+        return serve_world(scenario, scenario.seed, options)
+    except ConnectionError as exc:
+        raise UsageError(f"cannot listen on {args.listen}: {exc}") from None
+
+
+def cmd_agent(args: argparse.Namespace) -> int:
+    from agents.robot import AgentOptions, run_agent
+
+    return run_agent(AgentOptions(connect=args.connect, run_id=args.run_id, robot=args.robot,
+                                  join_timeout=args.join_timeout, zenoh_config=args.zenoh_config, debug=args.debug))
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .launch import RunOptions, launch
+
+    scenario = _scenario(args)
+    unknown = [r for r in args.external if r not in {x.id for x in scenario.robots}]
+    if unknown:
+        raise UsageError(f"--external {unknown[0]}: no such robot (robots: {', '.join(r.id for r in scenario.robots)})")
+    options = RunOptions(
+        scenario=args.scenario, robot_ids=tuple(r.id for r in scenario.robots), max_ticks=scenario.max_ticks,
+        seed=args.seed, mode=args.mode, moving_step=args.moving_step, report=args.report,
+        listen=args.listen, tick_period=args.tick_period, step_timeout=args.step_timeout, join_timeout=args.join_timeout,
+        trajectories=args.trajectories, external=tuple(args.external),
+    )  # fmt: skip
+    return launch(options)
+
+
+def _add_timing_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                        help="lockstep: each tick waits for every live robot (default); realtime: fixed period")
+    parser.add_argument("--tick-period", type=_positive_float, default=0.1, help="realtime: seconds per tick (default 0.1)")
+    parser.add_argument("--step-timeout", type=_positive_float, default=2.0,
+                        help="lockstep: seconds to wait for the commands of a tick (default 2)")
+    parser.add_argument("--join-timeout", type=_positive_float, default=30.0,
+                        help="seconds to wait for agents to join (default 30)")
+
+
 def cmd_perf_planner(args: argparse.Namespace) -> int:
     from .perf import planner_benchmark
 
@@ -157,6 +222,45 @@ def build_parser() -> argparse.ArgumentParser:
                                 description="Parse and validate scenario files; one line per file.")
     validate.add_argument("scenarios", metavar="SCENARIO", nargs="+")
     validate.set_defaults(func=cmd_validate)
+
+    run = verbs.add_parser("run", help="a run over Zenoh: the world plus one agent process per robot",
+                           description="Start the world and one agent process per robot, wait for the end "
+                                       "(every target caught or max ticks) and print the report.")
+    run.add_argument("scenario", metavar="SCENARIO")
+    run.add_argument("--seed", type=_non_negative_int, default=None, help="run seed (default: the scenario's)")
+    run.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
+    run.add_argument("--max-ticks", type=_positive_int, default=None)
+    run.add_argument("--listen", type=_endpoint, default=None, help="world endpoint (default: a free port on 127.0.0.1)")
+    run.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here")
+    run.add_argument("--trajectories", action="store_true", help="include every robot's trajectory in the report")
+    run.add_argument("--external", metavar="ROBOT_ID", action="append", default=[],
+                     help="do not start an agent for this robot: an outside process joins it (repeatable)")
+    _add_timing_flags(run)
+    run.set_defaults(func=cmd_run)
+
+    world = verbs.add_parser("world", help="the world process alone (agents join it over Zenoh)",
+                             description="Own ground truth, step it, and serve it over Zenoh to agents that join.")
+    world.add_argument("scenario", metavar="SCENARIO")
+    world.add_argument("--listen", type=_endpoint, default="tcp/127.0.0.1:7447", help="endpoint (default tcp/127.0.0.1:7447)")
+    world.add_argument("--run-id", type=_run_id, default="default", help="keys live under swarm/<run-id>/ (default 'default')")
+    world.add_argument("--seed", type=_non_negative_int, default=None)
+    world.add_argument("--moving-step", type=_positive_float, default=None)
+    world.add_argument("--max-ticks", type=_positive_int, default=None)
+    world.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here at the end")
+    world.add_argument("--trajectories", action="store_true", help="include trajectories in the report")
+    world.add_argument("--zenoh-config", metavar="FILE", default=None, help="a Zenoh JSON5 config file to start from")
+    _add_timing_flags(world)
+    world.set_defaults(func=cmd_world)
+
+    agent = verbs.add_parser("agent", help="one robot's agent process",
+                             description="Join a run as one robot and drive it with its planner until the run ends.")
+    agent.add_argument("--connect", type=_endpoint, default="tcp/127.0.0.1:7447", help="the world's endpoint")
+    agent.add_argument("--run-id", type=_run_id, default="default")
+    agent.add_argument("--robot", required=True, help="robot id to drive")
+    agent.add_argument("--join-timeout", type=_positive_float, default=30.0, help="seconds to find the world (default 30)")
+    agent.add_argument("--zenoh-config", metavar="FILE", default=None)
+    agent.add_argument("--debug", action="store_true", help="publish planning data on swarm/<run>/debug/<robot>")
+    agent.set_defaults(func=cmd_agent)
 
     floor = verbs.add_parser("floor", help="earliest catch any planner could achieve (space-time search)",
                              description="Lower bound on steps: a space-time reachability sweep with perfect "

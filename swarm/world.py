@@ -198,6 +198,19 @@ class World:
             self.stats[robot_id].status = status
             self.events.append(Event(self.tick, status, robot_id))
 
+    def rejoin_robot(self, robot_id: str) -> None:
+        """A lost robot's agent came back: the robot continues from where its body is now."""
+        i = self._index[robot_id]
+        stats = self.stats[robot_id]
+        if not self.active[i] and stats.status in ("lost", "absent") and not self.done:
+            self.active[i] = True
+            stats.status = "active"
+            self.events.append(Event(self.tick, "rejoin", robot_id))
+
+    def detected_obstacle_mask(self) -> np.ndarray:
+        """(robots, obstacles) bool: which active robot senses which obstacle now."""
+        return self._detected_obstacles & self.active[:, None]
+
     def _evaluate(self) -> None:
         """Collisions, clearances, catches and detections on the current state."""
         obstacles, targets = self._sample(self.tick)

@@ -1,0 +1,191 @@
+"""A robot agent process: joins a run, then per tick decodes what it senses, plans, and publishes its waypoint.
+
+One loop, no numerics of its own: the planner is the same core object the in-process bench uses, built from
+the configuration the world sends at join, with the same seeded random stream.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from swarm import protocol
+from swarm.config import ConfigError, build
+from swarm.net import agent_config, open_session
+from swarm.planners import make_planner, planner_class
+from swarm.planners.base import RobotBody
+from swarm.protocol import Keys, ProtocolError, encode
+from swarm.seeding import robot_rng
+
+__all__ = ["AgentOptions", "run_agent", "EXIT_OK", "EXIT_WORLD_GONE", "EXIT_REFUSED"]
+
+EXIT_OK = 0
+EXIT_WORLD_GONE = 3
+EXIT_REFUSED = 4
+EXIT_INTERRUPTED = 130
+
+
+@dataclass(frozen=True)
+class AgentOptions:
+    connect: str
+    run_id: str
+    robot: str
+    join_timeout: float = 30.0  # seconds to find the world and join
+    world_grace: float = 1.0  # seconds after the world's liveliness token vanished before giving up
+    zenoh_config: str | None = None
+    debug: bool = False  # publish planning data on debug/<robot> (for recorders)
+
+
+class _Stop(Exception):
+    def __init__(self, code: int, message: str):
+        super().__init__(message)
+        self.code = code
+        self.message = message
+
+
+def _log(robot: str, text: str) -> None:
+    print(f"[agent {robot}] {text}", file=sys.stderr, flush=True)
+
+
+def _join(session, keys: Keys, options: AgentOptions, stopping) -> dict[str, Any]:
+    """Ask the world for our robot until it answers or the join timeout passes (the world may start later)."""
+    deadline = time.monotonic() + options.join_timeout
+    request = encode(protocol.join_request(options.robot, os.getpid(), "swarm-agent"))
+    while not stopping():
+        for reply in session.get(keys.join(options.robot), payload=request, timeout=1.0):
+            if reply.ok is None:
+                continue
+            try:
+                message = protocol.decode(reply.ok.payload.to_bytes())
+            except ProtocolError as exc:
+                raise _Stop(EXIT_REFUSED, f"unreadable join reply: {exc}") from None
+            if message.get("type") == "join_ok":
+                return message
+            raise _Stop(EXIT_REFUSED, f"join refused: {message.get('reason', message)}")
+        if time.monotonic() >= deadline:
+            raise _Stop(EXIT_WORLD_GONE, f"no world answered on {options.connect} for run {options.run_id!r} within {options.join_timeout:g} s")
+        time.sleep(0.2)
+    raise _Stop(EXIT_INTERRUPTED, "interrupted")
+
+
+def _planner_from(join: dict[str, Any]):
+    robot = join["robot"]
+    planner_table = dict(robot["planner"])
+    name = planner_table.pop("name")
+    try:
+        params = build(planner_class(name).params_type, planner_table, "planner")
+    except (KeyError, ConfigError) as exc:
+        raise _Stop(EXIT_REFUSED, f"the world's planner configuration is unusable here: {exc}") from None
+    body = RobotBody(robot["id"], float(robot["radius"]), float(robot["moving_step"]), float(join["dt"]), tuple(join["bounds"]))
+    return make_planner(body, name, params, robot_rng(int(join["seed"]), robot["id"]))
+
+
+def run_agent(options: AgentOptions) -> int:
+    import zenoh
+
+    keys = Keys(options.run_id)
+    inbox: queue.SimpleQueue = queue.SimpleQueue()
+    stop = {"signal": False}
+
+    def on_signal(signum, _frame):
+        stop["signal"] = True
+        inbox.put(("signal", None))
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    session = None
+    entities: list[Any] = []
+    try:
+        try:
+            session = open_session(lambda: agent_config(options.connect, options.zenoh_config),
+                                   retry_for=options.join_timeout, should_stop=lambda: stop["signal"])
+        except ConnectionError as exc:
+            raise _Stop(EXIT_WORLD_GONE, f"cannot reach {options.connect}: {exc}") from None
+        entities.append(session.liveliness().declare_subscriber(
+            keys.world_alive, lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True))
+        entities.append(session.declare_subscriber(keys.status, lambda s: inbox.put(("status", s.payload.to_bytes()))))
+        join = _join(session, keys, options, lambda: stop["signal"])
+        token = join["token"]
+        planner = _planner_from(join)
+        entities.append(session.declare_subscriber(keys.sense(options.robot), lambda s: inbox.put(("sense", s.payload.to_bytes()))))
+        entities.append(session.liveliness().declare_token(keys.alive(options.robot)))
+        command_pub = session.declare_publisher(keys.cmd(options.robot), encoding=zenoh.Encoding.APPLICATION_JSON)
+        debug_pub = session.declare_publisher(keys.debug(options.robot), encoding=zenoh.Encoding.APPLICATION_JSON) if options.debug else None
+        entities.extend(p for p in (command_pub, debug_pub) if p is not None)
+        _log(options.robot, f"joined run {options.run_id} at tick {join['tick']} (pid {os.getpid()})")
+        return _loop(options, inbox, planner, token, command_pub, debug_pub)
+    except _Stop as stopped:
+        if stopped.code != EXIT_OK:
+            _log(options.robot, stopped.message)
+        return stopped.code
+    finally:
+        for entity in reversed(entities):
+            try:
+                entity.undeclare()
+            except zenoh.ZError:
+                pass
+        if session is not None:
+            session.close()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _loop(options: AgentOptions, inbox, planner, token: str, command_pub, debug_pub) -> int:
+    world_gone_at: float | None = None
+    last_tick = -1
+    while True:
+        try:
+            kind, value = inbox.get(timeout=0.25)
+        except queue.Empty:
+            kind, value = "idle", None
+        if kind == "signal":
+            raise _Stop(EXIT_INTERRUPTED, "interrupted")
+        if kind == "world":
+            world_gone_at = None if value else time.monotonic()
+        elif kind == "status":
+            try:
+                status = protocol.decode(value, "status")
+            except ProtocolError:
+                continue
+            if status.get("phase") == "ended":
+                _log(options.robot, f"run ended: {status.get('outcome')}")
+                return EXIT_OK
+        elif kind == "sense":
+            value = _newest_sense(inbox, value)
+            try:
+                observation = protocol.observation_from_message(protocol.decode(value, "sense"))
+            except ProtocolError as exc:
+                _log(options.robot, f"ignored an unreadable sense message: {exc}")
+                continue
+            if observation.tick <= last_tick:
+                continue
+            last_tick = observation.tick
+            started = time.perf_counter()
+            plan = planner.plan(observation)
+            plan_ms = (time.perf_counter() - started) * 1e3
+            command_pub.put(encode(protocol.command_message(observation.tick, plan.waypoint, token, plan_ms=plan_ms)))
+            if debug_pub is not None:
+                debug_pub.put(encode(protocol.debug_message(observation, plan, plan_ms)))
+        if world_gone_at is not None and time.monotonic() - world_gone_at > options.world_grace:
+            raise _Stop(EXIT_WORLD_GONE, "the world disappeared (its session ended); exiting")
+
+
+def _newest_sense(inbox: queue.SimpleQueue, payload: bytes) -> bytes:
+    """If several sense messages queued up (we were slow), only the newest matters; keep other items."""
+    others = []
+    while True:
+        try:
+            item = inbox.get_nowait()
+        except queue.Empty:
+            break
+        if item[0] == "sense":
+            payload = item[1]
+        else:
+            others.append(item)
+    for item in others:
+        inbox.put(item)
+    return payload

@@ -1,0 +1,199 @@
+"""``swarm run``: start the world and one agent process per robot, wait for the end, leave nothing behind.
+
+The launcher never imports zenoh: it only spawns, watches and stops processes. Children are started with
+``subprocess`` (never fork after zenoh is loaded), in their own process group, and on Linux they are told to
+receive SIGTERM if the launcher itself dies (``PR_SET_PDEATHSIG``), so not even a SIGKILLed launcher leaves
+orphans running.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import secrets
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["RunOptions", "launch", "free_port", "format_report"]
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    scenario: str
+    robot_ids: tuple[str, ...]
+    max_ticks: int
+    seed: int | None = None
+    mode: str = "lockstep"
+    moving_step: float | None = None
+    robots: int | None = None
+    report: str | None = None
+    listen: str | None = None
+    tick_period: float = 0.1
+    step_timeout: float = 2.0
+    join_timeout: float = 30.0
+    trajectories: bool = False
+    external: tuple[str, ...] = ()
+    extra_world_args: tuple[str, ...] = ()
+    extra_agent_args: tuple[str, ...] = ()
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _die_with_parent() -> None:  # runs in the child between fork and exec: no Python-level state touched
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def _spawn(command: list[str]) -> subprocess.Popen:
+    return subprocess.Popen(
+        command,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,  # our own signal handling decides when children stop
+        preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+    )
+
+
+def _stop_all(processes: list[subprocess.Popen], grace: float) -> None:
+    """SIGTERM what still runs, wait up to ``grace`` seconds, then SIGKILL; always reap."""
+    for p in processes:
+        if p.poll() is None:
+            try:
+                p.send_signal(signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+    deadline = time.monotonic() + grace
+    for p in processes:
+        try:
+            p.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
+    for p in processes:
+        if p.poll() is None:
+            try:
+                p.kill()
+            except ProcessLookupError:
+                pass
+            p.wait(timeout=5)
+
+
+def launch(options: RunOptions) -> int:
+    endpoint = options.listen or f"tcp/127.0.0.1:{free_port()}"
+    run_id = f"run-{secrets.token_hex(4)}"
+    python = [sys.executable, "-m", "swarm.cli"]
+    own_report = options.report is None
+    report_path = options.report or os.path.join(tempfile.mkdtemp(prefix="swarm-run-"), "report.json")
+    world_cmd = python + [
+        "world", options.scenario, "--listen", endpoint, "--run-id", run_id, "--mode", options.mode,
+        "--tick-period", repr(options.tick_period), "--step-timeout", repr(options.step_timeout),
+        "--join-timeout", repr(options.join_timeout), "--report", report_path,
+    ]  # fmt: skip
+    for flag, value in (("--seed", options.seed), ("--moving-step", options.moving_step), ("--robots", options.robots)):
+        if value is not None:
+            world_cmd += [flag, repr(value)]
+    if options.trajectories:
+        world_cmd.append("--trajectories")
+    world_cmd += list(options.extra_world_args)
+
+    interrupted: dict[str, int] = {}
+
+    def on_signal(signum, _frame):
+        interrupted.setdefault("signal", signum)
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    processes: list[subprocess.Popen] = []
+    try:
+        world = _spawn(world_cmd)
+        processes.append(world)
+        ours = [r for r in options.robot_ids if r not in options.external]
+        for robot in ours:
+            processes.append(_spawn(python + ["agent", "--connect", endpoint, "--run-id", run_id, "--robot", robot,
+                                              "--join-timeout", repr(options.join_timeout)] + list(options.extra_agent_args)))
+        if options.external:
+            print(f"[run] waiting up to {options.join_timeout:g} s for external agents of {', '.join(options.external)}: "
+                  f"--connect {endpoint} --run-id {run_id}", file=sys.stderr, flush=True)
+        per_tick = options.step_timeout if options.mode == "lockstep" else options.tick_period
+        budget = options.join_timeout * 2 + options.max_ticks * (per_tick + 0.05) + 60
+        deadline = time.monotonic() + budget
+        while world.poll() is None and "signal" not in interrupted:
+            if time.monotonic() > deadline:
+                print(f"[run] the world did not finish within {budget:.0f} s; stopping it", file=sys.stderr)
+                break
+            time.sleep(0.05)
+        if "signal" in interrupted:
+            name = signal.Signals(interrupted["signal"]).name
+            print(f"[run] {name}: stopping the world and {len(processes) - 1} agent(s)", file=sys.stderr, flush=True)
+            _stop_all([world], grace=5.0)  # the world writes its report, then agents see it end
+            _stop_all(processes, grace=3.0)
+            return 128 + interrupted["signal"]
+        if world.poll() is None:
+            _stop_all([world], grace=5.0)
+        # agents leave on their own once the world said the run ended; give them a moment
+        end = time.monotonic() + 3.0
+        for p in processes[1:]:
+            try:
+                p.wait(timeout=max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        _stop_all(processes, grace=2.0)
+        code = world.returncode
+        report = _read(report_path)
+        if report is None:
+            print(f"[run] the world exited with code {code} and wrote no report", file=sys.stderr)
+            return code or 1
+        report["agent_pids"] = [p.pid for p in processes[1:]]
+        print(format_report(report))
+        if not own_report:
+            print(f"report: {report_path}")
+        if code not in (0, None):
+            print(f"[run] the world exited with code {code}: outcome {report.get('outcome')}", file=sys.stderr)
+        return code if code is not None else 1
+    finally:
+        _stop_all(processes, grace=2.0)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if own_report:
+            try:
+                os.unlink(report_path)
+                os.rmdir(os.path.dirname(report_path))
+            except OSError:
+                pass
+
+
+def _read(path: str) -> dict[str, Any] | None:
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def format_report(report: dict[str, Any]) -> str:
+    lines = [
+        f"run {report['run_id']}: {report['scenario']} ({report['mode']}, seed {report['seed']}): "
+        f"{report['outcome']} after {report['ticks']} ticks; collisions obstacle {report['collisions']['obstacle']}, "
+        f"robot {report['collisions']['robot']}; world pid {report['world_pid']}"
+    ]
+    for r in report["robots"]:
+        clearance = "-" if r["min_clearance"] is None else f"{r['min_clearance']:.3f} m"
+        caught = f"caught at tick {r['catch_tick']}" if r["caught"] else r["status"]
+        lines.append(f"  {r['id']:<10} pid {r['pid']}  {caught:<20} path {r['path_length']:.1f} m  "
+                     f"clearance {clearance}  missed {r['missed_ticks']}")
+    timing = report.get("timing") or {}
+    if timing.get("ticks_per_s"):
+        tick_ms = timing["tick_ms"]
+        lines.append(f"  {timing['ticks_per_s']:.1f} ticks/s, tick p50 {tick_ms['p50']:.2f} ms, p99 {tick_ms['p99']:.2f} ms")
+    return "\n".join(lines)

@@ -1,0 +1,310 @@
+"""The wire protocol: every key expression and message of a run, in one place. Documented in docs/protocol.md.
+
+Pure: builds and checks JSON-ready dicts, never touches the network. Everything under ``swarm/<run_id>/``:
+
+    join/<robot>      queryable (world)   agent asks to drive <robot>; reply: join_ok (config + token) or error
+    alive/<robot>     liveliness (agent)  present while the agent's session lives
+    world/alive       liveliness (world)  present while the world's session lives
+    sense/<robot>     world → agent       what <robot> senses at a tick (only bodies within its sensor range)
+    cmd/<robot>       agent → world       the waypoint for a tick, with the join token
+    state             world → all         ground truth after each tick (for recorders and viewers)
+    status            world → all         run phase: waiting / running / ended (with the outcome)
+    errors/<robot>    world → all         every rejected input, with the reason (<robot> is "_" if unknown)
+    debug/<robot>     agent → recorders   optional planning data (population, leader, fitness) for recordings
+
+Payloads are UTF-8 JSON objects with ``"v": PROTOCOL_VERSION`` and ``"type"``; positions are ``[x, y]`` in
+metres, times in seconds, ticks are integers counted from 0.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from .config import IDENTIFIER
+from .observation import Observation, Sensed
+
+__all__ = [
+    "PROTOCOL_VERSION", "MAX_PAYLOAD", "ProtocolError", "Keys", "encode", "decode",
+    "sense_message", "observation_from_message", "command_message", "parse_command",
+    "join_request", "parse_join_request", "error_message",
+]  # fmt: skip
+
+PROTOCOL_VERSION = 1
+MAX_PAYLOAD = 64 * 1024  # bytes; larger inbound payloads are refused unread
+UNKNOWN_ROBOT = "_"
+MAX_COORDINATE = 1e9  # metres; a waypoint beyond this is garbage, not a destination
+
+
+class ProtocolError(ValueError):
+    """An inbound message that cannot be accepted; ``str()`` is the reason sent back on the errors key."""
+
+
+def valid_id(text: str) -> bool:
+    return isinstance(text, str) and bool(IDENTIFIER.match(text))
+
+
+class Keys:
+    """Key expressions of one run."""
+
+    def __init__(self, run_id: str):
+        if not valid_id(run_id):
+            raise ValueError(f"run id {run_id!r} must be 1-64 letters, digits, '_', '-', '.'")
+        self.run_id = run_id
+        self.prefix = f"swarm/{run_id}"
+
+    def join(self, robot: str) -> str:
+        return f"{self.prefix}/join/{robot}"
+
+    def alive(self, robot: str) -> str:
+        return f"{self.prefix}/alive/{robot}"
+
+    def sense(self, robot: str) -> str:
+        return f"{self.prefix}/sense/{robot}"
+
+    def cmd(self, robot: str) -> str:
+        return f"{self.prefix}/cmd/{robot}"
+
+    def errors(self, robot: str) -> str:
+        return f"{self.prefix}/errors/{robot}"
+
+    def debug(self, robot: str) -> str:
+        return f"{self.prefix}/debug/{robot}"
+
+    @property
+    def world_alive(self) -> str:
+        return f"{self.prefix}/world/alive"
+
+    @property
+    def state(self) -> str:
+        return f"{self.prefix}/state"
+
+    @property
+    def status(self) -> str:
+        return f"{self.prefix}/status"
+
+    # wildcards the world and recorders subscribe to
+    @property
+    def all_join(self) -> str:
+        return f"{self.prefix}/join/*"
+
+    @property
+    def all_alive(self) -> str:
+        return f"{self.prefix}/alive/*"
+
+    @property
+    def all_cmd(self) -> str:
+        return f"{self.prefix}/cmd/*"
+
+    @property
+    def all_errors(self) -> str:
+        return f"{self.prefix}/errors/*"
+
+    @property
+    def all_debug(self) -> str:
+        return f"{self.prefix}/debug/*"
+
+    def robot_of(self, key: str) -> str:
+        """The last chunk of a per-robot key (``cmd/<robot>``), or ``"_"`` if it is not a valid id."""
+        tail = str(key).rsplit("/", 1)[-1]
+        return tail if valid_id(tail) else UNKNOWN_ROBOT
+
+
+# -- encoding ----------------------------------------------------------------------------------------------------
+
+
+def encode(message: Mapping[str, Any]) -> bytes:
+    """Compact JSON; floats are written with repr precision, so they round-trip bit for bit."""
+    return json.dumps(message, separators=(",", ":"), allow_nan=False).encode("utf-8")
+
+
+def _reject_constant(name: str) -> float:
+    raise ProtocolError(f"{name} is not a number")
+
+
+def decode(payload: bytes | bytearray | memoryview | None, expected_type: str | None = None) -> dict[str, Any]:
+    """Parse an inbound payload: size, UTF-8, JSON object, protocol version, and message type."""
+    if payload is None:
+        raise ProtocolError("empty payload")
+    data = bytes(payload)
+    if len(data) > MAX_PAYLOAD:
+        raise ProtocolError(f"payload of {len(data)} bytes exceeds the {MAX_PAYLOAD}-byte limit")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ProtocolError(f"payload is not UTF-8 (byte {exc.start})") from None
+    try:
+        message = json.loads(text, parse_constant=_reject_constant)
+    except ProtocolError:
+        raise
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise ProtocolError(f"payload is not JSON: {str(exc)[:80]}") from None
+    if not isinstance(message, dict):
+        raise ProtocolError(f"payload must be a JSON object, got {type(message).__name__}")
+    version = message.get("v")
+    if version != PROTOCOL_VERSION:
+        raise ProtocolError(f"field 'v': protocol version {PROTOCOL_VERSION} expected, got {str(version)[:20]}")
+    if expected_type is not None and message.get("type") != expected_type:
+        raise ProtocolError(f"field 'type': {expected_type!r} expected, got {str(message.get('type'))[:40]!r}")
+    return message
+
+
+def _field(message: Mapping[str, Any], name: str) -> Any:
+    if name not in message:
+        raise ProtocolError(f"field {name!r} is missing")
+    return message[name]
+
+
+def _int(message: Mapping[str, Any], name: str) -> int:
+    value = _field(message, name)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ProtocolError(f"field {name!r} must be an integer, got {type(value).__name__}")
+    if not -(2**62) < value < 2**62:
+        raise ProtocolError(f"field {name!r} is out of range")
+    return value
+
+
+def _point(value: Any, name: str) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise ProtocolError(f"field {name!r} must be [x, y]")
+    out = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ProtocolError(f"field {name!r} must hold two numbers")
+        v = float(v)
+        if not math.isfinite(v) or abs(v) > MAX_COORDINATE:
+            raise ProtocolError(f"field {name!r} must hold finite numbers below {MAX_COORDINATE:g} in size")
+        out.append(v)
+    return out[0], out[1]
+
+
+def _string(message: Mapping[str, Any], name: str, limit: int = 128) -> str:
+    value = _field(message, name)
+    if not isinstance(value, str) or len(value) > limit:
+        raise ProtocolError(f"field {name!r} must be a string of at most {limit} characters")
+    return value
+
+
+# -- join --------------------------------------------------------------------------------------------------------
+
+
+def join_request(robot: str, pid: int, agent: str) -> dict[str, Any]:
+    return {"v": PROTOCOL_VERSION, "type": "join", "robot": robot, "pid": pid, "agent": agent}
+
+
+def parse_join_request(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
+    message = decode(payload, "join")
+    robot = _string(message, "robot", 64)
+    if robot != robot_from_key:
+        raise ProtocolError(f"field 'robot' is {robot!r} but the key names {robot_from_key!r}")
+    pid = message.get("pid")
+    if pid is not None and (isinstance(pid, bool) or not isinstance(pid, int) or pid < 0):
+        raise ProtocolError("field 'pid' must be a non-negative integer")
+    agent = message.get("agent", "")
+    if not isinstance(agent, str) or len(agent) > 128:
+        raise ProtocolError("field 'agent' must be a string of at most 128 characters")
+    return {"robot": robot, "pid": pid, "agent": agent}
+
+
+# -- per-tick messages -------------------------------------------------------------------------------------------
+
+
+def _bodies(sensed: Sensed) -> list[dict[str, Any]]:
+    return [
+        {"id": body_id, "position": [float(p[0]), float(p[1])], "radius": float(r)}
+        for body_id, p, r in zip(sensed.ids, sensed.positions, sensed.radii)
+    ]
+
+
+def sense_message(observation: Observation, *, target_id: str | None, deadline: float | None) -> dict[str, Any]:
+    return {
+        "v": PROTOCOL_VERSION,
+        "type": "sense",
+        "tick": observation.tick,
+        "time": observation.time,
+        "robot": observation.robot_id,
+        "position": [float(observation.position[0]), float(observation.position[1])],
+        "target": None if observation.target is None else [float(observation.target[0]), float(observation.target[1])],
+        "target_id": target_id,
+        "obstacles": _bodies(observation.obstacles),
+        "peers": _bodies(observation.peers),
+        "deadline": deadline,
+    }
+
+
+def _sensed(items: Any, name: str) -> Sensed:
+    if not isinstance(items, list):
+        raise ProtocolError(f"field {name!r} must be a list")
+    ids, positions, radii = [], [], []
+    for k, item in enumerate(items):
+        if not isinstance(item, dict):
+            raise ProtocolError(f"field {name}[{k}] must be an object")
+        ids.append(_string(item, "id", 64))
+        positions.append(_point(_field(item, "position"), f"{name}[{k}].position"))
+        radius = _field(item, "radius")
+        if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not radius >= 0:
+            raise ProtocolError(f"field {name}[{k}].radius must be a number >= 0")
+        radii.append(float(radius))
+    return Sensed(tuple(ids), np.array(positions, dtype=float).reshape(-1, 2), np.array(radii, dtype=float))
+
+
+def observation_from_message(message: Mapping[str, Any]) -> Observation:
+    target = message.get("target")
+    time_value = _field(message, "time")
+    if isinstance(time_value, bool) or not isinstance(time_value, (int, float)):
+        raise ProtocolError("field 'time' must be a number")
+    return Observation(
+        tick=_int(message, "tick"),
+        time=float(time_value),
+        robot_id=_string(message, "robot", 64),
+        position=np.array(_point(_field(message, "position"), "position")),
+        target=None if target is None else np.array(_point(target, "target")),
+        obstacles=_sensed(message.get("obstacles", []), "obstacles"),
+        peers=_sensed(message.get("peers", []), "peers"),
+    )
+
+
+def command_message(tick: int, waypoint: Sequence[float], token: str, *, plan_ms: float | None = None) -> dict[str, Any]:
+    message = {"v": PROTOCOL_VERSION, "type": "cmd", "tick": int(tick), "waypoint": [float(waypoint[0]), float(waypoint[1])], "token": token}
+    if plan_ms is not None:
+        message["plan_ms"] = float(plan_ms)
+    return message
+
+
+def parse_command(payload: bytes | None) -> dict[str, Any]:
+    """Check a command's shape (the world checks token, tick and robot state)."""
+    message = decode(payload, "cmd")
+    command = {
+        "tick": _int(message, "tick"),
+        "waypoint": _point(_field(message, "waypoint"), "waypoint"),
+        "token": _string(message, "token", 128),
+    }
+    plan_ms = message.get("plan_ms")
+    if plan_ms is not None and not isinstance(plan_ms, bool) and isinstance(plan_ms, (int, float)) and math.isfinite(plan_ms):
+        command["plan_ms"] = float(plan_ms)
+    return command
+
+
+def error_message(reason: str, *, robot: str, key: str, tick: int | None, severity: str = "error") -> dict[str, Any]:
+    return {"v": PROTOCOL_VERSION, "type": "error", "severity": severity, "robot": robot, "key": key, "tick": tick, "reason": reason}
+
+
+def debug_message(observation: Observation, plan: Any, plan_ms: float) -> dict[str, Any]:
+    """Planning data of one tick, for recorders: the final SOMA population, the waypoint, its fitness."""
+    population = [] if plan.population is None else [[float(x), float(y)] for x, y in plan.population]
+    return {
+        "v": PROTOCOL_VERSION,
+        "type": "debug",
+        "tick": observation.tick,
+        "robot": observation.robot_id,
+        "position": [float(observation.position[0]), float(observation.position[1])],
+        "waypoint": [float(plan.waypoint[0]), float(plan.waypoint[1])],
+        "fitness": float(plan.fitness) if math.isfinite(plan.fitness) else None,
+        "trapped": bool(plan.trapped),
+        "population": population,
+        "plan_ms": float(plan_ms),
+    }

@@ -1,0 +1,124 @@
+"""Integration: the world and the robots as real processes over Zenoh on loopback."""
+
+import json
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from swarm.scenario import load_scenario
+from swarm.sim import run_episode
+
+from .procs import ROOT, alive, children_of, endpoint, spawn, stop, wait_for_text
+
+PAPER = str(ROOT / "scenarios" / "paper.toml")
+THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
+
+
+def test_zenoh_lockstep_equals_in_process(tmp_path):
+    report = tmp_path / "run.json"
+    run = spawn(["run", PAPER, "--moving-step", "0.4", "--seed", "5", "--trajectories", "--report", str(report), "--step-timeout", "20"])
+    try:
+        assert run.wait(timeout=120) == 0
+    finally:
+        stop(run)
+    data = json.loads(report.read_text())
+    expected = run_episode(load_scenario(PAPER).with_overrides(moving_step=0.4), seed=5, keep_trajectories=True)
+    assert data["outcome"] == "caught" and data["ticks"] == expected.ticks
+    assert data["robots"][0]["missed_ticks"] == 0
+    np.testing.assert_array_equal(np.array(data["trajectories"]["r0"]), expected.trajectories["r0"])  # bit for bit
+
+
+def test_three_robot_processes(tmp_path):
+    report = tmp_path / "run.json"
+    run = spawn(["run", THREE, "--report", str(report)])
+    try:
+        assert run.wait(timeout=120) == 0
+    finally:
+        stop(run)
+    data = json.loads(report.read_text())
+    pids = [r["pid"] for r in data["robots"]]
+    assert len(set(pids)) == 3 and data["world_pid"] not in pids
+    assert data["outcome"] == "caught"
+    assert all(r["caught"] for r in data["robots"])
+    assert data["collisions"] == {"obstacle": 0, "robot": 0}
+
+
+def test_sigterm_to_the_launcher_leaves_no_process(tmp_path):
+    log = tmp_path / "run.log"
+    run = spawn(["run", PAPER, "--max-ticks", "100000", "--moving-step", "0.01"], log=log)
+    try:
+        assert wait_for_text(log, "running:", timeout=60), log.read_text()
+        children = children_of(run.pid)
+        assert len(children) == 2  # the world and one agent
+        run.send_signal(signal.SIGTERM)
+        assert run.wait(timeout=30) == 128 + signal.SIGTERM
+        deadline = time.monotonic() + 10
+        while any(alive(pid) for pid in children) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not any(alive(pid) for pid in children)
+    finally:
+        stop(run)
+
+
+def test_agent_started_before_the_world_still_joins(tmp_path):
+    where = endpoint()
+    report = tmp_path / "world.json"
+    agent = spawn(["agent", "--connect", where, "--run-id", "early", "--robot", "r0"])
+    try:
+        time.sleep(1.5)
+        assert agent.poll() is None  # still trying
+        world = spawn(["world", PAPER, "--listen", where, "--run-id", "early", "--moving-step", "0.4", "--report", str(report)])
+        try:
+            assert world.wait(timeout=120) == 0
+            assert agent.wait(timeout=10) == 0
+        finally:
+            stop(world)
+    finally:
+        stop(agent)
+    data = json.loads(report.read_text())
+    assert data["outcome"] == "caught" and data["robots"][0]["pid"] == agent.pid
+
+
+def test_agent_leaves_within_3_s_when_the_world_dies(tmp_path):
+    where = endpoint()
+    log = tmp_path / "world.log"
+    world = spawn(["world", PAPER, "--listen", where, "--run-id", "doomed", "--moving-step", "0.01", "--max-ticks", "100000"], log=log)
+    agent_log = tmp_path / "agent.log"
+    agent = spawn(["agent", "--connect", where, "--run-id", "doomed", "--robot", "r0"], log=agent_log)
+    try:
+        assert wait_for_text(log, "running:", timeout=60)
+        time.sleep(0.5)
+        world.send_signal(signal.SIGKILL)
+        killed = time.monotonic()
+        code = agent.wait(timeout=10)
+        assert time.monotonic() - killed <= 3.0
+        assert code == 3
+        assert "world disappeared" in agent_log.read_text()
+    finally:
+        stop(world, agent)
+
+
+def test_an_unknown_robot_is_refused_with_a_reason(tmp_path):
+    where = endpoint()
+    world = spawn(["world", PAPER, "--listen", where, "--run-id", "x", "--join-timeout", "5"])
+    log = tmp_path / "agent.log"
+    try:
+        agent = spawn(["agent", "--connect", where, "--run-id", "x", "--robot", "nobody"], log=log)
+        assert agent.wait(timeout=30) == 4
+        assert "no robot 'nobody' in this run" in log.read_text()
+    finally:
+        stop(world)
+
+
+@pytest.mark.parametrize("args", [["world", PAPER, "--listen", "http://x"], ["world", PAPER, "--run-id", "a/b"], ["agent", "--robot", "r0", "--connect", "tcp/127.0.0.1:99999"], ["run", PAPER, "--external", "zz"], ["run", PAPER, "--mode", "fast"]])
+def test_bad_process_flags_are_one_line(args, tmp_path):
+    log = tmp_path / "out.log"
+    p = spawn(args, log=log)
+    try:
+        assert p.wait(timeout=30) == 2
+    finally:
+        stop(p)
+    text = log.read_text()
+    assert len(text.strip().splitlines()) == 1 and "Traceback" not in text, text
