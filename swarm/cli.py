@@ -57,6 +57,10 @@ def _positive_float(text: str) -> float:
 
 def _scenario(args: argparse.Namespace) -> Scenario:
     scenario = load_scenario(args.scenario)
+    if getattr(args, "robots", None) is not None:
+        from .scaling import scale_robots
+
+        scenario = scale_robots(scenario, args.robots)
     return scenario.with_overrides(
         seed=getattr(args, "seed", None),
         moving_step=getattr(args, "moving_step", None),
@@ -119,6 +123,23 @@ def cmd_floor(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_perf_tick(args: argparse.Namespace) -> int:
+    from .perf import tick_benchmark
+
+    try:
+        result = tick_benchmark(args.robots, args.ticks, step_timeout=args.step_timeout)
+    except RuntimeError as exc:
+        raise UsageError(str(exc)) from None
+    if args.json:
+        print(json.dumps(result))
+    else:
+        ms = result["tick_ms"] or {}
+        print(f"{result['robots']} robots, {result['ticks']} ticks: {result['ticks_per_s']:.1f} ticks/s, "
+              f"tick p50 {ms.get('p50', float('nan')):.1f} ms p99 {ms.get('p99', float('nan')):.1f} ms, "
+              f"startup {result['startup_s']:.2f} s, {result['rss_mb_per_robot']:.0f} MB RSS per robot (peak)")
+    return 0
+
+
 def _endpoint(text: str) -> str:
     from .net import EndpointError, check_endpoint
 
@@ -167,7 +188,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise UsageError(f"--external {unknown[0]}: no such robot (robots: {', '.join(r.id for r in scenario.robots)})")
     options = RunOptions(
         scenario=args.scenario, robot_ids=tuple(r.id for r in scenario.robots), max_ticks=scenario.max_ticks,
-        seed=args.seed, mode=args.mode, moving_step=args.moving_step, report=args.report,
+        seed=args.seed, mode=args.mode, moving_step=args.moving_step, robots=args.robots, max_ticks_override=args.max_ticks,
+        report=args.report,
         listen=args.listen, tick_period=args.tick_period, step_timeout=args.step_timeout, join_timeout=args.join_timeout,
         trajectories=args.trajectories, external=tuple(args.external),
     )  # fmt: skip
@@ -212,6 +234,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
     bench.add_argument("--seed", type=_non_negative_int, default=None,
                        help="first seed; run i uses seed+i (default: the scenario's seed)")
+    bench.add_argument("--robots", type=_positive_int, default=None,
+                        help="scale the swarm to N robots (rule in docs/scenarios.md)")
     bench.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
     bench.add_argument("--max-ticks", type=_positive_int, default=None, help="override the scenario's max ticks")
     bench.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here")
@@ -228,6 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
                                        "(every target caught or max ticks) and print the report.")
     run.add_argument("scenario", metavar="SCENARIO")
     run.add_argument("--seed", type=_non_negative_int, default=None, help="run seed (default: the scenario's)")
+    run.add_argument("--robots", type=_positive_int, default=None,
+                        help="scale the swarm to N robots (rule in docs/scenarios.md)")
     run.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
     run.add_argument("--max-ticks", type=_positive_int, default=None)
     run.add_argument("--listen", type=_endpoint, default=None, help="world endpoint (default: a free port on 127.0.0.1)")
@@ -244,6 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
     world.add_argument("--listen", type=_endpoint, default="tcp/127.0.0.1:7447", help="endpoint (default tcp/127.0.0.1:7447)")
     world.add_argument("--run-id", type=_run_id, default="default", help="keys live under swarm/<run-id>/ (default 'default')")
     world.add_argument("--seed", type=_non_negative_int, default=None)
+    world.add_argument("--robots", type=_positive_int, default=None,
+                        help="scale the swarm to N robots (rule in docs/scenarios.md)")
     world.add_argument("--moving-step", type=_positive_float, default=None)
     world.add_argument("--max-ticks", type=_positive_int, default=None)
     world.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here at the end")
@@ -267,6 +295,8 @@ def build_parser() -> argparse.ArgumentParser:
                                          "knowledge of every obstacle's motion (each robot alone, peers ignored).")
     floor.add_argument("scenario", metavar="SCENARIO")
     floor.add_argument("--robot", default=None, help="only this robot id")
+    floor.add_argument("--robots", type=_positive_int, default=None,
+                        help="scale the swarm to N robots (rule in docs/scenarios.md)")
     floor.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
     floor.add_argument("--max-ticks", type=_positive_int, default=None)
     floor.add_argument("--resolution", type=_positive_float, default=0.05, help="grid cell (m, default 0.05)")
@@ -283,6 +313,14 @@ def build_parser() -> argparse.ArgumentParser:
     planner.add_argument("--seed", type=_non_negative_int, default=0)
     planner.add_argument("--json", action="store_true", help="print JSON")
     planner.set_defaults(func=cmd_perf_planner)
+    tick = perf_verbs.add_parser("tick", help="ticks per second of a lockstep run over Zenoh",
+                                 description="World + one agent process per robot on loopback (circle-swap load): "
+                                             "ticks/s, tick latency, start-up time and memory per robot.")
+    tick.add_argument("--robots", type=_positive_int, default=10)
+    tick.add_argument("--ticks", type=_positive_int, default=100)
+    tick.add_argument("--step-timeout", type=_positive_float, default=10.0)
+    tick.add_argument("--json", action="store_true", help="print JSON")
+    tick.set_defaults(func=cmd_perf_tick)
     return parser
 
 

@@ -34,6 +34,7 @@ class RunOptions:
     mode: str = "lockstep"
     moving_step: float | None = None
     robots: int | None = None
+    max_ticks_override: int | None = None
     report: str | None = None
     listen: str | None = None
     tick_period: float = 0.1
@@ -102,7 +103,8 @@ def launch(options: RunOptions) -> int:
         "--tick-period", repr(options.tick_period), "--step-timeout", repr(options.step_timeout),
         "--join-timeout", repr(options.join_timeout), "--report", report_path,
     ]  # fmt: skip
-    for flag, value in (("--seed", options.seed), ("--moving-step", options.moving_step), ("--robots", options.robots)):
+    for flag, value in (("--seed", options.seed), ("--moving-step", options.moving_step), ("--robots", options.robots),
+                        ("--max-ticks", options.max_ticks_override)):
         if value is not None:
             world_cmd += [flag, repr(value)]
     if options.trajectories:

@@ -48,3 +48,92 @@ def planner_benchmark(obstacles: int = 10, repeat: int = 500, seed: int = 0, pla
         if tick >= warmup:
             times.append(elapsed)
     return {"planner": planner, "obstacles": obstacles, "repeat": repeat, "plan_ms": percentiles_ms(times)}
+
+
+def circle_swap_toml(robots: int, ticks: int, radius_m: float = 0.5, step: float = 0.3) -> str:
+    """N robots on a circle, each with its own target at the antipode; the circle is wide enough that nobody
+    arrives within ``ticks``, so every robot plans on every tick (steady load)."""
+    pitch = 2 * radius_m + 1.5
+    ring = max(8.0, robots * pitch / (2 * np.pi), step * ticks / 2 + 2.0)
+    edge = ring + 5.0
+    lines = [
+        'name = "perf-circle"', f"max_ticks = {ticks}", f"bounds = [{-edge}, {-edge}, {edge}, {edge}]",
+        "[robot_defaults]", f"radius = {radius_m}", "sensor_range = 3.0", f"moving_step = {step}",
+    ]  # fmt: skip
+    for k in range(robots):
+        a = 2 * np.pi * k / robots
+        x, y = float(ring * np.cos(a)), float(ring * np.sin(a))
+        lines += ["[[robots]]", f'id = "r{k}"', f"start = [{x!r}, {y!r}]", f'target = "t{k}"']
+        lines += ["[[targets]]", f'id = "t{k}"', f"start = [{-x!r}, {-y!r}]"]
+    return "\n".join(lines) + "\n"
+
+
+def _peak_rss_mb(pid: int) -> float | None:
+    try:
+        for line in open(f"/proc/{pid}/status"):
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
+def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[str, Any]:
+    """A lockstep run over Zenoh on loopback: world + one agent process per robot, circle-swap load."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from .launch import _spawn, _stop_all, free_port
+
+    with tempfile.TemporaryDirectory(prefix="swarm-perf-") as tmp:
+        scenario = Path(tmp) / "circle.toml"
+        scenario.write_text(circle_swap_toml(robots, ticks))
+        report = Path(tmp) / "report.json"
+        endpoint = f"tcp/127.0.0.1:{free_port()}"
+        python = [sys.executable, "-m", "swarm.cli"]
+        launched = time.time()
+        world = _spawn(python + ["world", str(scenario), "--listen", endpoint, "--run-id", "perf", "--report", str(report),
+                                 "--step-timeout", repr(step_timeout), "--join-timeout", "120"])
+        agents = [_spawn(python + ["agent", "--connect", endpoint, "--run-id", "perf", "--robot", f"r{k}", "--join-timeout", "120"])
+                  for k in range(robots)]
+        peaks: dict[int, float] = {}
+        world_peak = 0.0
+        try:
+            deadline = time.monotonic() + 240 + ticks * step_timeout
+            while world.poll() is None and time.monotonic() < deadline:
+                for p in agents:
+                    rss = _peak_rss_mb(p.pid)
+                    if rss is not None:
+                        peaks[p.pid] = max(peaks.get(p.pid, 0.0), rss)
+                world_peak = max(world_peak, _peak_rss_mb(world.pid) or 0.0)
+                time.sleep(0.2)
+        finally:
+            _stop_all([world], grace=5.0)
+            _stop_all(agents, grace=5.0)
+        try:
+            data = json.loads(report.read_text())
+        except (OSError, ValueError):
+            raise RuntimeError(f"the world wrote no report (exit code {world.returncode})") from None
+    timing = data["timing"]
+    rss = list(peaks.values())
+    return {
+        "robots": robots,
+        "ticks": data["ticks"],
+        "outcome": data["outcome"],
+        "missed_ticks": sum(r["missed_ticks"] for r in data["robots"]),
+        "ticks_per_s": timing["ticks_per_s"],
+        "tick_ms": {k: timing["tick_ms"][k] for k in ("p50", "p99")} if timing["tick_ms"] else None,
+        "startup_s": (data["first_tick_epoch"] - launched) if data.get("first_tick_epoch") else None,
+        "rss_mb_per_robot": max(rss) if rss else None,
+        "rss_mb_per_robot_mean": float(np.mean(rss)) if rss else None,
+        "world_rss_mb": world_peak or None,
+        "breakdown_ms": {
+            "world_publish": timing["publish_ms"],
+            "wait_for_commands": timing["wait_ms"],
+            "world_step": timing["step_ms"],
+            "agent_plan": timing["agent_plan_ms"],
+        },
+    }

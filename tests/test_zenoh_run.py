@@ -122,3 +122,17 @@ def test_bad_process_flags_are_one_line(args, tmp_path):
         stop(p)
     text = log.read_text()
     assert len(text.strip().splitlines()) == 1 and "Traceback" not in text, text
+
+
+def test_perf_tick_reports_throughput_latency_startup_and_memory():
+    import subprocess
+
+    from .procs import SWARM
+
+    result = subprocess.run(SWARM + ["perf", "tick", "--robots", "3", "--ticks", "20", "--json"], capture_output=True, text=True, timeout=180, cwd=ROOT)
+    assert result.returncode == 0, result.stderr[-2000:]
+    data = json.loads(result.stdout)
+    assert data["robots"] == 3 and data["ticks"] == 20 and data["missed_ticks"] == 0
+    assert data["ticks_per_s"] > 0 and data["tick_ms"]["p99"] >= data["tick_ms"]["p50"] > 0
+    assert 0 < data["startup_s"] < 60 and 10 < data["rss_mb_per_robot"] < 1000
+    assert set(data["breakdown_ms"]) == {"world_publish", "wait_for_commands", "world_step", "agent_plan"}

@@ -97,6 +97,7 @@ class WorldServer:
         self.timing = Timing()
         self.started = time.monotonic()
         self.first_tick_at: float | None = None
+        self.first_tick_epoch: float | None = None
         self.trails: list[np.ndarray] = [self.world.robot_positions.copy()]
         self.errors_sent = 0
         self.warnings_sent = 0
@@ -298,6 +299,7 @@ class WorldServer:
         started = time.monotonic()
         if self.first_tick_at is None:
             self.first_tick_at = started - self.started
+            self.first_tick_epoch = time.time()
         tick = self.world.tick
         self.commands = {}
         deadline_s = self.options.step_timeout if self.options.mode == "lockstep" else self.options.tick_period
@@ -449,6 +451,7 @@ class WorldServer:
             "errors_sent": self.errors_sent,
             "warnings_sent": self.warnings_sent,
             "startup_s": self.first_tick_at,
+            "first_tick_epoch": self.first_tick_epoch,
             "wall_s": time.monotonic() - self.started,
             "timing": self.timing.summary(),
         }
