@@ -39,6 +39,9 @@ class AgentOptions:
     world_grace: float = 1.0  # seconds after the world's liveliness token vanished before giving up
     zenoh_config: str | None = None
     debug: bool = False  # publish planning data on debug/<robot> (for recorders)
+    map_every: int = 20  # with debug: include the imaginary map every this many ticks (0: never)
+    map_half_width: float = 6.0  # metres around the robot
+    map_cells: int = 25  # per side
 
 
 class _Stop(Exception):
@@ -169,9 +172,19 @@ def _loop(options: AgentOptions, inbox, planner, token: str, command_pub, debug_
             plan_ms = (time.perf_counter() - started) * 1e3
             command_pub.put(encode(protocol.command_message(observation.tick, plan.waypoint, token, plan_ms=plan_ms)))
             if debug_pub is not None:
-                debug_pub.put(encode(protocol.debug_message(observation, plan, plan_ms)))
+                debug_pub.put(encode(protocol.debug_message(observation, plan, plan_ms, _surface(options, planner, observation))))
         if world_gone_at is not None and time.monotonic() - world_gone_at > options.world_grace:
             raise _Stop(EXIT_WORLD_GONE, "the world disappeared (its session ended); exiting")
+
+
+def _surface(options: AgentOptions, planner, observation) -> dict[str, Any] | None:
+    if not options.map_every or observation.tick % options.map_every:
+        return None
+    points, origin, cell = protocol.map_grid(observation.position, options.map_half_width, options.map_cells)
+    values = planner.map_values(points)
+    if values is None:
+        return None
+    return {"origin": origin, "cell": cell, "cells": options.map_cells, "values": [round(float(v), 5) for v in values.ravel()]}
 
 
 def _newest_sense(inbox: queue.SimpleQueue, payload: bytes) -> bytes:

@@ -54,9 +54,9 @@ def _finite_or_none(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
 
 
-def _one_run(scenario: Scenario, seed: int) -> tuple[dict[str, Any], np.ndarray]:
-    result = run_episode(scenario, seed)
-    return episode_record(result), np.asarray(result.plan_seconds, dtype=np.float64)
+def _one_run(scenario: Scenario, seed: int, keep_trajectories: bool = False) -> tuple[dict[str, Any], np.ndarray, dict[str, np.ndarray]]:
+    result = run_episode(scenario, seed, keep_trajectories=keep_trajectories)
+    return episode_record(result), np.asarray(result.plan_seconds, dtype=np.float64), result.trajectories
 
 
 def run_bench(
@@ -66,18 +66,24 @@ def run_bench(
     seed: int | None = None,
     jobs: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    trajectories: dict[int, dict[str, np.ndarray]] | None = None,
 ) -> dict[str, Any]:
-    """Run seeds ``seed, seed+1, …, seed+runs-1`` (default: the scenario's seed) and summarise them."""
+    """Run seeds ``seed, seed+1, …, seed+runs-1`` (default: the scenario's seed) and summarise them.
+
+    Pass a dict as ``trajectories`` to receive every run's robot paths, keyed by seed."""
     base = scenario.seed if seed is None else seed
     seeds = [base + i for i in range(runs)]
     records: list[dict[str, Any] | None] = [None] * runs
     plan_times: list[np.ndarray] = []
     started = time.perf_counter()
     done = 0
+    keep = trajectories is not None
     if jobs <= 1:
         for i, s in enumerate(seeds):
-            records[i], times = _one_run(scenario, s)
+            records[i], times, paths = _one_run(scenario, s, keep)
             plan_times.append(times)
+            if keep:
+                trajectories[s] = paths
             done += 1
             if progress:
                 progress(done, runs)
@@ -85,10 +91,13 @@ def run_bench(
         # spawn, not fork: the parent may have imported libraries that do not survive a fork (e.g. zenoh)
         context = multiprocessing.get_context("spawn")
         with futures.ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            pending = {pool.submit(_one_run, scenario, s): i for i, s in enumerate(seeds)}
+            pending = {pool.submit(_one_run, scenario, s, keep): i for i, s in enumerate(seeds)}
             for future in futures.as_completed(pending):
-                records[pending[future]], times = future.result()
+                i = pending[future]
+                records[i], times, paths = future.result()
                 plan_times.append(times)
+                if keep:
+                    trajectories[seeds[i]] = paths
                 done += 1
                 if progress:
                     progress(done, runs)

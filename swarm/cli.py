@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+
+import numpy as np
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -87,11 +89,21 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     scenario = _scenario(args)
     progress = None if args.quiet else progress_printer()
-    summary = run_bench(scenario, args.runs, seed=args.seed, jobs=args.jobs, progress=progress)
+    paths: dict | None = {} if args.record else None
+    summary = run_bench(scenario, args.runs, seed=args.seed, jobs=args.jobs, progress=progress, trajectories=paths)
     print(format_summary(summary))
     _write_json(args.report, summary)
     if args.report:
         print(f"report: {args.report}")
+    if args.record:
+        from .recording import record_bench
+
+        longest = max((r["steps"] for r in summary["per_run"]), default=0)
+        times = np.arange(longest + 1) * scenario.dt
+        bodies = {f"obstacle {o.id}": o.motion.positions(times) for o in scenario.obstacles}
+        bodies.update({f"target {t.id}": t.motion.positions(times) for t in scenario.targets})
+        record_bench(args.record, summary, paths, bodies)
+        print(f"recording: {args.record} (open it with: rerun {args.record})")
     return 0
 
 
@@ -140,6 +152,21 @@ def cmd_perf_tick(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_perf_record(args: argparse.Namespace) -> int:
+    from .perf import record_benchmark
+
+    try:
+        result = record_benchmark(args.robots, args.ticks, args.map_every)
+    except RuntimeError as exc:
+        raise UsageError(str(exc)) from None
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{result['robots']} robots, {result['ticks']} ticks: run {result['run_s_plain']:.2f} s plain, "
+              f"{result['run_s_recorded']:.2f} s recorded (+{100 * result['overhead']:.0f} %), .rrd {result['rrd_mb']:.1f} MB")
+    return 0
+
+
 def _endpoint(text: str) -> str:
     from .net import EndpointError, check_endpoint
 
@@ -164,7 +191,7 @@ def cmd_world(args: argparse.Namespace) -> int:
     options = WorldOptions(
         listen=args.listen, run_id=args.run_id, mode=args.mode, tick_period=args.tick_period,
         step_timeout=args.step_timeout, join_timeout=args.join_timeout, report=args.report,
-        trajectories=args.trajectories, zenoh_config=args.zenoh_config,
+        trajectories=args.trajectories, zenoh_config=args.zenoh_config, wait_for_recorder=args.wait_for_recorder,
     )  # fmt: skip
     try:
         return serve_world(scenario, scenario.seed, options)
@@ -176,7 +203,15 @@ def cmd_agent(args: argparse.Namespace) -> int:
     from agents.robot import AgentOptions, run_agent
 
     return run_agent(AgentOptions(connect=args.connect, run_id=args.run_id, robot=args.robot,
-                                  join_timeout=args.join_timeout, zenoh_config=args.zenoh_config, debug=args.debug))
+                                  join_timeout=args.join_timeout, zenoh_config=args.zenoh_config, debug=args.debug,
+                                  map_every=args.map_every))
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from world.recorder import RecorderOptions, run_recorder
+
+    return run_recorder(RecorderOptions(connect=args.connect, run_id=args.run_id, out=args.out,
+                                        join_timeout=args.join_timeout, viewer=args.viewer, zenoh_config=args.zenoh_config))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -192,6 +227,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         report=args.report,
         listen=args.listen, tick_period=args.tick_period, step_timeout=args.step_timeout, join_timeout=args.join_timeout,
         trajectories=args.trajectories, external=tuple(args.external),
+        record=args.record, viewer=args.viewer, map_every=args.map_every,
     )  # fmt: skip
     return launch(options)
 
@@ -240,6 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--max-ticks", type=_positive_int, default=None, help="override the scenario's max ticks")
     bench.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here")
     bench.add_argument("--quiet", action="store_true", help="no progress output")
+    bench.add_argument("--record", metavar="PATH", default=None,
+                       help="write a Rerun .rrd: all runs' trajectories overlaid (Fig. 7) and steps per run (Fig. 8)")
     bench.set_defaults(func=cmd_bench)
 
     validate = verbs.add_parser("validate", help="check scenario files",
@@ -261,8 +299,23 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--trajectories", action="store_true", help="include every robot's trajectory in the report")
     run.add_argument("--external", metavar="ROBOT_ID", action="append", default=[],
                      help="do not start an agent for this robot: an outside process joins it (repeatable)")
+    run.add_argument("--record", metavar="PATH", default=None, help="write the whole run to one Rerun .rrd file")
+    run.add_argument("--viewer", action="store_true", help="with --record: also stream live to a spawned Rerun viewer")
+    run.add_argument("--map-every", type=_non_negative_int, default=20,
+                     help="with --record: log each robot's imaginary map every K ticks (0: never; default 20)")
     _add_timing_flags(run)
     run.set_defaults(func=cmd_run)
+
+    record = verbs.add_parser("record", help="record a run (any agents) to a Rerun .rrd",
+                              description="Subscribe to a run and write its ground truth and the robots' planning "
+                                          "data (debug messages) to one .rrd file.")
+    record.add_argument("--connect", type=_endpoint, default="tcp/127.0.0.1:7447")
+    record.add_argument("--run-id", type=_run_id, default="default")
+    record.add_argument("--out", metavar="PATH", required=True, help="the .rrd file to write")
+    record.add_argument("--join-timeout", type=_positive_float, default=30.0)
+    record.add_argument("--viewer", action="store_true", help="also stream live to a spawned viewer")
+    record.add_argument("--zenoh-config", metavar="FILE", default=None)
+    record.set_defaults(func=cmd_record)
 
     world = verbs.add_parser("world", help="the world process alone (agents join it over Zenoh)",
                              description="Own ground truth, step it, and serve it over Zenoh to agents that join.")
@@ -277,6 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
     world.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here at the end")
     world.add_argument("--trajectories", action="store_true", help="include trajectories in the report")
     world.add_argument("--zenoh-config", metavar="FILE", default=None, help="a Zenoh JSON5 config file to start from")
+    world.add_argument("--wait-for-recorder", action="store_true", help="do not start before a recorder has joined")
     _add_timing_flags(world)
     world.set_defaults(func=cmd_world)
 
@@ -288,6 +342,8 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--join-timeout", type=_positive_float, default=30.0, help="seconds to find the world (default 30)")
     agent.add_argument("--zenoh-config", metavar="FILE", default=None)
     agent.add_argument("--debug", action="store_true", help="publish planning data on swarm/<run>/debug/<robot>")
+    agent.add_argument("--map-every", type=_non_negative_int, default=20,
+                       help="with --debug: send the imaginary map every K ticks (0: never; default 20)")
     agent.set_defaults(func=cmd_agent)
 
     floor = verbs.add_parser("floor", help="earliest catch any planner could achieve (space-time search)",
@@ -321,6 +377,13 @@ def build_parser() -> argparse.ArgumentParser:
     tick.add_argument("--step-timeout", type=_positive_float, default=10.0)
     tick.add_argument("--json", action="store_true", help="print JSON")
     tick.set_defaults(func=cmd_perf_tick)
+    rec = perf_verbs.add_parser("record", help="cost of recording a run (time and file size)",
+                                description="The same lockstep run without and with --record: run time and .rrd size.")
+    rec.add_argument("--robots", type=_positive_int, default=5)
+    rec.add_argument("--ticks", type=_positive_int, default=200)
+    rec.add_argument("--map-every", type=_non_negative_int, default=20)
+    rec.add_argument("--json", action="store_true")
+    rec.set_defaults(func=cmd_perf_record)
     return parser
 
 

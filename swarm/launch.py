@@ -42,6 +42,9 @@ class RunOptions:
     join_timeout: float = 30.0
     trajectories: bool = False
     external: tuple[str, ...] = ()
+    record: str | None = None
+    viewer: bool = False
+    map_every: int = 20
     extra_world_args: tuple[str, ...] = ()
     extra_agent_args: tuple[str, ...] = ()
 
@@ -109,6 +112,8 @@ def launch(options: RunOptions) -> int:
             world_cmd += [flag, repr(value)]
     if options.trajectories:
         world_cmd.append("--trajectories")
+    if options.record:
+        world_cmd.append("--wait-for-recorder")
     world_cmd += list(options.extra_world_args)
 
     interrupted: dict[str, int] = {}
@@ -121,10 +126,16 @@ def launch(options: RunOptions) -> int:
     try:
         world = _spawn(world_cmd)
         processes.append(world)
+        recorder = None
+        if options.record:
+            recorder = _spawn(python + ["record", "--connect", endpoint, "--run-id", run_id, "--out", options.record,
+                                        "--join-timeout", repr(options.join_timeout)] + (["--viewer"] if options.viewer else []))
+            processes.append(recorder)
+        debug = ["--debug", "--map-every", str(options.map_every)] if options.record else []
         ours = [r for r in options.robot_ids if r not in options.external]
         for robot in ours:
             processes.append(_spawn(python + ["agent", "--connect", endpoint, "--run-id", run_id, "--robot", robot,
-                                              "--join-timeout", repr(options.join_timeout)] + list(options.extra_agent_args)))
+                                              "--join-timeout", repr(options.join_timeout)] + debug + list(options.extra_agent_args)))
         if options.external:
             print(f"[run] waiting up to {options.join_timeout:g} s for external agents of {', '.join(options.external)}: "
                   f"--connect {endpoint} --run-id {run_id}", file=sys.stderr, flush=True)
@@ -144,11 +155,12 @@ def launch(options: RunOptions) -> int:
             return 128 + interrupted["signal"]
         if world.poll() is None:
             _stop_all([world], grace=5.0)
-        # agents leave on their own once the world said the run ended; give them a moment
+        # agents leave on their own once the world said the run ended (give them a moment); the recorder
+        # may need longer to write out the end of the file
         end = time.monotonic() + 3.0
         for p in processes[1:]:
             try:
-                p.wait(timeout=max(0.0, end - time.monotonic()))
+                p.wait(timeout=max(0.0, (end + (27.0 if p is recorder else 0.0)) - time.monotonic()))
             except subprocess.TimeoutExpired:
                 pass
         _stop_all(processes, grace=2.0)
@@ -157,10 +169,12 @@ def launch(options: RunOptions) -> int:
         if report is None:
             print(f"[run] the world exited with code {code} and wrote no report", file=sys.stderr)
             return code or 1
-        report["agent_pids"] = [p.pid for p in processes[1:]]
+        report["agent_pids"] = [p.pid for p in processes[1:] if p is not recorder]
         print(format_report(report))
         if not own_report:
             print(f"report: {report_path}")
+        if options.record:
+            print(f"recording: {options.record} (open it with: rerun {options.record})")
         if code not in (0, None):
             print(f"[run] the world exited with code {code}: outcome {report.get('outcome')}", file=sys.stderr)
         return code if code is not None else 1

@@ -78,8 +78,10 @@ def _peak_rss_mb(pid: int) -> float | None:
     return None
 
 
-def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[str, Any]:
-    """A lockstep run over Zenoh on loopback: world + one agent process per robot, circle-swap load."""
+def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: str | None = None, map_every: int = 20) -> dict[str, Any]:
+    """A lockstep run over Zenoh on loopback: world + one agent process per robot, circle-swap load.
+
+    With ``record``, a recorder process writes the run to that .rrd and agents publish their planning data."""
     import json
     import subprocess
     import sys
@@ -96,8 +98,13 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[
         python = [sys.executable, "-m", "swarm.cli"]
         launched = time.time()
         world = _spawn(python + ["world", str(scenario), "--listen", endpoint, "--run-id", "perf", "--report", str(report),
-                                 "--step-timeout", repr(step_timeout), "--join-timeout", "120"])
-        agents = [_spawn(python + ["agent", "--connect", endpoint, "--run-id", "perf", "--robot", f"r{k}", "--join-timeout", "120"])
+                                 "--step-timeout", repr(step_timeout), "--join-timeout", "120"]
+                       + (["--wait-for-recorder"] if record else []))
+        recorder = None
+        if record:
+            recorder = _spawn(python + ["record", "--connect", endpoint, "--run-id", "perf", "--out", record, "--join-timeout", "120"])
+        debug = ["--debug", "--map-every", str(map_every)] if record else []
+        agents = [_spawn(python + ["agent", "--connect", endpoint, "--run-id", "perf", "--robot", f"r{k}", "--join-timeout", "120"] + debug)
                   for k in range(robots)]
         peaks: dict[int, float] = {}
         world_peak = 0.0
@@ -110,9 +117,15 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[
                         peaks[p.pid] = max(peaks.get(p.pid, 0.0), rss)
                 world_peak = max(world_peak, _peak_rss_mb(world.pid) or 0.0)
                 time.sleep(0.2)
+            if recorder is not None:
+                try:
+                    recorder.wait(timeout=60)
+                except subprocess.TimeoutExpired:
+                    pass
+            finished = time.time()
         finally:
             _stop_all([world], grace=5.0)
-            _stop_all(agents, grace=5.0)
+            _stop_all(agents + ([recorder] if recorder else []), grace=5.0)
         try:
             data = json.loads(report.read_text())
         except (OSError, ValueError):
@@ -130,10 +143,37 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[
         "rss_mb_per_robot": max(rss) if rss else None,
         "rss_mb_per_robot_mean": float(np.mean(rss)) if rss else None,
         "world_rss_mb": world_peak or None,
+        "wall_s": finished - launched,
+        "run_s": data["wall_s"],
         "breakdown_ms": {
             "world_publish": timing["publish_ms"],
             "wait_for_commands": timing["wait_ms"],
             "world_step": timing["step_ms"],
             "agent_plan": timing["agent_plan_ms"],
         },
+    }
+
+
+def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20) -> dict[str, Any]:
+    """The same run twice, without and with a recording: wall time ratio and file size."""
+    import os
+    import tempfile
+
+    plain = tick_benchmark(robots, ticks)
+    with tempfile.TemporaryDirectory(prefix="swarm-rec-") as tmp:
+        path = os.path.join(tmp, "run.rrd")
+        recorded = tick_benchmark(robots, ticks, record=path, map_every=map_every)
+        size = os.path.getsize(path) if os.path.exists(path) else None
+    return {
+        "robots": robots,
+        "ticks": ticks,
+        "map_every": map_every,
+        "run_s_plain": plain["run_s"],
+        "run_s_recorded": recorded["run_s"],
+        "overhead": recorded["run_s"] / plain["run_s"] - 1.0,
+        "wall_s_plain": plain["wall_s"],
+        "wall_s_recorded": recorded["wall_s"],
+        "rrd_mb": None if size is None else size / 2**20,
+        "ticks_per_s_plain": plain["ticks_per_s"],
+        "ticks_per_s_recorded": recorded["ticks_per_s"],
     }

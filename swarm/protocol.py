@@ -11,6 +11,8 @@ Pure: builds and checks JSON-ready dicts, never touches the network. Everything 
     status            world → all         run phase: waiting / running / ended (with the outcome)
     errors/<robot>    world → all         every rejected input, with the reason (<robot> is "_" if unknown)
     debug/<robot>     agent → recorders   optional planning data (population, leader, fitness) for recordings
+    info              queryable (world)   the run's fixed facts: bounds, dt, robots (radius, sensor range), …
+    recorder/alive    liveliness          a recorder that the world waits for before its first tick
 
 Payloads are UTF-8 JSON objects with ``"v": PROTOCOL_VERSION`` and ``"type"``; positions are ``[x, y]`` in
 metres, times in seconds, ticks are integers counted from 0.
@@ -74,6 +76,14 @@ class Keys:
 
     def debug(self, robot: str) -> str:
         return f"{self.prefix}/debug/{robot}"
+
+    @property
+    def info(self) -> str:
+        return f"{self.prefix}/info"
+
+    @property
+    def recorder_alive(self) -> str:
+        return f"{self.prefix}/recorder/alive"
 
     @property
     def world_alive(self) -> str:
@@ -293,10 +303,22 @@ def error_message(reason: str, *, robot: str, key: str, tick: int | None, severi
     return {"v": PROTOCOL_VERSION, "type": "error", "severity": severity, "robot": robot, "key": key, "tick": tick, "reason": reason}
 
 
-def debug_message(observation: Observation, plan: Any, plan_ms: float) -> dict[str, Any]:
-    """Planning data of one tick, for recorders: the final SOMA population, the waypoint, its fitness."""
+def map_grid(centre: Sequence[float], half_width: float, cells: int) -> tuple[np.ndarray, list[float], float]:
+    """The (cells, cells, 2) grid of points a ``debug`` map covers, its origin (lower-left) and cell size."""
+    cell = 2 * half_width / (cells - 1)
+    origin = [float(centre[0]) - half_width, float(centre[1]) - half_width]
+    axis = np.arange(cells) * cell
+    gx, gy = np.meshgrid(origin[0] + axis, origin[1] + axis, indexing="xy")
+    return np.stack([gx, gy], axis=-1), origin, cell
+
+
+def debug_message(observation: Observation, plan: Any, plan_ms: float, surface: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Planning data of one tick, for recorders: the final SOMA population, the waypoint, its fitness, and (every
+    few ticks) the robot's own imaginary map on a grid: ``{"origin": [x0, y0], "cell": m, "cells": n,
+    "values": n*n numbers, row-major from the lower-left, x fastest}``."""
     population = [] if plan.population is None else [[float(x), float(y)] for x, y in plan.population]
-    return {
+    extra = {} if surface is None else {"map": surface}
+    return {**extra,
         "v": PROTOCOL_VERSION,
         "type": "debug",
         "tick": observation.tick,

@@ -220,6 +220,19 @@ class World:
         gap_robot = _gaps(robots, robots, self.robot_radii, self.robot_radii)  # (n, n)
         np.fill_diagonal(gap_robot, np.inf)
 
+        # Per-robot clearance now (surface to surface, any body) and distance to its target, for recorders.
+        nearest = np.full(n, np.inf)
+        if gap_obstacle.shape[1]:
+            nearest = np.minimum(nearest, gap_obstacle.min(axis=1))
+        if n > 1:
+            nearest = np.minimum(nearest, gap_robot.min(axis=1))
+        self.clearance_now = nearest
+        has_target = self.robot_target >= 0
+        self.target_distance_now = np.full(n, np.nan)
+        if has_target.any() and len(self.target_ids):
+            t = targets[self.robot_target[has_target]]
+            self.target_distance_now[has_target] = np.hypot(*(robots[has_target] - t).T)
+
         # Detection: the body's surface lies within sensor range of the robot's centre.
         self._detected_obstacles = gap_obstacle + self.robot_radii[:, None] <= self.sensor_ranges[:, None]
         self._detected_peers = gap_robot + self.robot_radii[:, None] <= self.sensor_ranges[:, None]

@@ -42,6 +42,7 @@ class WorldOptions:
     report: str | None = None
     trajectories: bool = False
     zenoh_config: str | None = None
+    wait_for_recorder: bool = False  # do not start before a recorder's liveliness token is present
 
 
 @dataclass
@@ -103,6 +104,7 @@ class WorldServer:
         self.warnings_sent = 0
         self.session = None
         self._publishers: dict[str, Any] = {}
+        self.recorder_present = False
 
     # -- lifecycle -------------------------------------------------------------------------------------------------
 
@@ -121,6 +123,10 @@ class WorldServer:
             entities.append(self.session.declare_queryable(self.keys.all_join, lambda q: self.inbox.put(("join", q))))
             entities.append(self.session.declare_subscriber(self.keys.all_cmd, self._on_cmd))
             entities.append(self.session.liveliness().declare_subscriber(self.keys.all_alive, self._on_alive, history=True))
+            entities.append(self.session.declare_queryable(self.keys.info, lambda q: self.inbox.put(("info", q))))
+            if self.options.wait_for_recorder:
+                entities.append(self.session.liveliness().declare_subscriber(
+                    self.keys.recorder_alive, lambda s: self.inbox.put(("recorder", str(s.key_expr), s.kind == zenoh.SampleKind.PUT)), history=True))
             self._log(f"listening on {self.options.listen}, run id {self.options.run_id}, {len(self.drivers)} robot(s), {self.options.mode}")
             outcome = self._run()
             return 0 if outcome in ("caught", "timeout") else 1
@@ -147,6 +153,7 @@ class WorldServer:
         self.phase = "running"
         self._log(f"running: {sum(1 for d in self.drivers.values() if d.token)} of {len(self.drivers)} robot(s) joined")
         self._publish(self.keys.status, self._status_message(None))
+        self._publish(self.keys.state, self._state_message(self.world.events))  # tick 0, before any move
         idle_since = None
         while not self.world.done:
             if self.stop_reason:
@@ -171,7 +178,8 @@ class WorldServer:
         next_status = 0.0
         while not self.stop_reason:
             now = time.monotonic()
-            if all(d.token and d.alive for d in self.drivers.values()):
+            recorder_ready = self.recorder_present or not self.options.wait_for_recorder
+            if recorder_ready and all(d.token and d.alive for d in self.drivers.values()):
                 return True
             if now >= deadline:
                 absent = [rid for rid, d in self.drivers.items() if not (d.token and d.alive)]
@@ -354,6 +362,10 @@ class WorldServer:
                     self._on_join(item[1])
                 elif kind == "alive":
                     self._set_alive(item[1], item[2])
+                elif kind == "info":
+                    item[1].reply(self.keys.info, encode(self._info_message()))
+                elif kind == "recorder":
+                    self.recorder_present = item[2]
             except Exception as exc:  # noqa: BLE001 - one bad input must never take the world down
                 self._log(f"error while handling a {item[0]} message: {type(exc).__name__}: {exc}")
                 self._reject(f"internal error while handling this message: {type(exc).__name__}", robot=protocol.UNKNOWN_ROBOT, key=str(item[1])[:200])
@@ -392,6 +404,24 @@ class WorldServer:
             message["outcome"] = outcome
         return message
 
+    def _info_message(self) -> dict[str, Any]:
+        s = self.scenario
+        return {
+            "v": protocol.PROTOCOL_VERSION,
+            "type": "info",
+            "run_id": self.options.run_id,
+            "scenario": s.name,
+            "seed": self.seed,
+            "dt": s.dt,
+            "bounds": list(s.bounds),
+            "max_ticks": s.max_ticks,
+            "mode": self.options.mode,
+            "robots": [{"id": r.id, "start": list(r.start), "radius": r.radius, "sensor_range": r.sensor_range,
+                        "moving_step": r.moving_step, "target": r.target, "planner": r.planner} for r in s.robots],
+            "obstacles": [{"id": o.id, "radius": o.radius} for o in s.obstacles],
+            "targets": [{"id": t.id} for t in s.targets],
+        }
+
     def _state_message(self, events) -> dict[str, Any]:
         w = self.world
         detected = w.detected_obstacle_mask()
@@ -401,8 +431,10 @@ class WorldServer:
             "tick": w.tick,
             "time": w.time,
             "robots": [
-                {"id": rid, "position": [float(p[0]), float(p[1])], "radius": float(r), "status": w.stats[rid].status}
-                for rid, p, r in zip(w.robot_ids, w.robot_positions, w.robot_radii)
+                {"id": rid, "position": [float(p[0]), float(p[1])], "radius": float(r), "status": w.stats[rid].status,
+                 "clearance": float(c) if np.isfinite(c) else None,
+                 "target_distance": float(d) if np.isfinite(d) else None}
+                for rid, p, r, c, d in zip(w.robot_ids, w.robot_positions, w.robot_radii, w.clearance_now, w.target_distance_now)
             ],
             "obstacles": [
                 {"id": oid, "position": [float(p[0]), float(p[1])], "radius": float(r),

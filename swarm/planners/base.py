@@ -49,6 +49,10 @@ class Planner:
     def plan(self, observation: Observation) -> Plan:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def map_values(self, points: np.ndarray) -> np.ndarray | None:
+        """The planner's own imaginary map at absolute (..., 2) points, as of its last plan; None if it has none."""
+        return None
+
 
 _REGISTRY: dict[str, type[Planner]] = {}
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import spec
-from ..fitness import MapTerms, map_cost
+from ..fitness import MapTerms, imaginary_map, map_cost
 from ..observation import Observation, Sensed
 from ..soma import SomaSettings, soma_minimize
 from ..tracking import BodyMemory, Recalled
@@ -71,6 +71,7 @@ class SomaPlanner(Planner):
         self._target = BodyMemory(body.dt)
         self._trap = TrapMonitor(params, body.moving_step)
         self._last: tuple[int, np.ndarray] | None = None  # (tick, position) of the previous plan
+        self._map_inputs: dict | None = None  # what the last plan's map was built from, for map_values()
 
     def plan(self, observation: Observation) -> Plan:
         body, params = self.body, self.params
@@ -111,12 +112,21 @@ class SomaPlanner(Planner):
             lean_right=params.trap_lean if self._trap.escaping else 0.0,
             last_move=self._last_move(observation.tick, here),
         )
+        self._map_inputs = {"target": predicted_target, "centres": positions + velocities * body.dt, "radii": radii,
+                            "c": params.c * gains}
         result = soma_minimize(lambda z: map_cost(z, terms), body.moving_step, self._settings, self.rng)
         waypoint = here + np.array([result.best.real, result.best.imag])
         self._last = (observation.tick, here)
         population = here + np.stack([result.population.real, result.population.imag], axis=1).astype(float)
         return Plan(waypoint=waypoint, fitness=result.best_cost, population=population, trapped=trapped)
 
+
+    def map_values(self, points: np.ndarray) -> np.ndarray | None:
+        if self._map_inputs is None:
+            return None
+        m = self._map_inputs
+        return imaginary_map(points, target=m["target"], centres=m["centres"], radii=m["radii"], c=m["c"],
+                             alpha=self.params.alpha, b=self.params.b, robot_radius=self.body.radius)
 
     def _last_move(self, tick: int, here: np.ndarray) -> np.ndarray | None:
         """The move actually made since the previous tick (None on the first tick or after a gap)."""

@@ -1,0 +1,303 @@
+"""Every Rerun call of the project. Takes plain run data (protocol messages, bench records); the core never
+imports rerun, and agents never load it (it costs ~0.7 s and ~80 MB per process, measured).
+
+Entity tree (mirrors the scene):
+
+    /world/bounds                      static box of the world's bounds
+    /world/obstacles                   all obstacles; red while any robot detects one (as in the paper's Fig. 5)
+    /world/targets/<id>                target, with /trail
+    /world/robots/<id>/body            disc of the robot's radius; /sensor its sensor range; /trail its path
+    /world/robots/<id>/population      the final SOMA population of its plan; /waypoint the chosen point
+    /map/<id>                          the robot's own imaginary map (Mesh3D, every k ticks) and /robot on it
+    /metrics/<id>/{distance_to_target,clearance,plan_ms}   time series
+    /events                            text log: detection, collision, trap escape, catch, robot lost
+    /bench/trajectories, /bench/steps  a bench: every run's path overlaid (Fig. 7) and steps per run (Fig. 8)
+
+Timelines: ``tick`` (sequence) and ``sim_time`` (duration, seconds).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["RunRecorder", "record_bench", "TRAIL_POINTS"]
+
+TRAIL_POINTS = 256  # a trail longer than this keeps every other point (the newest always kept)
+
+OBSTACLE = (110, 110, 120, 255)
+OBSTACLE_DETECTED = (220, 50, 47, 255)
+TARGET = (240, 190, 20, 255)
+SENSOR = (90, 160, 230, 255)
+POPULATION = (160, 160, 160, 255)
+WAYPOINT = (20, 200, 90, 255)
+PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (148, 103, 189), (140, 86, 75), (227, 119, 194), (23, 190, 207), (188, 189, 34)]
+
+
+def _colour(k: int) -> tuple[int, int, int, int]:
+    return (*PALETTE[k % len(PALETTE)], 255)
+
+
+def blueprint(first_robot: str | None):
+    import rerun.blueprint as rrb
+
+    right = [rrb.TimeSeriesView(origin="/metrics", name="Distance, clearance, plan time"),
+             rrb.TextLogView(origin="/events", name="Events")]
+    if first_robot is not None:
+        right.insert(0, rrb.Spatial3DView(origin=f"/map/{first_robot}", name=f"Imaginary map of {first_robot}"))
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Spatial2DView(origin="/world", name="World (top view)"), rrb.Vertical(*right), column_shares=[3, 2]),
+        collapse_panels=True,
+    )
+
+
+class _ColumnBuffer:
+    """Rows waiting to be sent with ``send_columns``: ~0.5 µs a row, against ~100 µs for one ``log`` call."""
+
+    def __init__(self):
+        self.rows: dict[str, dict[str, Any]] = {}
+
+    def add(self, entity: str, archetype, tick: int, count: int, **fields) -> None:
+        """One row of ``count`` instances; each field a list of ``count`` items (plain Python values)."""
+        entry = self.rows.get(entity)
+        if entry is None:
+            entry = self.rows[entity] = {"archetype": archetype, "ticks": [], "lengths": [], "fields": {k: [] for k in fields}}
+        entry["ticks"].append(tick)
+        entry["lengths"].append(count)
+        for name, value in fields.items():
+            entry["fields"][name].extend(value)
+
+    def send(self, rec, rr, dt: float) -> None:
+        for entity, entry in self.rows.items():
+            if not entry["ticks"]:
+                continue
+            ticks = np.asarray(entry["ticks"], dtype=np.int64)
+            fields = {}
+            for name, values in entry["fields"].items():
+                if name == "strips":
+                    fields[name] = values  # already float32 arrays
+                elif name == "colors":
+                    fields[name] = np.asarray(values, dtype=np.uint8)
+                elif name == "scalars":
+                    fields[name] = np.asarray(values, dtype=np.float64)
+                else:
+                    fields[name] = np.asarray(values, dtype=np.float32)
+            columns = entry["archetype"].columns(**fields).partition(entry["lengths"])
+            rec.send_columns(entity, indexes=[rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("sim_time", duration=ticks * dt)], columns=columns)
+            entry["ticks"], entry["lengths"] = [], []
+            entry["fields"] = {k: [] for k in entry["fields"]}
+
+
+class RunRecorder:
+    """Logs one run from its protocol messages (``info`` once, then ``state`` and ``debug`` as they come).
+
+    Per-tick data is buffered and sent in columns at each :meth:`flush` (the recorder process flushes every
+    second and at the end), so recording costs little CPU next to the robots it records.
+    """
+
+    def __init__(self, path: str, info: dict[str, Any], *, recording_id: str | None = None, spawn_viewer: bool = False):
+        import rerun as rr
+
+        self.rr = rr
+        self.info = info
+        self.rec = rr.RecordingStream("swarm", recording_id=recording_id or info.get("run_id"))
+        robots = [r["id"] for r in info["robots"]]
+        self.colours = {rid: _colour(k) for k, rid in enumerate(robots)}
+        self.radius = {r["id"]: float(r["radius"]) for r in info["robots"]}
+        self.sensor = {r["id"]: float(r["sensor_range"]) for r in info["robots"]}
+        self.trails: dict[str, _Trail] = {rid: _Trail() for rid in robots}
+        self.target_trails: dict[str, _Trail] = {t["id"]: _Trail() for t in info["targets"]}
+        self.dt = float(info["dt"])
+        self.buffer = _ColumnBuffer()
+        self._styled: set[str] = set()
+        if spawn_viewer:
+            self.rec.spawn(default_blueprint=blueprint(robots[0] if robots else None))
+        self.rec.save(path, default_blueprint=blueprint(robots[0] if robots else None))
+        self._log_static()
+
+    def _time(self, tick: int) -> None:
+        self.rec.set_time("tick", sequence=int(tick))
+        self.rec.set_time("sim_time", duration=float(tick) * self.dt)
+
+    def _style(self, entity: str, make_archetype) -> None:
+        """Constant properties (colour, radius, label) once, static, instead of on every row."""
+        if entity not in self._styled:
+            self._styled.add(entity)
+            self.rec.log(entity, make_archetype(), static=True)
+
+    def _log_static(self) -> None:
+        rr = self.rr
+        xmin, ymin, xmax, ymax = self.info["bounds"]
+        self.rec.log("world/bounds", rr.Boxes2D(mins=[[xmin, ymin]], sizes=[[xmax - xmin, ymax - ymin]], colors=[(80, 80, 80, 255)]), static=True)
+        obstacles = self.info.get("obstacles", [])
+        if obstacles:
+            self.rec.log("world/obstacles", rr.Ellipses2D.from_fields(labels=[o["id"] for o in obstacles], line_radii=[0.05]), static=True)
+        for rid, colour in self.colours.items():
+            for metric, name in (("distance_to_target", "distance to target (m)"), ("clearance", "clearance (m)"), ("plan_ms", "plan time (ms)")):
+                self.rec.log(f"metrics/{rid}/{metric}", rr.SeriesLines(colors=[colour], names=[f"{rid} {name}"]), static=True)
+            self.rec.log(f"world/robots/{rid}/body", rr.Ellipses2D.from_fields(colors=[colour], labels=[rid], line_radii=[0.06]), static=True)
+            self.rec.log(f"world/robots/{rid}/sensor", rr.Ellipses2D.from_fields(colors=[SENSOR], line_radii=[0.02]), static=True)
+            self.rec.log(f"world/robots/{rid}/trail", rr.LineStrips2D.from_fields(colors=[colour], radii=[0.05]), static=True)
+            self.rec.log(f"world/robots/{rid}/population", rr.Points2D.from_fields(radii=[0.03], colors=[POPULATION]), static=True)
+            self.rec.log(f"world/robots/{rid}/waypoint", rr.Points2D.from_fields(radii=[0.08], colors=[WAYPOINT]), static=True)
+        self.rec.log("events", rr.TextLog(f"run {self.info.get('run_id')}: scenario {self.info.get('scenario')}, "
+                                          f"{len(self.colours)} robot(s), seed {self.info.get('seed')}", level="INFO"), static=True)
+
+    def log_state(self, state: dict[str, Any]) -> None:
+        rr, add = self.rr, self.buffer.add
+        tick = int(state["tick"])
+        obstacles = state["obstacles"]
+        if obstacles:
+            add("world/obstacles", rr.Ellipses2D, tick, len(obstacles),
+                centers=[o["position"] for o in obstacles],
+                half_sizes=[(o["radius"], o["radius"]) for o in obstacles],
+                colors=[OBSTACLE_DETECTED if o["detected_by"] else OBSTACLE for o in obstacles])
+        for t in state["targets"]:
+            trail = self.target_trails.setdefault(t["id"], _Trail())
+            trail.append(t["position"])
+            self._style(f"world/targets/{t['id']}", lambda: rr.Points2D.from_fields(radii=[0.4], colors=[TARGET], labels=[t["id"]]))
+            self._style(f"world/targets/{t['id']}/trail", lambda: rr.LineStrips2D.from_fields(colors=[TARGET], radii=[0.04]))
+            add(f"world/targets/{t['id']}", rr.Points2D, tick, 1, positions=[t["position"]])
+            add(f"world/targets/{t['id']}/trail", rr.LineStrips2D, tick, 1, strips=[trail.snapshot()])
+        for r in state["robots"]:
+            rid = r["id"]
+            trail = self.trails.setdefault(rid, _Trail())
+            trail.append(r["position"])
+            here = [r["position"]]
+            radius = self.radius.get(rid, float(r["radius"]))
+            reach = self.sensor.get(rid, 0.0)
+            add(f"world/robots/{rid}/body", rr.Ellipses2D, tick, 1, centers=here, half_sizes=[(radius, radius)])
+            add(f"world/robots/{rid}/sensor", rr.Ellipses2D, tick, 1, centers=here, half_sizes=[(reach, reach)])
+            add(f"world/robots/{rid}/trail", rr.LineStrips2D, tick, 1, strips=[trail.snapshot()])
+            if r.get("target_distance") is not None:
+                add(f"metrics/{rid}/distance_to_target", rr.Scalars, tick, 1, scalars=[r["target_distance"]])
+            if r.get("clearance") is not None:
+                add(f"metrics/{rid}/clearance", rr.Scalars, tick, 1, scalars=[r["clearance"]])
+        events = [e for e in state.get("events", []) if e["kind"] != "hold"]
+        if events:
+            self._time(tick)
+            for event in events:
+                self._event(event)
+
+    def _event(self, event: dict[str, Any]) -> None:
+        kind, robot, other = event["kind"], event["robot"], event.get("other", "")
+        text = {
+            "detect": f"{robot} detected obstacle {other}",
+            "collision": f"COLLISION: {robot} with {other} ({event.get('detail', '')})",
+            "catch": f"{robot} caught target {other}",
+            "lost": f"{robot} lost (its agent is gone)",
+            "rejoin": f"{robot} rejoined",
+            "absent": f"{robot} never joined",
+        }.get(kind, f"{kind}: {robot} {other}")
+        level = {"collision": "ERROR", "lost": "WARN", "absent": "WARN", "catch": "INFO"}.get(kind, "DEBUG")
+        self.rec.log("events", self.rr.TextLog(text, level=level))
+
+    def log_debug(self, debug: dict[str, Any]) -> None:
+        rr, add = self.rr, self.buffer.add
+        rid = debug["robot"]
+        tick = int(debug["tick"])
+        population = debug.get("population") or []
+        if population:
+            add(f"world/robots/{rid}/population", rr.Points2D, tick, len(population), positions=population)
+        add(f"world/robots/{rid}/waypoint", rr.Points2D, tick, 1, positions=[debug["waypoint"]])
+        add(f"metrics/{rid}/plan_ms", rr.Scalars, tick, 1, scalars=[debug["plan_ms"]])
+        if debug.get("trapped"):
+            self._time(tick)
+            self.rec.log("events", rr.TextLog(f"{rid} trapped: hills raised (trap escape)", level="WARN"))
+        surface = debug.get("map")
+        if surface:
+            self._time(tick)
+            self._log_map(rid, debug["position"], surface)
+
+    def _log_map(self, rid: str, position: Sequence[float], surface: dict[str, Any]) -> None:
+        rr = self.rr
+        n = int(surface["cells"])
+        values = np.asarray(surface["values"], dtype=np.float32).reshape(n, n)
+        x0, y0 = surface["origin"]
+        axis = np.arange(n, dtype=np.float32) * np.float32(surface["cell"])
+        gx, gy = np.meshgrid(x0 + axis, y0 + axis, indexing="xy")
+        vertices = np.stack([gx.ravel(), gy.ravel(), values.ravel()], axis=1)
+        low, high = float(values.min()), float(values.max())
+        shade = (values.ravel() - low) / (high - low + 1e-9)
+        colours = np.stack([60 + 195 * shade, 90 + 60 * (1 - shade), 200 * (1 - shade), np.full_like(shade, 255)], axis=1).astype(np.uint8)
+        self.rec.log(f"map/{rid}", rr.Mesh3D(vertex_positions=vertices, triangle_indices=_triangles(n), vertex_colors=colours))
+        here = np.array(position, dtype=np.float32)
+        i = int(np.clip(round((here[1] - y0) / surface["cell"]), 0, n - 1))
+        j = int(np.clip(round((here[0] - x0) / surface["cell"]), 0, n - 1))
+        self.rec.log(f"map/{rid}/robot", rr.Points3D([[here[0], here[1], values[i, j]]], radii=[0.15], colors=[(0, 0, 0, 255)]))
+
+    def log_error(self, error: dict[str, Any]) -> None:
+        if error.get("tick") is not None:
+            self._time(int(error["tick"]))
+        level = "WARN" if error.get("severity") == "warning" else "ERROR"
+        self.rec.log("events", self.rr.TextLog(f"rejected input from {error.get('robot')}: {error.get('reason')}", level=level))
+
+    def log_end(self, status: dict[str, Any]) -> None:
+        self._time(int(status.get("tick", 0)))
+        self.rec.log("events", self.rr.TextLog(f"run ended: {status.get('outcome')} at tick {status.get('tick')}", level="INFO"))
+
+    def flush(self) -> None:
+        self.buffer.send(self.rec, self.rr, self.dt)
+        self.rec.flush()
+
+    def close(self) -> None:
+        self.flush()
+        self.rec.disconnect()
+
+
+class _Trail:
+    """A path as float32 points, thinned to at most TRAIL_POINTS so that a row per tick stays cheap."""
+
+    def __init__(self):
+        self.points = np.zeros((0, 2), dtype=np.float32)
+        self.count = 0
+
+    def append(self, point) -> None:
+        self.points = np.vstack([self.points, np.asarray(point, dtype=np.float32)[None, :]])
+        if len(self.points) > TRAIL_POINTS:
+            self.points = np.vstack([self.points[:-1:2], self.points[-1:]])
+
+    def snapshot(self) -> np.ndarray:
+        return self.points.copy()
+
+
+_TRIANGLES: dict[int, np.ndarray] = {}
+
+
+def _triangles(n: int) -> np.ndarray:
+    if n not in _TRIANGLES:
+        i, j = np.meshgrid(np.arange(n - 1), np.arange(n - 1), indexing="ij")
+        a = (i * n + j).ravel()
+        _TRIANGLES[n] = np.concatenate([np.stack([a, a + 1, a + n], 1), np.stack([a + 1, a + n + 1, a + n], 1)]).astype(np.uint32)
+    return _TRIANGLES[n]
+
+
+def record_bench(path: str, summary: dict[str, Any], trajectories: dict[int, dict[str, np.ndarray]],
+                 bodies: dict[str, np.ndarray] | None = None) -> None:
+    """The paper's Figs. 7 and 8 for a bench: every run's trajectories overlaid, and the steps of each run."""
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    rec = rr.RecordingStream("swarm-bench", recording_id=f"bench-{summary['scenario']}-{summary['base_seed']}")
+    rec.save(path, default_blueprint=rrb.Blueprint(rrb.Horizontal(
+        rrb.Spatial2DView(origin="/bench/trajectories", name="All runs (Fig. 7)"),
+        rrb.BarChartView(origin="/bench/steps", name="Steps per run (Fig. 8)"))))
+    strips, colours = [], []
+    for k, (seed, paths) in enumerate(sorted(trajectories.items())):
+        for rid, path_xy in paths.items():
+            strips.append(np.asarray(path_xy, dtype=np.float32))
+            colours.append(_colour(k))
+    if strips:
+        rec.log("bench/trajectories/robots", rr.LineStrips2D(strips, colors=colours, radii=[0.03]), static=True)
+    for name, path_xy in (bodies or {}).items():
+        colour = TARGET if name.startswith("target") else OBSTACLE
+        rec.log(f"bench/trajectories/{name.replace(' ', '_')}", rr.LineStrips2D([np.asarray(path_xy, dtype=np.float32)], colors=[colour], radii=[0.05], labels=[name]), static=True)
+    records = summary["per_run"]
+    steps = np.array([r["steps"] if r["caught"] else 0 for r in records], dtype=np.float64)
+    rec.log("bench/steps", rr.BarChart(steps, abscissa=np.array([r["seed"] for r in records], dtype=np.float64)), static=True)
+    rec.log("bench/summary", rr.TextLog(f"{summary['caught']}/{summary['runs']} caught, median steps {summary['steps']['median']}, "
+                                        f"collisions {summary['collisions']}"), static=True)
+    rec.flush()
+    rec.disconnect()

@@ -1,0 +1,72 @@
+"""Recordings: a real multi-process run with --record, read back with rerun's own reader."""
+
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from .procs import ROOT, SWARM, spawn, stop
+
+rr = pytest.importorskip("rerun")
+pytest.importorskip("datafusion", reason="reading .rrd back needs rerun-sdk[catalog] (the test extra)")
+
+THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
+
+
+@pytest.fixture(autouse=True)
+def quiet_rerun_home(tmp_path, monkeypatch):
+    monkeypatch.setenv("HOME", str(tmp_path))  # rerun's CLI writes analytics config under $HOME
+
+
+def read(path):
+    return rr.chunk.RrdReader(str(path)).stream().collect().reader(index="tick", contents="/**").to_pandas()
+
+
+def test_three_robot_run_is_recorded_with_everything(tmp_path):
+    rrd, report = tmp_path / "run.rrd", tmp_path / "run.json"
+    run = spawn(["run", THREE, "--record", str(rrd), "--map-every", "5", "--report", str(report)])
+    try:
+        assert run.wait(timeout=180) == 0
+    finally:
+        stop(run)
+    ticks = json.loads(report.read_text())["ticks"]
+    frame = read(rrd)
+    columns = set(frame.columns)
+    assert "/world/obstacles:Ellipses2D:centers" in columns
+    for robot in ("a", "b", "c"):
+        for entity, component in (("body", "Ellipses2D:centers"), ("sensor", "Ellipses2D:half_sizes"), ("trail", "LineStrips2D:strips"),
+                                  ("population", "Points2D:positions"), ("waypoint", "Points2D:positions")):
+            assert f"/world/robots/{robot}/{entity}:{component}" in columns, (robot, entity)
+        trail = frame[f"/world/robots/{robot}/trail:LineStrips2D:strips"].dropna()
+        assert len(trail) == ticks + 1  # one row per tick, tick 0 included
+        assert f"/map/{robot}:Mesh3D:vertex_positions" in columns
+        assert frame[f"/map/{robot}:Mesh3D:vertex_positions"].notna().sum() >= 1
+        for metric in ("distance_to_target", "clearance", "plan_ms"):
+            assert frame[f"/metrics/{robot}/{metric}:Scalars:scalars"].notna().sum() > 0
+    assert frame["/events:TextLog:text"].notna().sum() > 0
+
+
+def test_recording_is_readable_by_the_rerun_cli(tmp_path):
+    rrd = tmp_path / "paper.rrd"
+    run = spawn(["run", str(ROOT / "scenarios" / "paper.toml"), "--moving-step", "0.4", "--max-ticks", "30", "--record", str(rrd)])
+    try:
+        assert run.wait(timeout=120) == 0
+    finally:
+        stop(run)
+    env = {**os.environ, "HOME": str(tmp_path)}
+    result = subprocess.run(["rerun", "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60, env=env)
+    assert result.returncode == 0, result.stderr[-1000:]
+
+
+def test_bench_record_has_fig7_and_fig8(tmp_path):
+    rrd = tmp_path / "bench.rrd"
+    result = subprocess.run(SWARM + ["bench", str(ROOT / "scenarios" / "paper.toml"), "--runs", "3", "--moving-step", "0.4", "--quiet", "--record", str(rrd)],
+                            capture_output=True, text=True, timeout=180, cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    table = rr.chunk.RrdReader(str(rrd)).stream().collect().reader(index=None, contents="/bench/**").to_arrow_table()
+    assert len(table.column("/bench/trajectories/robots:LineStrips2D:strips").to_pylist()[0]) == 3  # one path per run
+    assert "/bench/trajectories/obstacle_1:LineStrips2D:strips" in table.column_names
+    steps = table.column("/bench/steps:BarChart:values").to_pylist()[0][0]["buffer"]
+    assert len(steps) == 3 and all(s > 0 for s in steps)

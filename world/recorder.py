@@ -1,0 +1,153 @@
+"""The recorder process (``swarm record``): subscribes to a run and writes one ``.rrd`` of all of it.
+
+Design, chosen by measurement: importing and starting rerun costs ~0.7 s and ~80 MB RSS per process here, so
+robots do not load it. Each agent publishes its own planning data (population, waypoint, its imaginary map every
+k ticks) on ``swarm/<run>/debug/<robot>``; this one process logs that with the world's ground truth. An outside
+agent that publishes the same messages is recorded the same way. A robot pays nothing when recording is off.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from swarm import protocol
+from swarm.net import agent_config, open_session
+from swarm.protocol import Keys, ProtocolError
+
+__all__ = ["RecorderOptions", "run_recorder"]
+
+
+@dataclass(frozen=True)
+class RecorderOptions:
+    connect: str
+    run_id: str
+    out: str
+    join_timeout: float = 30.0
+    viewer: bool = False
+    flush_every: float = 1.0  # seconds between flushes (a killed recorder loses at most this much)
+    zenoh_config: str | None = None
+
+
+def _log(text: str) -> None:
+    print(f"[record] {text}", file=sys.stderr, flush=True)
+
+
+def _fetch_info(session, keys: Keys, timeout: float) -> dict[str, Any] | None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for reply in session.get(keys.info, timeout=1.0):
+            if reply.ok is not None:
+                try:
+                    return protocol.decode(reply.ok.payload.to_bytes(), "info")
+                except ProtocolError:
+                    return None
+        time.sleep(0.2)
+    return None
+
+
+def run_recorder(options: RecorderOptions) -> int:
+    import zenoh
+
+    keys = Keys(options.run_id)
+    inbox: queue.SimpleQueue = queue.SimpleQueue()
+    stop = {"signal": False}
+
+    def on_signal(signum, _frame):
+        stop["signal"] = True
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    session = None
+    entities: list[Any] = []
+    recorder = None
+    try:
+        try:
+            session = open_session(lambda: agent_config(options.connect, options.zenoh_config),
+                                   retry_for=options.join_timeout, should_stop=lambda: stop["signal"])
+        except ConnectionError as exc:
+            _log(f"cannot reach {options.connect}: {exc}")
+            return 3
+        for key, kind in ((keys.state, "state"), (keys.all_debug, "debug"), (keys.status, "status"), (keys.all_errors, "error")):
+            entities.append(session.declare_subscriber(key, lambda s, kind=kind: inbox.put((kind, s.payload.to_bytes()))))
+        entities.append(session.liveliness().declare_subscriber(
+            keys.world_alive, lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True))
+        info = _fetch_info(session, keys, options.join_timeout)
+        if info is None:
+            _log(f"no world answered for run {options.run_id!r} within {options.join_timeout:g} s")
+            return 3
+        # Present ourselves first, then load rerun (~1.5 s with its blueprint): what arrives meanwhile waits in
+        # the inbox. At a lower CPU priority, so the robots and the world it records are not slowed down by it.
+        entities.append(session.liveliness().declare_token(keys.recorder_alive))
+        try:
+            os.nice(10)
+        except OSError:
+            pass
+        from swarm.recording import RunRecorder
+
+        recorder = RunRecorder(options.out, info, spawn_viewer=options.viewer)
+        _log(f"recording run {options.run_id} to {options.out}")
+        world_gone_at = None
+        last_flush = time.monotonic()
+        while not stop["signal"]:
+            try:
+                kind, payload = inbox.get(timeout=0.25)
+            except queue.Empty:
+                kind, payload = "idle", None
+            if kind == "world":
+                world_gone_at = None if payload else time.monotonic()
+            elif kind != "idle":
+                try:
+                    message = protocol.decode(payload, kind)
+                except ProtocolError:
+                    continue
+                if kind == "state":
+                    recorder.log_state(message)
+                elif kind == "debug":
+                    recorder.log_debug(message)
+                elif kind == "error":
+                    recorder.log_error(message)
+                elif kind == "status" and message.get("phase") == "ended":
+                    _drain(inbox, recorder)
+                    recorder.log_end(message)
+                    return 0
+            if world_gone_at is not None and time.monotonic() - world_gone_at > 1.0:
+                _log("the world disappeared; closing the recording")
+                return 3
+            if time.monotonic() - last_flush > options.flush_every:
+                recorder.flush()
+                last_flush = time.monotonic()
+        return 130
+    finally:
+        if recorder is not None:
+            recorder.close()
+        for entity in reversed(entities):
+            try:
+                entity.undeclare()
+            except zenoh.ZError:
+                pass
+        if session is not None:
+            session.close()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _drain(inbox: queue.SimpleQueue, recorder) -> None:
+    """Log what arrived before the end message (the last state and debug messages)."""
+    while True:
+        try:
+            kind, payload = inbox.get_nowait()
+        except queue.Empty:
+            return
+        try:
+            message = protocol.decode(payload, kind) if kind in ("state", "debug") else None
+        except ProtocolError:
+            continue
+        if kind == "state":
+            recorder.log_state(message)
+        elif kind == "debug":
+            recorder.log_debug(message)
