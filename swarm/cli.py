@@ -227,7 +227,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         report=args.report,
         listen=args.listen, tick_period=args.tick_period, step_timeout=args.step_timeout, join_timeout=args.join_timeout,
         trajectories=args.trajectories, external=tuple(args.external),
-        record=args.record, viewer=args.viewer, map_every=args.map_every,
+        record=args.record, viewer=args.viewer, map_every=args.map_every, run_id=args.run_id,
     )  # fmt: skip
     return launch(options)
 
@@ -295,6 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
     run.add_argument("--max-ticks", type=_positive_int, default=None)
     run.add_argument("--listen", type=_endpoint, default=None, help="world endpoint (default: a free port on 127.0.0.1)")
+    run.add_argument("--run-id", type=_run_id, default=None, help="run id (default: a random one)")
     run.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here")
     run.add_argument("--trajectories", action="store_true", help="include every robot's trajectory in the report")
     run.add_argument("--external", metavar="ROBOT_ID", action="append", default=[],

@@ -43,6 +43,7 @@ class RunOptions:
     trajectories: bool = False
     external: tuple[str, ...] = ()
     record: str | None = None
+    run_id: str | None = None
     viewer: bool = False
     map_every: int = 20
     extra_world_args: tuple[str, ...] = ()
@@ -97,7 +98,7 @@ def _stop_all(processes: list[subprocess.Popen], grace: float) -> None:
 
 def launch(options: RunOptions) -> int:
     endpoint = options.listen or f"tcp/127.0.0.1:{free_port()}"
-    run_id = f"run-{secrets.token_hex(4)}"
+    run_id = options.run_id or f"run-{secrets.token_hex(4)}"
     python = [sys.executable, "-m", "swarm.cli"]
     own_report = options.report is None
     report_path = options.report or os.path.join(tempfile.mkdtemp(prefix="swarm-run-"), "report.json")

@@ -330,3 +330,110 @@ def debug_message(observation: Observation, plan: Any, plan_ms: float, surface: 
         "population": population,
         "plan_ms": float(plan_ms),
     }
+
+
+# -- JSON Schemas (draft 2020-12) of every message; docs/schemas/*.schema.json are generated from these ----------
+
+_POINT = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[x, y] in metres"}
+_ID = {"type": "string", "pattern": r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$"}
+_BODY = {"type": "object", "required": ["id", "position", "radius"],
+         "properties": {"id": _ID, "position": _POINT, "radius": {"type": "number", "minimum": 0}}}
+
+
+def _message(kind: str, description: str, required: list[str], properties: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$id": f"swarm-protocol-v{PROTOCOL_VERSION}/{kind}",
+        "title": kind,
+        "description": description,
+        "type": "object",
+        "required": ["v", "type", *required],
+        "properties": {"v": {"const": PROTOCOL_VERSION}, "type": {"const": kind}, **properties},
+    }
+
+
+SCHEMAS: dict[str, dict[str, Any]] = {
+    "join": _message("join", "agent -> world: the payload of a get on swarm/<run>/join/<robot>", ["robot"], {
+        "robot": _ID, "pid": {"type": ["integer", "null"], "minimum": 0}, "agent": {"type": "string", "maxLength": 128}}),
+    "join_ok": _message("join_ok", "world -> agent: the reply to a join", [
+        "run_id", "token", "seed", "tick", "dt", "bounds", "max_ticks", "mode", "step_timeout", "tick_period", "robot"], {
+        "run_id": _ID, "token": {"type": "string"}, "seed": {"type": "integer", "minimum": 0},
+        "tick": {"type": "integer", "minimum": 0}, "dt": {"type": "number", "exclusiveMinimum": 0},
+        "bounds": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
+        "max_ticks": {"type": "integer", "minimum": 1}, "mode": {"enum": ["lockstep", "realtime"]},
+        "step_timeout": {"type": "number"}, "tick_period": {"type": "number"},
+        "robot": {"type": "object", "required": ["id", "start", "radius", "sensor_range", "moving_step", "target", "planner"],
+                  "properties": {"id": _ID, "start": _POINT, "radius": {"type": "number", "exclusiveMinimum": 0},
+                                 "sensor_range": {"type": "number", "minimum": 0},
+                                 "moving_step": {"type": "number", "exclusiveMinimum": 0},
+                                 "target": {"type": ["string", "null"]},
+                                 "planner": {"type": "object", "required": ["name"], "properties": {"name": {"type": "string"}}}}}}),
+    "sense": _message("sense", "world -> agent on swarm/<run>/sense/<robot>: what the robot senses at a tick", [
+        "tick", "time", "robot", "position", "target", "obstacles", "peers", "deadline"], {
+        "tick": {"type": "integer", "minimum": 0}, "time": {"type": "number", "minimum": 0}, "robot": _ID,
+        "position": _POINT, "target": {"anyOf": [_POINT, {"type": "null"}]}, "target_id": {"type": ["string", "null"]},
+        "obstacles": {"type": "array", "items": _BODY}, "peers": {"type": "array", "items": _BODY},
+        "deadline": {"type": ["number", "null"]}}),
+    "cmd": _message("cmd", "agent -> world on swarm/<run>/cmd/<robot>: the waypoint for a tick", ["tick", "waypoint", "token"], {
+        "tick": {"type": "integer", "minimum": 0}, "waypoint": _POINT, "token": {"type": "string", "maxLength": 128},
+        "plan_ms": {"type": "number", "minimum": 0}}),
+    "state": _message("state", "world -> anyone on swarm/<run>/state: ground truth after a tick", [
+        "tick", "time", "robots", "obstacles", "targets", "events"], {
+        "tick": {"type": "integer", "minimum": 0}, "time": {"type": "number"},
+        "robots": {"type": "array", "items": {"type": "object", "required": ["id", "position", "radius", "status"], "properties": {
+            "id": _ID, "position": _POINT, "radius": {"type": "number"},
+            "status": {"enum": ["active", "caught", "done", "lost", "absent"]},
+            "clearance": {"type": ["number", "null"]}, "target_distance": {"type": ["number", "null"]}}}},
+        "obstacles": {"type": "array", "items": {"type": "object", "required": ["id", "position", "radius", "detected_by"], "properties": {
+            "id": _ID, "position": _POINT, "radius": {"type": "number"}, "detected_by": {"type": "array", "items": _ID}}}},
+        "targets": {"type": "array", "items": {"type": "object", "required": ["id", "position", "caught"], "properties": {
+            "id": _ID, "position": _POINT, "caught": {"type": "boolean"}}}},
+        "events": {"type": "array", "items": {"type": "object", "required": ["kind", "robot"], "properties": {
+            "kind": {"enum": ["detect", "collision", "catch", "hold", "lost", "rejoin", "absent"]}, "robot": _ID,
+            "other": {"type": "string"}, "detail": {"type": "string"}}}}}),
+    "status": _message("status", "world -> anyone on swarm/<run>/status", ["phase", "tick", "max_ticks", "joined", "robots"], {
+        "phase": {"enum": ["waiting", "running", "ended"]}, "tick": {"type": "integer", "minimum": 0},
+        "max_ticks": {"type": "integer"}, "joined": {"type": "array", "items": _ID}, "robots": {"type": "array", "items": _ID},
+        "outcome": {"type": ["string", "null"], "enum": ["caught", "timeout", "no_agents", "incomplete", "interrupted", "error", "ended", None]}}),
+    "error": _message("error", "world -> anyone on swarm/<run>/errors/<robot>: why an input was rejected",
+                      ["severity", "robot", "key", "tick", "reason"], {
+        "severity": {"enum": ["error", "warning"]}, "robot": {"type": "string"}, "key": {"type": "string"},
+        "tick": {"type": ["integer", "null"]}, "reason": {"type": "string"}}),
+    "info": _message("info", "world -> anyone: reply to a get on swarm/<run>/info", [
+        "run_id", "scenario", "seed", "dt", "bounds", "max_ticks", "mode", "robots", "obstacles", "targets"], {
+        "run_id": _ID, "scenario": {"type": "string"}, "seed": {"type": "integer"}, "dt": {"type": "number"},
+        "bounds": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
+        "max_ticks": {"type": "integer"}, "mode": {"enum": ["lockstep", "realtime"]},
+        "robots": {"type": "array", "items": {"type": "object", "required": ["id", "start", "radius", "sensor_range", "moving_step"]}},
+        "obstacles": {"type": "array", "items": {"type": "object", "required": ["id", "radius"]}},
+        "targets": {"type": "array", "items": {"type": "object", "required": ["id"]}}}),
+    "debug": _message("debug", "agent -> recorders on swarm/<run>/debug/<robot>: planning data of a tick", [
+        "tick", "robot", "position", "waypoint", "plan_ms"], {
+        "tick": {"type": "integer", "minimum": 0}, "robot": _ID, "position": _POINT, "waypoint": _POINT,
+        "fitness": {"type": ["number", "null"]}, "trapped": {"type": "boolean"},
+        "population": {"type": "array", "items": _POINT}, "plan_ms": {"type": "number"},
+        "map": {"type": "object", "required": ["origin", "cell", "cells", "values"], "properties": {
+            "origin": _POINT, "cell": {"type": "number", "exclusiveMinimum": 0}, "cells": {"type": "integer", "minimum": 2},
+            "values": {"type": "array", "items": {"type": "number"}}}}}),
+}
+
+
+def write_schemas(directory: str) -> list[str]:
+    """Write docs/schemas/<type>.schema.json (``python -m swarm.protocol docs/schemas``)."""
+    from pathlib import Path
+
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for kind, schema in SCHEMAS.items():
+        path = out / f"{kind}.schema.json"
+        path.write_text(json.dumps(schema, indent=2) + "\n", encoding="utf-8")
+        written.append(str(path))
+    return written
+
+
+if __name__ == "__main__":
+    import sys
+
+    for written in write_schemas(sys.argv[1] if len(sys.argv) > 1 else "docs/schemas"):
+        print(written)

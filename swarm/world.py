@@ -97,13 +97,14 @@ class World:
 
     @property
     def outcome(self) -> str | None:
-        """``caught`` when the end rule is met, ``timeout`` at max_ticks, ``no_robots`` when none is left."""
+        """``caught`` when the end rule is met, ``timeout`` at max_ticks, ``incomplete`` when no robot is left in the
+        run (all finished or lost) but the end rule is not met."""
         if self._end_rule_met():
             return "caught"
         if self.tick >= self.scenario.max_ticks:
             return "timeout"
         if not self.active.any():
-            return "no_robots"
+            return "incomplete"
         return None
 
     def _end_rule_met(self) -> bool:

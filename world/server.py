@@ -129,7 +129,7 @@ class WorldServer:
                     self.keys.recorder_alive, lambda s: self.inbox.put(("recorder", str(s.key_expr), s.kind == zenoh.SampleKind.PUT)), history=True))
             self._log(f"listening on {self.options.listen}, run id {self.options.run_id}, {len(self.drivers)} robot(s), {self.options.mode}")
             outcome = self._run()
-            return 0 if outcome in ("caught", "timeout") else 1
+            return 0 if outcome in ("caught", "timeout", "incomplete") else 1
         except Exception as exc:  # the world must report, not vanish
             self._log(f"internal error: {type(exc).__name__}: {exc}")
             outcome = "error"
@@ -274,9 +274,9 @@ class WorldServer:
     def _accept_command(self, key: str, payload: bytes) -> None:
         robot = self.keys.robot_of(key)
         try:
-            command = protocol.parse_command(payload)
             if robot not in self.drivers:
                 raise ProtocolError(f"no robot {robot!r} in this run")
+            command = protocol.parse_command(payload)
             driver = self.drivers[robot]
             if not driver.token or not secrets.compare_digest(command["token"], driver.token):
                 raise ProtocolError(f"field 'token' is not robot {robot!r}'s join token: join first")

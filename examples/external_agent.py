@@ -1,0 +1,149 @@
+#!/usr/bin/env python3
+"""An outside robot agent for swarm, written against docs/protocol.md only.
+
+It imports nothing from the swarm project: just the Zenoh binding (`pip install eclipse-zenoh`) and the
+standard library. Its planner is deliberately simple — greedy with a safety margin: head straight for the
+target by one moving step; if that point comes within `--margin` of anything it senses, try directions turned
+by ±15°, ±30°, … and take the first safe one; if none is safe, stay put.
+
+    python examples/external_agent.py --connect tcp/127.0.0.1:7447 --run-id demo --robot r0
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import queue
+import sys
+import time
+
+import zenoh
+
+PROTOCOL_VERSION = 1
+
+
+def log(robot: str, text: str) -> None:
+    print(f"[external {robot}] {text}", file=sys.stderr, flush=True)
+
+
+def zenoh_config(connect: str) -> zenoh.Config:
+    config = zenoh.Config()
+    config.insert_json5("mode", '"client"')
+    config.insert_json5("connect/endpoints", json.dumps([connect]))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("transport/link/tx/lease", "1000")
+    return config
+
+
+def open_with_retry(connect: str, patience: float) -> zenoh.Session:
+    """A client fails at once if the world is not listening yet: keep trying for `patience` seconds."""
+    deadline = time.monotonic() + patience
+    while True:
+        try:
+            return zenoh.open(zenoh_config(connect))
+        except zenoh.ZError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
+
+
+def join(session: zenoh.Session, prefix: str, robot: str, patience: float) -> dict:
+    request = json.dumps({"v": PROTOCOL_VERSION, "type": "join", "robot": robot, "pid": os.getpid(), "agent": "examples/external_agent.py"})
+    deadline = time.monotonic() + patience
+    while time.monotonic() < deadline:
+        for reply in session.get(f"{prefix}/join/{robot}", payload=request, timeout=1.0):
+            if reply.ok is None:
+                continue
+            message = json.loads(reply.ok.payload.to_bytes())
+            if message.get("type") == "join_ok":
+                return message
+            raise SystemExit(f"join refused: {message.get('reason')}")
+        time.sleep(0.2)  # nobody answered yet: the world may still be starting
+    raise SystemExit(f"no world answered within {patience:g} s")
+
+
+def clearance(point: tuple[float, float], radius: float, bodies: list[dict]) -> float:
+    """Smallest surface-to-surface gap between a robot at `point` and the sensed bodies."""
+    gaps = [math.dist(point, b["position"]) - b["radius"] - radius for b in bodies]
+    return min(gaps, default=math.inf)
+
+
+def greedy_waypoint(sense: dict, radius: float, step: float, margin: float) -> list[float]:
+    x, y = sense["position"]
+    if sense["target"] is None:
+        return [x, y]
+    tx, ty = sense["target"]
+    distance = math.hypot(tx - x, ty - y)
+    if distance < 1e-9:
+        return [x, y]
+    reach = min(step, distance)
+    heading = math.atan2(ty - y, tx - x)
+    bodies = sense["obstacles"] + sense["peers"]
+    for turn in [0] + [s * k for k in range(15, 181, 15) for s in (1, -1)]:
+        angle = heading + math.radians(turn)
+        candidate = (x + reach * math.cos(angle), y + reach * math.sin(angle))
+        if clearance(candidate, radius, bodies) >= margin:
+            return list(candidate)
+    return [x, y]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--connect", default="tcp/127.0.0.1:7447")
+    parser.add_argument("--run-id", default="default")
+    parser.add_argument("--robot", required=True)
+    parser.add_argument("--margin", type=float, default=0.3, help="clearance to keep from every sensed body (m)")
+    parser.add_argument("--join-timeout", type=float, default=30.0)
+    args = parser.parse_args()
+    prefix = f"swarm/{args.run_id}"
+    inbox: queue.SimpleQueue = queue.SimpleQueue()
+
+    try:
+        session = open_with_retry(args.connect, args.join_timeout)
+    except zenoh.ZError as exc:
+        log(args.robot, f"cannot reach {args.connect}: {exc}")
+        return 3
+    keep = []  # Zenoh undeclares a subscriber or token as soon as its Python object is garbage-collected
+    try:
+        keep.append(session.liveliness().declare_subscriber(f"{prefix}/world/alive", lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True))
+        keep.append(session.declare_subscriber(f"{prefix}/status", lambda s: inbox.put(("status", s.payload.to_bytes()))))
+        keep.append(session.declare_subscriber(f"{prefix}/errors/{args.robot}", lambda s: inbox.put(("error", s.payload.to_bytes()))))
+        welcome = join(session, prefix, args.robot, args.join_timeout)
+        token, me = welcome["token"], welcome["robot"]
+        keep.append(session.declare_subscriber(f"{prefix}/sense/{args.robot}", lambda s: inbox.put(("sense", s.payload.to_bytes()))))
+        keep.append(session.liveliness().declare_token(f"{prefix}/alive/{args.robot}"))
+        commands = session.declare_publisher(f"{prefix}/cmd/{args.robot}")
+        log(args.robot, f"joined run {args.run_id} at tick {welcome['tick']}")
+        world_gone_at = None
+        while True:
+            try:
+                kind, value = inbox.get(timeout=0.25)
+            except queue.Empty:
+                kind, value = "idle", None
+            if kind == "world":
+                world_gone_at = None if value else time.monotonic()
+            elif kind == "status":
+                status = json.loads(value)
+                if status.get("phase") == "ended":
+                    log(args.robot, f"run ended: {status.get('outcome')}")
+                    return 0
+            elif kind == "error":
+                log(args.robot, f"the world rejected a command: {json.loads(value).get('reason')}")
+            elif kind == "sense":
+                sense = json.loads(value)
+                waypoint = greedy_waypoint(sense, me["radius"], me["moving_step"], args.margin)
+                commands.put(json.dumps({"v": PROTOCOL_VERSION, "type": "cmd", "tick": sense["tick"], "waypoint": waypoint, "token": token}))
+            if world_gone_at is not None and time.monotonic() - world_gone_at > 1.0:
+                log(args.robot, "the world disappeared; exiting")
+                return 3
+    except SystemExit as refused:
+        log(args.robot, str(refused))
+        return 4
+    finally:
+        session.close()  # undeclares everything; never leave a session open at exit (it can hang)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

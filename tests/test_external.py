@@ -1,0 +1,105 @@
+"""Outside agents: the stdlib-only example agent in a mixed run, and a hostile agent that cannot break the run."""
+
+import json
+import subprocess
+import sys
+import time
+
+from swarm import protocol
+
+from .procs import ROOT, endpoint, spawn, stop, wait_for_text
+from .zenoh_tap import Tap
+
+THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
+EXAMPLE = str(ROOT / "examples" / "external_agent.py")
+
+
+def test_example_agent_imports_nothing_from_the_project():
+    source = open(EXAMPLE).read()
+    for forbidden in ("import swarm", "from swarm", "import agents", "from agents", "import world", "from world", "numpy"):
+        assert forbidden not in source
+
+
+def test_two_soma_agents_and_one_external_agent_finish_a_run(tmp_path):
+    where = endpoint()
+    report = tmp_path / "run.json"
+    run = spawn(["run", THREE, "--external", "c", "--listen", where, "--run-id", "mixed", "--report", str(report)], log=tmp_path / "run.log")
+    outside = subprocess.Popen([sys.executable, EXAMPLE, "--connect", where, "--run-id", "mixed", "--robot", "c"],
+                               stdout=subprocess.DEVNULL, stderr=open(tmp_path / "outside.log", "w"), cwd=tmp_path)
+    try:
+        assert run.wait(timeout=180) == 0, (tmp_path / "run.log").read_text()[-2000:]
+        assert outside.wait(timeout=15) == 0
+    finally:
+        stop(run, outside)
+    data = json.loads(report.read_text())
+    by_id = {r["id"]: r for r in data["robots"]}
+    assert by_id["c"]["pid"] == outside.pid and by_id["c"]["agent"] == "examples/external_agent.py"
+    assert all(r["caught"] for r in data["robots"]) and data["outcome"] == "caught"
+    assert data["collisions"] == {"obstacle": 0, "robot": 0}
+
+
+def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
+    where = endpoint()
+    report = tmp_path / "world.json"
+    world = spawn(["world", THREE, "--listen", where, "--run-id", "hostile", "--report", str(report), "--step-timeout", "1"], log=tmp_path / "w.log")
+    agents = [spawn(["agent", "--connect", where, "--run-id", "hostile", "--robot", r]) for r in "ab"]
+    try:
+        with Tap(where, "hostile") as tap:
+            replies = []
+            deadline = time.monotonic() + 30
+            while not replies and time.monotonic() < deadline:
+                replies = tap.get("join/c", encode_join("c"))
+                time.sleep(0.1)
+            welcome = json.loads(replies[0])
+            assert welcome["type"] == "join_ok"
+            token = welcome["token"]
+            # a second agent may not take over a robot that is driven
+            tap_token = tap.declare_token("alive/c")
+            time.sleep(0.3)
+            refused = json.loads(tap.get("join/c", encode_join("c"))[0])
+            assert refused["type"] == "error" and "already driven" in refused["reason"]
+            sent = 0
+            answered_ticks = set()
+            while world.poll() is None and time.monotonic() < deadline + 90:
+                senses = [m for k, m in tap.decoded("sense") if k.endswith("/sense/c") and m["tick"] not in answered_ticks]
+                if not senses:
+                    time.sleep(0.01)
+                    continue
+                sense = senses[-1]
+                tick = sense["tick"]
+                answered_ticks.add(tick)
+                x, y = sense["position"]
+                for bad in (b"\xff\xfegarbage", b"\x00\x01 not json", b"{}", b'{"v": 1, "type": "cmd"}',
+                            json.dumps({"v": 1, "type": "cmd", "tick": tick, "waypoint": [x, y], "token": "forged"}).encode(),
+                            json.dumps({"v": 1, "type": "cmd", "tick": tick - 5, "waypoint": [x, y], "token": token}).encode(),
+                            json.dumps({"v": 1, "type": "cmd", "tick": tick + 5, "waypoint": [x, y], "token": token}).encode(),
+                            b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [NaN, 1], "token": "' + token.encode() + b'"}'):
+                    tap.put("cmd/c", bad)
+                    sent += 1
+                tap.put("cmd/zz", b'{"v": 1}')  # a robot that does not exist
+                sent += 1
+                # out of range: 1 km away -> accepted, clipped, with a warning
+                tap.put("cmd/c", json.dumps({"v": 1, "type": "cmd", "tick": tick, "waypoint": [x + 1000.0, y + 1000.0], "token": token}).encode())
+                if len(answered_ticks) > 25:
+                    tap_token.undeclare()  # our hostile agent leaves: robot c is lost, the others go on
+                    break
+            assert world.wait(timeout=120) == 0
+            time.sleep(0.3)
+            errors = [m for _, m in tap.decoded("error")]
+    finally:
+        stop(world, *agents)
+    reasons = [e["reason"] for e in errors if e["severity"] == "error"]
+    warnings = [e for e in errors if e["severity"] == "warning"]
+    assert len(reasons) >= sent
+    for fragment in ("not UTF-8", "not JSON", "protocol version", "'tick' is missing", "not robot 'c''s join token", "stale", "future", "not a number", "no robot 'zz'"):
+        assert any(fragment in r for r in reasons), fragment
+    assert warnings and "clipped" in warnings[0]["reason"]
+    data = json.loads(report.read_text())
+    by_id = {r["id"]: r for r in data["robots"]}
+    assert by_id["a"]["caught"] and by_id["b"]["caught"]
+    assert by_id["c"]["status"] == "lost"
+    assert data["outcome"] == "incomplete"  # target c was never caught: its robot left
+
+
+def encode_join(robot: str) -> bytes:
+    return protocol.encode(protocol.join_request(robot, 1, "hostile-test"))

@@ -1,0 +1,102 @@
+"""The wire protocol: schemas are the generated ones, real messages validate, hostile payloads are refused."""
+
+import json
+import time
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+
+from swarm import protocol
+from swarm.observation import Observation, Sensed
+from swarm.protocol import ProtocolError, decode, encode, parse_command
+
+from .procs import ROOT, endpoint, spawn, stop, wait_for_text
+from .zenoh_tap import Tap
+
+SCHEMA_DIR = ROOT / "docs" / "schemas"
+
+
+def test_committed_schemas_are_the_generated_ones(tmp_path):
+    protocol.write_schemas(str(tmp_path))
+    generated = {p.name: p.read_text() for p in tmp_path.glob("*.json")}
+    committed = {p.name: p.read_text() for p in SCHEMA_DIR.glob("*.json")}
+    assert generated == committed, "run: python -m swarm.protocol docs/schemas"
+    for text in committed.values():
+        jsonschema.Draft202012Validator.check_schema(json.loads(text))
+
+
+def validate(message: dict) -> None:
+    jsonschema.validate(message, protocol.SCHEMAS[message["type"]], cls=jsonschema.Draft202012Validator)
+
+
+def test_builders_match_their_schemas():
+    obs = Observation(3, 3.0, "r0", np.array([1.0, 2.0]), np.array([5.0, 5.0]), Sensed(("o",), np.array([[2.0, 2.0]]), np.array([0.5])))
+    validate(protocol.sense_message(obs, target_id="t", deadline=2.0))
+    validate(protocol.command_message(3, [1.1, 2.1], "tok", plan_ms=0.5))
+    validate(protocol.join_request("r0", 12, "x"))
+    validate(protocol.error_message("nope", robot="r0", key="k", tick=None))
+
+
+def test_every_message_of_a_real_run_validates(tmp_path):
+    where = endpoint()
+    world = spawn(["world", str(ROOT / "tests" / "scenarios" / "three.toml"), "--listen", where, "--run-id", "tap", "--wait-for-recorder"], log=tmp_path / "w.log")
+    agents = [spawn(["agent", "--connect", where, "--run-id", "tap", "--robot", r, "--debug", "--map-every", "5"]) for r in "abc"]
+    try:
+        with Tap(where, "tap") as tap:
+            token = tap.declare_token("recorder/alive")  # the world waits for a recorder: be it, so we miss nothing
+            info = tap.get("info")
+            assert world.wait(timeout=120) == 0
+            for a in agents:
+                a.wait(timeout=10)
+            time.sleep(0.3)
+            token.undeclare()
+            messages = tap.decoded()
+    finally:
+        stop(world, *agents)
+    kinds = {m["type"] for _, m in messages}
+    assert {"sense", "cmd", "state", "status", "debug"} <= kinds
+    assert any("map" in m for _, m in messages if m["type"] == "debug")
+    for key, message in messages:
+        validate(message)
+    validate(json.loads(info[0]))
+    ended = [m for _, m in messages if m["type"] == "status" and m["phase"] == "ended"]
+    assert ended and ended[-1]["outcome"] == "caught"
+
+
+@pytest.mark.parametrize(
+    "payload, reason",
+    [
+        (None, "empty payload"),
+        (b"x" * (protocol.MAX_PAYLOAD + 1), "exceeds"),
+        (b"\xff\xfe", "not UTF-8"),
+        (b"{", "not JSON"),
+        (b"[1, 2]", "must be a JSON object"),
+        (b'{"type": "cmd"}', "protocol version 1 expected"),
+        (b'{"v": 2, "type": "cmd"}', "protocol version 1 expected"),
+        (b'{"v": 1, "type": "sense"}', "'cmd' expected"),
+        (b'{"v": 1, "type": "cmd", "waypoint": [0, 0], "token": "t"}', "'tick' is missing"),
+        (b'{"v": 1, "type": "cmd", "tick": "3", "waypoint": [0, 0], "token": "t"}', "must be an integer"),
+        (b'{"v": 1, "type": "cmd", "tick": true, "waypoint": [0, 0], "token": "t"}', "must be an integer"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [0], "token": "t"}', "must be [x, y]"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [NaN, 0], "token": "t"}', "not a number"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [Infinity, 0], "token": "t"}', "not a number"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [1e300, 0], "token": "t"}', "finite numbers below"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": ["a", 0], "token": "t"}', "two numbers"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [0, 0]}', "'token' is missing"),
+        (b'{"v": 1, "type": "cmd", "tick": 99999999999999999999, "waypoint": [0, 0], "token": "t"}', "out of range"),
+        (b"[" * 100000, "exceeds"),
+        (b"[" * 5000 + b"]" * 5000, "not JSON"),  # nesting deeper than the parser allows
+    ],
+)
+def test_hostile_commands_are_refused_with_a_reason(payload, reason):
+    with pytest.raises(ProtocolError) as info:
+        parse_command(payload)
+    assert reason in str(info.value)
+
+
+def test_floats_round_trip_bit_for_bit():
+    values = [0.1, 1 / 3, 2.0**-1074, 12345.678901234567]
+    assert json.loads(encode({"x": values}))["x"] == values
+    assert decode(encode({"v": 1, "type": "cmd"}), "cmd")["type"] == "cmd"

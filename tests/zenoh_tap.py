@@ -1,0 +1,57 @@
+"""An in-test Zenoh client that records every message of a run (for protocol checks). Always closed."""
+
+from __future__ import annotations
+
+import json
+import threading
+
+import zenoh
+
+from swarm.net import agent_config
+
+
+class Tap:
+    def __init__(self, endpoint: str, run_id: str):
+        self.endpoint, self.prefix = endpoint, f"swarm/{run_id}"
+        self.messages: list[tuple[str, bytes]] = []
+        self._lock = threading.Lock()
+        self.session = None
+
+    def __enter__(self) -> "Tap":
+        from swarm.net import open_session
+
+        self.session = open_session(lambda: agent_config(self.endpoint), retry_for=30)
+        self._subscriber = self.session.declare_subscriber(f"{self.prefix}/**", self._on)  # kept: dropping undeclares
+        return self
+
+    def _on(self, sample) -> None:
+        with self._lock:
+            self.messages.append((str(sample.key_expr), sample.payload.to_bytes()))
+
+    def get(self, key: str, payload: bytes | None = None, timeout: float = 2.0) -> list[bytes]:
+        return [r.ok.payload.to_bytes() for r in self.session.get(f"{self.prefix}/{key}", payload=payload, timeout=timeout) if r.ok is not None]
+
+    def put(self, key: str, payload: bytes) -> None:
+        self.session.put(f"{self.prefix}/{key}", payload)
+
+    def declare_token(self, key: str):
+        return self.session.liveliness().declare_token(f"{self.prefix}/{key}")
+
+    def decoded(self, kind: str | None = None) -> list[tuple[str, dict]]:
+        with self._lock:
+            items = list(self.messages)
+        out = []
+        for key, payload in items:
+            try:
+                message = json.loads(payload.decode("utf-8"))
+            except ValueError:  # our own hostile puts
+                continue
+            if not isinstance(message, dict):
+                continue
+            if kind is None or message.get("type") == kind:
+                out.append((key, message))
+        return out
+
+    def __exit__(self, *exc) -> None:
+        if self.session is not None:
+            self.session.close()
