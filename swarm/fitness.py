@@ -25,13 +25,15 @@ class MapTerms:
     """Everything eq. (1) and the penalties need, laid out for broadcasting over candidates.
 
     Bodies are sorted so that the first ``guards`` of them are those close enough that some candidate within
-    reach could come within ``margin`` of them; only those pay the clearance penalty.
+    reach could come within ``margin`` of them; only those pay the clearance penalty. A body's ``reserve`` is
+    room it may still move into this tick (a peer robot's own step): the guard keeps ``margin`` beyond it.
     """
 
     target: np.complex64
     centres: np.ndarray  # (n, 1) complex, relative to the robot
     reach: np.ndarray  # (n, 1) r_j + r_robot
     heights: np.ndarray  # (n, 1) c_j + r_j
+    reserve: np.ndarray  # (guards, 1) extra guard distance per guarded body
     guards: int
     alpha: np.float32
     b: np.float32
@@ -62,19 +64,25 @@ class MapTerms:
         last_move: np.ndarray | None = None,
         keep_right: float = 0.0,
         lean_right: float = 0.0,
+        reserve: np.ndarray | None = None,
+        keeps_right: np.ndarray | None = None,
     ) -> "MapTerms":
         """Terms for candidates within ``reach`` of ``origin`` (absolute coordinates in, relative out).
 
-        The side bias is ``keep_right`` while a guarded body is near, plus ``lean_right`` always.
+        The side bias is ``keep_right`` while a guarded body flagged in ``keeps_right`` (default: any) is near,
+        plus ``lean_right`` always.
         """
         origin = np.asarray(origin, dtype=float)
         radii = np.asarray(radii, dtype=float).reshape(-1)
         heights = np.broadcast_to(np.asarray(c, dtype=float), radii.shape) + radii
         rel = np.asarray(centres, dtype=float).reshape(-1, 2) - origin
         contact = radii + robot_radius
-        near = np.hypot(rel[:, 0], rel[:, 1]) - contact - margin < reach
+        reserve = np.zeros_like(radii) if reserve is None else np.asarray(reserve, dtype=float).reshape(-1)
+        near = np.hypot(rel[:, 0], rel[:, 1]) - contact - reserve - margin < reach
         order = np.argsort(~near, kind="stable")  # guarded bodies first
-        rel, contact, heights = rel[order], contact[order], heights[order]
+        rel, contact, heights, reserve = rel[order], contact[order], heights[order], reserve[order]
+        guards = int(near.sum())
+        leaning = near if keeps_right is None else near & np.asarray(keeps_right, dtype=bool).reshape(-1)
         walls = None
         if bounds is not None:
             xmin, ymin, xmax, ymax = bounds
@@ -89,7 +97,7 @@ class MapTerms:
         target_rel = np.asarray(target, dtype=float) - origin
         side_bias = 0j
         distance = float(np.hypot(*target_rel))
-        lean = lean_right + (keep_right if near.any() else 0.0)
+        lean = lean_right + (keep_right if leaning.any() else 0.0)
         if lean and distance > 0:
             # Re(z * conj(i*u)) is the leftward part of the move z, u the unit vector toward the target
             side_bias = lean * np.conj(1j * complex(target_rel[0], target_rel[1]) / distance)
@@ -98,7 +106,8 @@ class MapTerms:
             centres=(rel[:, 0] + 1j * rel[:, 1]).astype(COMPLEX)[:, None],
             reach=contact.astype(REAL)[:, None],
             heights=heights.astype(REAL)[:, None],
-            guards=int(near.sum()),
+            reserve=reserve[:guards].astype(REAL)[:, None],
+            guards=guards,
             alpha=REAL(alpha),
             b=REAL(b),
             margin=REAL(margin),
@@ -128,7 +137,7 @@ def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
         gap = np.abs(z - terms.centres)  # (n, K)
         gap -= terms.reach
         if terms.guards and terms.penalty:
-            shortfall = terms.margin - gap[: terms.guards].min(axis=0)
+            shortfall = terms.margin - (gap[: terms.guards] - terms.reserve).min(axis=0)
             np.maximum(shortfall, 0.0, out=shortfall)
             shortfall *= terms.penalty
             cost += shortfall

@@ -12,13 +12,14 @@ import numpy as np
 
 from .expr import compile_expr
 
-__all__ = ["Motion", "StaticMotion", "LinearMotion", "WaypointMotion", "ExprMotion"]
+__all__ = ["Motion", "StaticMotion", "LinearMotion", "WaypointMotion", "ExprMotion", "RandomWalkMotion", "FleeMotion"]
 
 
 class Motion:
     """Base class: ``positions(ts)`` is the one method a motion must implement."""
 
     kind = "abstract"
+    stateful = False  # True: the world steps it from the state of the run (see FleeMotion)
 
     def positions(self, ts: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
@@ -105,3 +106,80 @@ class ExprMotion(Motion):
         ts = np.asarray(ts, dtype=float)
         offset = np.stack([self._fx(ts), self._fy(ts)], axis=-1)
         return np.asarray(self.start, dtype=float) + offset
+
+
+@dataclass(frozen=True)
+class RandomWalkMotion(Motion):
+    """A seeded random walk at constant ``speed``: every second the heading turns by U(−turn, +turn) radians;
+    the walker reflects off the edges of ``area`` (xmin, ymin, xmax, ymax). A pure function of time: the path is
+    generated once per second from ``seed`` and interpolated, so any t gives the same answer in any process."""
+
+    start: tuple[float, float]
+    speed: float
+    seed: int
+    turn: float = 0.5
+    area: tuple[float, float, float, float] | None = None
+    kind = "random_walk"
+    _path: list = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_path", [np.asarray(self.start, dtype=float)])
+
+    def __reduce__(self):
+        return (RandomWalkMotion, (self.start, self.speed, self.seed, self.turn, self.area))
+
+    def _extend(self, seconds: int) -> np.ndarray:
+        path = self._path
+        if len(path) <= seconds:
+            rng = np.random.default_rng(np.random.SeedSequence(self.seed))
+            turns = rng.uniform(-self.turn, self.turn, size=seconds + 1)
+            heading0 = rng.uniform(0, 2 * np.pi)
+            headings = heading0 + np.cumsum(turns)
+            points = [np.asarray(self.start, dtype=float)]
+            for k in range(seconds):
+                step = self.speed * np.array([np.cos(headings[k]), np.sin(headings[k])])
+                points.append(_reflect(points[-1] + step, self.area))
+            self._path[:] = points
+        return np.asarray(self._path)
+
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        ts = np.maximum(np.asarray(ts, dtype=float), 0.0)
+        path = self._extend(int(np.ceil(ts.max())) + 1 if ts.size else 1)
+        grid = np.arange(len(path), dtype=float)
+        return np.stack([np.interp(ts, grid, path[:, 0]), np.interp(ts, grid, path[:, 1])], axis=-1)
+
+
+def _reflect(point: np.ndarray, area: tuple[float, float, float, float] | None) -> np.ndarray:
+    if area is None:
+        return point
+    low, high = np.array(area[:2]), np.array(area[2:])
+    span = high - low
+    offset = np.mod(point - low, 2 * span)
+    return low + np.where(offset > span, 2 * span - offset, offset)
+
+
+@dataclass(frozen=True)
+class FleeMotion(Motion):
+    """A target that runs straight away from the nearest robot at ``speed`` (m/s), kept ``keep_off`` m inside the
+    bounds. It depends on where the robots are, so the world steps it (see :meth:`step`); ``positions`` gives
+    only its start, which is where it stands before the run."""
+
+    start: tuple[float, float]
+    speed: float
+    keep_off: float = 1.0
+    kind = "flee"
+    stateful = True
+
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        ts = np.asarray(ts, dtype=float)
+        return np.broadcast_to(np.asarray(self.start, dtype=float), ts.shape + (2,)).copy()
+
+    def step(self, here: np.ndarray, robots: np.ndarray, dt: float, bounds: tuple[float, float, float, float]) -> np.ndarray:
+        if robots.size == 0:
+            return here
+        away = here - robots[int(np.argmin(np.hypot(*(robots - here).T)))]
+        norm = float(np.hypot(*away))
+        direction = away / norm if norm > 1e-12 else np.array([1.0, 0.0])
+        xmin, ymin, xmax, ymax = bounds
+        k = self.keep_off
+        return np.clip(here + self.speed * dt * direction, [xmin + k, ymin + k], [xmax - k, ymax - k])

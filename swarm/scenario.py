@@ -17,7 +17,7 @@ import numpy as np
 
 from .config import ConfigError, as_identifier, as_number, as_point, build, check_keys
 from .expr import ExprError
-from .motion import ExprMotion, LinearMotion, Motion, StaticMotion, WaypointMotion
+from .motion import ExprMotion, FleeMotion, LinearMotion, Motion, RandomWalkMotion, StaticMotion, WaypointMotion
 from .planners import planner_class
 from .planners.base import RobotBody
 
@@ -303,6 +303,8 @@ _MOTION_KEYS = {
     "linear": ("type", "velocity"),
     "waypoints": ("type", "points", "speed", "loop"),
     "expr": ("type", "x", "y"),
+    "random_walk": ("type", "speed", "seed", "turn", "area"),
+    "flee": ("type", "speed", "keep_off"),
 }
 
 
@@ -334,6 +336,39 @@ def _motion(table: Any, start: tuple[float, float], where: str) -> Motion:
             raise ConfigError(f"{where}.loop", f"expected true or false, got {loop!r}")
         pts = tuple(as_point(p, f"{where}.points[{i}]") for i, p in enumerate(points))
         return WaypointMotion(start, pts, speed, loop)
+    if kind == "random_walk":
+        for key in ("speed", "seed"):
+            if key not in table:
+                raise ConfigError(f"{where}.{key}", "missing required key")
+        speed = as_number(table["speed"], f"{where}.speed")
+        if speed < 0:
+            raise ConfigError(f"{where}.speed", f"must be >= 0, got {speed}")
+        seed = as_number(table["seed"], f"{where}.seed", integer=True)
+        if not 0 <= seed < 2**63:
+            raise ConfigError(f"{where}.seed", f"must be in [0, 2**63), got {seed}")
+        turn = as_number(table.get("turn", 0.5), f"{where}.turn")
+        area = table.get("area")
+        if area is not None:
+            if not isinstance(area, list) or len(area) != 4:
+                raise ConfigError(f"{where}.area", "expected [xmin, ymin, xmax, ymax]")
+            area = tuple(as_number(v, f"{where}.area[{i}]") for i, v in enumerate(area))
+            if not (area[0] < area[2] and area[1] < area[3]):
+                raise ConfigError(f"{where}.area", "expected xmin < xmax and ymin < ymax")
+            if not (area[0] <= start[0] <= area[2] and area[1] <= start[1] <= area[3]):
+                raise ConfigError(f"{where}.area", f"the start {list(start)} is outside the area")
+        return RandomWalkMotion(start, speed, seed, turn, area)
+    if kind == "flee":
+        if "speed" not in table:
+            raise ConfigError(f"{where}.speed", "missing required key (m/s; keep it below the robots' speed)")
+        speed = as_number(table["speed"], f"{where}.speed")
+        if speed < 0:
+            raise ConfigError(f"{where}.speed", f"must be >= 0, got {speed}")
+        keep_off = as_number(table.get("keep_off", 1.0), f"{where}.keep_off")
+        if keep_off < 0:
+            raise ConfigError(f"{where}.keep_off", f"must be >= 0, got {keep_off}")
+        if where.startswith("obstacles"):
+            raise ConfigError(f"{where}.type", "'flee' is for targets only")
+        return FleeMotion(start, speed, keep_off)
     for axis in ("x", "y"):
         if axis not in table:
             raise ConfigError(f"{where}.{axis}", "missing required key (an expression in t, e.g. \"t/10\"; \"0\" for none)")

@@ -75,6 +75,8 @@ class World:
         self._chunk_start = -1
         self._obstacle_chunk = np.zeros((0, len(self.obstacle_ids), 2))
         self._target_chunk = np.zeros((0, len(self.target_ids), 2))
+        # targets whose motion depends on the run (they flee robots) are stepped here, not sampled
+        self._stateful_targets = {k: np.array(t.motion.start, dtype=float) for k, t in enumerate(self.scenario.targets) if t.motion.stateful}
         self._overlap_obstacle = np.zeros((len(self.robot_ids), len(self.obstacle_ids)), dtype=bool)
         self._overlap_robot = np.zeros((len(self.robot_ids),) * 2, dtype=bool)
         self._evaluate()
@@ -124,7 +126,12 @@ class World:
             self._obstacle_chunk = _positions(self.scenario.obstacles, times)
             self._target_chunk = _positions(self.scenario.targets, times)
             self._chunk_start = start
-        return self._obstacle_chunk[tick - start], self._target_chunk[tick - start]
+        targets = self._target_chunk[tick - start]
+        if self._stateful_targets:
+            targets = targets.copy()
+            for k, position in self._stateful_targets.items():
+                targets[k] = position
+        return self._obstacle_chunk[tick - start], targets
 
     # -- sensing -----------------------------------------------------------------------------------------------
 
@@ -187,6 +194,10 @@ class World:
             target = np.clip(here + move, [xmin + r, ymin + r], [xmax - r, ymax - r])
             stats.path_length += float(np.hypot(*(target - here)))
             self.robot_positions[i] = target
+        for k, position in self._stateful_targets.items():
+            if not self.target_caught[k]:
+                motion = self.scenario.targets[k].motion
+                self._stateful_targets[k] = motion.step(position, self.robot_positions, self.scenario.dt, self.scenario.bounds)
         self.tick += 1
         self._evaluate()
         return self.events

@@ -43,7 +43,8 @@ class SomaParams:
     predict: bool = spec(True, doc="use bodies' estimated velocities (else: assume they stand still)")
     inertia: float = spec(0.1, min=0.0, doc="cost per metre of change from the previous move (commits to a side)")
     memory: int = spec(200, min=0, doc="ticks a detected obstacle stays on the map after it left sensor range")
-    keep_right: float = spec(0.0, min=0.0, doc="lean to the right (cost per metre of leftward move) while a body is close: breaks head-on symmetry")
+    keep_right: float = spec(0.3, min=0.0, doc="lean to the right (cost per metre of leftward move) while a peer robot is close: the head-on tie-break")
+    peer_reserve: float = spec(1.0, min=0.0, doc="a peer may move this many of its observed or our own moving steps this tick; the guard keeps the margin beyond")
     # Trap escape (Fig. 3)
     trap_window: int = spec(10, min=2, doc="ticks over which progress toward the target is judged")
     trap_progress: float = spec(0.05, min=0.0, max=1.0, doc="trapped when the mean progress per tick is below this fraction of the moving step")
@@ -90,6 +91,13 @@ class SomaPlanner(Planner):
         radii = np.concatenate([obstacles.radii, peers.radii])
         if not params.predict:
             velocities = np.zeros_like(velocities)
+        # Peers are planning too, at the same moment: instead of guessing their move, guard their current
+        # position plus all the room they can move into this tick. If every robot does this, no two can touch.
+        is_peer = np.arange(len(ids)) >= len(obstacles.ids)
+        peer_speed = np.hypot(peers.velocities[:, 0], peers.velocities[:, 1]) * body.dt
+        reserve = np.zeros(len(ids))
+        reserve[is_peer] = params.peer_reserve * np.maximum(peer_speed, body.moving_step)
+        velocities[is_peer] = 0.0
         still = np.concatenate([obstacles.still, peers.still])
         trapped = self._trap.update(observation.tick, float(np.hypot(*(target - here))), tuple(i for i, s in zip(ids, still) if s))
         gains = self._trap.gains(ids)
@@ -109,6 +117,8 @@ class SomaPlanner(Planner):
             reach=body.moving_step,
             inertia=params.inertia,
             keep_right=params.keep_right,
+            reserve=reserve,
+            keeps_right=is_peer,
             lean_right=params.trap_lean if self._trap.escaping else 0.0,
             last_move=self._last_move(observation.tick, here),
         )
