@@ -108,3 +108,44 @@ def test_different_seeds_give_different_trajectories():
     b = run_episode(scenario, seed=2, keep_trajectories=True).trajectories["r0"]
     c = run_episode(scenario, seed=1, keep_trajectories=True).trajectories["r0"]
     assert np.array_equal(a, c) and not np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", ["circle-swap-8", "crossing", "pursuit"])
+def test_swarm_scenarios_have_no_robot_robot_collision(name):
+    result = run_episode(load_scenario(SCENARIOS / f"{name}.toml"), seed=3)
+    assert result.caught
+    assert result.collisions_robot == 0 and result.collisions_obstacle == 0
+    assert result.min_clearance > 0
+
+
+def test_head_on_robots_both_keep_right_and_pass():
+    text = """
+bounds = [-20, -20, 20, 20]
+max_ticks = 200
+[robot_defaults]
+radius = 0.5
+sensor_range = 3.0
+moving_step = 0.3
+[[robots]]
+id = "west"
+start = [-8, 0]
+target = "tw"
+[[robots]]
+id = "east"
+start = [8, 0]
+target = "te"
+[[targets]]
+id = "tw"
+start = [8, 0]
+[[targets]]
+id = "te"
+start = [-8, 0]
+"""
+    from swarm.scenario import parse_scenario
+
+    result = run_episode(parse_scenario(text), seed=0, keep_trajectories=True)
+    assert result.caught and result.collisions_robot == 0
+    west, east = result.trajectories["west"], result.trajectories["east"]
+    middle = int(np.argmin(np.hypot(*(west - east).T)))
+    # heading east, keeping right means passing south (y < 0); the other robot passes north
+    assert west[middle][1] < 0 < east[middle][1]

@@ -127,3 +127,30 @@ def test_lost_robot_stops_but_stays_an_obstacle():
     w.step({"a": np.array([5.0, 6.0]), "b": np.array([5.0, 0.0])})
     np.testing.assert_allclose(w.robot_positions[1], [5.0, 9.0])
     assert w.stats["b"].status == "lost"
+
+
+def test_fleeing_target_runs_from_the_nearest_robot_and_stays_inside():
+    text = BASE.replace('[[targets]]\nid = "t"\nstart = [30, 5]', '[[targets]]\nid = "t"\nstart = [7, 5]\nmotion = { type = "flee", speed = 0.5, keep_off = 1.0 }')
+    w = World(parse_scenario(text))
+    w.step({"a": None, "b": None})
+    np.testing.assert_allclose(w.target_positions[0], [7.5, 5.0])  # straight away from a at (5, 5)
+    for _ in range(100):
+        if w.done:
+            break
+        w.step({})
+    assert w.target_positions[0][0] <= 40 - 1.0 + 1e-9
+
+
+def test_random_walk_is_seeded_bounded_and_slow():
+    from swarm.motion import RandomWalkMotion
+
+    walk = RandomWalkMotion((0.0, 0.0), speed=0.2, seed=7, turn=0.5, area=(-3.0, -3.0, 3.0, 3.0))
+    again = RandomWalkMotion((0.0, 0.0), speed=0.2, seed=7, turn=0.5, area=(-3.0, -3.0, 3.0, 3.0))
+    other = RandomWalkMotion((0.0, 0.0), speed=0.2, seed=8, turn=0.5, area=(-3.0, -3.0, 3.0, 3.0))
+    t = np.arange(0.0, 500.0, 0.5)
+    path = walk.positions(t)
+    np.testing.assert_array_equal(path, again.positions(t))
+    assert not np.array_equal(path, other.positions(t))
+    assert (np.abs(path) <= 3.0 + 1e-9).all()
+    assert np.hypot(*np.diff(path, axis=0).T).max() <= 0.2 * 0.5 + 1e-9
+    np.testing.assert_allclose(walk.position(123.0), path[246])  # any t, any order: the same answer

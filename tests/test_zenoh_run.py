@@ -136,3 +136,17 @@ def test_perf_tick_reports_throughput_latency_startup_and_memory():
     assert data["ticks_per_s"] > 0 and data["tick_ms"]["p99"] >= data["tick_ms"]["p50"] > 0
     assert 0 < data["startup_s"] < 60 and 10 < data["rss_mb_per_robot"] < 1000
     assert set(data["breakdown_ms"]) == {"world_publish", "wait_for_commands", "world_step", "agent_plan"}
+
+
+def test_circle_swap_8_over_zenoh_has_no_collision(tmp_path):
+    report = tmp_path / "run.json"
+    run = spawn(["run", str(ROOT / "scenarios" / "circle-swap-8.toml"), "--report", str(report), "--step-timeout", "10"])
+    try:
+        assert run.wait(timeout=300) == 0
+    finally:
+        stop(run)
+    data = json.loads(report.read_text())
+    assert len({r["pid"] for r in data["robots"]}) == 8
+    assert data["outcome"] == "caught" and all(r["caught"] for r in data["robots"])
+    assert data["collisions"] == {"obstacle": 0, "robot": 0}
+    assert all(r["min_clearance"] > 0 for r in data["robots"])
