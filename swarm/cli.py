@@ -192,6 +192,7 @@ def cmd_world(args: argparse.Namespace) -> int:
         listen=args.listen, run_id=args.run_id, mode=args.mode, tick_period=args.tick_period,
         step_timeout=args.step_timeout, join_timeout=args.join_timeout, report=args.report,
         trajectories=args.trajectories, zenoh_config=args.zenoh_config, wait_for_recorder=args.wait_for_recorder,
+        connect=tuple(args.connect),
     )  # fmt: skip
     try:
         return serve_world(scenario, scenario.seed, options)
@@ -332,6 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
     world.add_argument("--trajectories", action="store_true", help="include trajectories in the report")
     world.add_argument("--zenoh-config", metavar="FILE", default=None, help="a Zenoh JSON5 config file to start from")
     world.add_argument("--wait-for-recorder", action="store_true", help="do not start before a recorder has joined")
+    world.add_argument("--connect", type=_endpoint, action="append", default=[],
+                       help="also connect to this Zenoh node (a zenohd router, another world); repeatable")
     _add_timing_flags(world)
     world.set_defaults(func=cmd_world)
 

@@ -46,8 +46,8 @@ def _config(mode: str, *, listen: list[str] | None = None, connect: list[str] | 
     return config
 
 
-def world_config(listen: str, config_file: str | None = None):
-    return _config("peer", listen=[listen], config_file=config_file)
+def world_config(listen: str, config_file: str | None = None, connect: tuple[str, ...] = ()):
+    return _config("peer", listen=[listen], connect=list(connect) or None, config_file=config_file)
 
 
 def agent_config(connect: str, config_file: str | None = None):

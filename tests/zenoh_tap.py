@@ -44,7 +44,7 @@ class Tap:
         for key, payload in items:
             try:
                 message = json.loads(payload.decode("utf-8"))
-            except ValueError:  # our own hostile puts
+            except (ValueError, RecursionError):  # our own hostile puts
                 continue
             if not isinstance(message, dict):
                 continue

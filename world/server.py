@@ -43,6 +43,7 @@ class WorldOptions:
     trajectories: bool = False
     zenoh_config: str | None = None
     wait_for_recorder: bool = False  # do not start before a recorder's liveliness token is present
+    connect: tuple[str, ...] = ()  # other Zenoh nodes (a router, another world) to connect to
 
 
 @dataclass
@@ -54,6 +55,7 @@ class Driver:
     agent: str = ""
     alive: bool = False  # its liveliness token is present
     joins: int = 0
+    lost_at: list[float] = field(default_factory=list)  # wall-clock times (epoch s) the world noticed it gone
 
 
 @dataclass
@@ -115,7 +117,7 @@ class WorldServer:
         """Run to the end; returns the process exit code."""
         import zenoh
 
-        self.session = open_session(lambda: world_config(self.options.listen, self.options.zenoh_config))
+        self.session = open_session(lambda: world_config(self.options.listen, self.options.zenoh_config, self.options.connect))
         entities = []
         outcome = "error"
         try:
@@ -262,6 +264,7 @@ class WorldServer:
         driver.alive = present
         if not present and driver.token:
             driver.token = None  # its commands are no longer accepted; a restarted agent must join again
+            driver.lost_at.append(time.time())
             if self.world.active[self.world.index_of(robot)]:
                 self.world.remove_robot(robot, "lost")
                 self._log(f"{robot} lost (its agent's session ended) at tick {self.world.tick}")
@@ -377,7 +380,11 @@ class WorldServer:
 
         publisher = self._publishers.get(key)
         if publisher is None:
-            publisher = self.session.declare_publisher(key, encoding=zenoh.Encoding.APPLICATION_JSON)
+            # errors and the status must reach their reader: block rather than drop under a burst
+            block = key == self.keys.status or "/errors/" in key
+            publisher = self.session.declare_publisher(
+                key, encoding=zenoh.Encoding.APPLICATION_JSON,
+                congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP)
             self._publishers[key] = publisher
         publisher.put(encode(message))
 
@@ -462,7 +469,7 @@ class WorldServer:
                 "collisions": s.collisions_obstacle + s.collisions_robot,
                 "collisions_obstacle": s.collisions_obstacle, "collisions_robot": s.collisions_robot,
                 "min_clearance": s.min_clearance if np.isfinite(s.min_clearance) else None,
-                "missed_ticks": s.missed_ticks, "status": s.status,
+                "missed_ticks": s.missed_ticks, "status": s.status, "lost_at": d.lost_at,
                 "detected": sorted(s.detected),
             }  # fmt: skip
             robots.append(entry)

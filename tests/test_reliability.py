@@ -1,0 +1,253 @@
+"""Faults and hostile input: killed, hung and restarted agents, a killed world, fuzzing, isolation, two hosts."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import uuid
+
+import numpy as np
+import pytest
+
+from swarm import protocol
+
+from .procs import ROOT, SWARM, alive, children_of, endpoint, spawn, stop, wait_for_text
+from .zenoh_tap import Tap
+
+THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
+SLOW = ["--moving-step", "0.02", "--max-ticks", "20000"]  # a run that lasts a few seconds
+
+
+def start_run(tmp_path, run_id, *extra):
+    where = endpoint()
+    report = tmp_path / f"{run_id}.json"
+    log = tmp_path / f"{run_id}.log"
+    world = spawn(["world", THREE, "--listen", where, "--run-id", run_id, "--report", str(report), *SLOW, *extra], log=log)
+    return where, world, report, log
+
+
+def agent(where, run_id, robot, log=None):
+    return spawn(["agent", "--connect", where, "--run-id", run_id, "--robot", robot], log=log)
+
+
+def test_killed_agent_is_noticed_fast_and_a_restarted_one_rejoins(tmp_path):
+    where, world, report, log = start_run(tmp_path, "kill")
+    agents = {r: agent(where, "kill", r) for r in "abc"}
+    replacement = None
+    try:
+        assert wait_for_text(log, "running:", 60)
+        time.sleep(0.5)
+        agents["c"].send_signal(signal.SIGKILL)
+        killed_at = time.time()
+        assert wait_for_text(log, "c lost", 10)
+        time.sleep(0.5)
+        replacement = agent(where, "kill", "c", log=tmp_path / "c2.log")
+        assert wait_for_text(tmp_path / "c2.log", "joined run kill", 30)
+        assert world.wait(timeout=180) == 0
+        assert replacement.wait(timeout=10) == 0
+    finally:
+        stop(world, *agents.values(), *( [replacement] if replacement else []))
+    data = json.loads(report.read_text())
+    c = {r["id"]: r for r in data["robots"]}["c"]
+    detection = c["lost_at"][0] - killed_at
+    print(f"SIGKILL detected after {detection * 1e3:.0f} ms")
+    assert 0 <= detection <= 1.5
+    assert c["joins"] == 2 and c["pid"] == replacement.pid
+    assert data["outcome"] == "caught" and all(r["caught"] for r in data["robots"])  # c continued and caught its target
+
+
+def test_hung_agent_holds_then_is_lost_and_the_run_completes(tmp_path):
+    where, world, report, log = start_run(tmp_path, "hung", "--step-timeout", "0.5")
+    agents = {r: agent(where, "hung", r) for r in "abc"}
+    try:
+        assert wait_for_text(log, "running:", 60)
+        time.sleep(0.5)
+        agents["b"].send_signal(signal.SIGSTOP)
+        stopped_at = time.time()
+        assert world.wait(timeout=180) == 0
+    finally:
+        if agents["b"].poll() is None:
+            agents["b"].send_signal(signal.SIGCONT)
+        stop(world, *agents.values())
+    data = json.loads(report.read_text())
+    robots = {r["id"]: r for r in data["robots"]}
+    assert robots["a"]["caught"] and robots["c"]["caught"]
+    b = robots["b"]
+    assert b["status"] == "lost" and not b["caught"]
+    detection = b["lost_at"][0] - stopped_at
+    print(f"hung agent detected after {detection * 1e3:.0f} ms (link lease 1000 ms)")
+    assert detection <= 2.5
+    assert data["outcome"] == "incomplete"
+
+
+def test_killed_world_stops_every_agent_and_the_launcher_says_why(tmp_path):
+    log = tmp_path / "run.log"
+    run = spawn(["run", THREE, *SLOW], log=log)
+    try:
+        assert wait_for_text(log, "running:", 60)
+        children = children_of(run.pid)
+        worlds = [pid for pid in children if " world " in " ".join(open(f"/proc/{pid}/cmdline").read().split("\0"))]
+        assert len(worlds) == 1 and len(children) == 4
+        os.kill(worlds[0], signal.SIGKILL)
+        killed = time.monotonic()
+        code = run.wait(timeout=30)
+        agents = [pid for pid in children if pid != worlds[0]]
+        while any(alive(pid) for pid in agents) and time.monotonic() - killed < 10:
+            time.sleep(0.05)
+        assert not any(alive(pid) for pid in agents)
+        assert time.monotonic() - killed <= 5.0  # agents left (≤ 3 s) and the launcher reaped them
+    finally:
+        stop(run)
+    text = log.read_text()
+    assert code != 0
+    assert "the world exited with code -9" in text
+    assert text.count("world disappeared") == 3  # every agent said why it left
+
+
+def fuzz_payloads(rng: np.random.Generator, token: str, count: int):
+    """(key suffix, payload) pairs, none of them a valid command."""
+    bad_json = [b"", b"null", b"[]", b'"cmd"', b"1", b"{}", b'{"v": 1}', b'{"v": "1", "type": "cmd"}', b'{"v": 1, "type": "sense"}',
+                b'{"v": 1, "type": "cmd", "tick": 1}', b'{"v": 1, "type": "cmd", "waypoint": [0, 0]}', b"[" * 3000 + b"]" * 3000]
+    robots = ["c", "c", "c", "a", "zz", "r-unknown", "b"]
+    for k in range(count):
+        kind = k % 9
+        robot = robots[int(rng.integers(len(robots)))]
+        if kind == 0:
+            payload = rng.bytes(int(rng.integers(0, 300)))
+        elif kind == 1:
+            payload = bad_json[int(rng.integers(len(bad_json)))]
+        elif kind == 2:
+            value = [b"NaN", b"Infinity", b"-Infinity", b"1e999", b"1e308", b'"x"', b"true", b"null"][int(rng.integers(8))]
+            payload = b'{"v": 1, "type": "cmd", "tick": 3, "waypoint": [' + value + b", 0], \"token\": \"" + token.encode() + b'"}'
+        elif kind == 3:
+            payload = json.dumps({"v": 1, "type": "cmd", "tick": int(rng.integers(10**6, 10**9)), "waypoint": [0.0, 0.0], "token": token}).encode()
+        elif kind == 4:
+            payload = json.dumps({"v": 1, "type": "cmd", "tick": -int(rng.integers(1, 100)), "waypoint": [0.0, 0.0], "token": token}).encode()
+        elif kind == 5:
+            payload = json.dumps({"v": 1, "type": "cmd", "tick": 5, "waypoint": [1.0, 1.0], "token": uuid.uuid4().hex}).encode()
+            robot = "ab"[k % 2]  # forged commands for the robots our agents drive
+        elif kind == 6:
+            payload = b"{" + b'"x": 1,' * 12000 + b'"v": 1}'  # oversized
+        elif kind == 7:
+            payload = json.dumps({"v": 1, "type": "cmd", "tick": 10**30, "waypoint": [0, 0], "token": token}).encode()
+        else:
+            payload = json.dumps({"v": 1, "type": "cmd", "tick": 3, "waypoint": [float(rng.normal()), 1e12], "token": token}).encode()
+        yield robot, payload
+
+
+def test_fuzzing_every_world_key_changes_nothing(tmp_path):
+    where, world, report, log = start_run(tmp_path, "fuzz", "--trajectories", "--step-timeout", "0.5")
+    agents = [agent(where, "fuzz", r) for r in "ab"]
+    rng = np.random.default_rng(20261213)
+    sent = 0
+    try:
+        with Tap(where, "fuzz") as tap:
+            replies = []
+            deadline = time.monotonic() + 30
+            while not replies and time.monotonic() < deadline:
+                replies = tap.get("join/c", protocol.encode(protocol.join_request("c", 1, "fuzzer")))
+            token = json.loads(replies[0])["token"]
+            presence = tap.declare_token("alive/c")
+            # hostile queries: joins with garbage payloads and for robots that do not exist, and the info key
+            query_answers = 0
+            for k in range(200):
+                key = ["join/c", "join/zz", "join/a", "info"][k % 4]
+                payload = [rng.bytes(20), b"{}", protocol.encode(protocol.join_request("c", 1, "x")), b'{"v":1,"type":"join","robot":"q"}'][k % 4]
+                query_answers += len(tap.get(key, payload, timeout=2.0))
+            for robot, payload in fuzz_payloads(rng, token, 10_000):
+                tap.session.put(f"swarm/fuzz/cmd/{robot}", payload, congestion_control=__import__("zenoh").CongestionControl.BLOCK)
+                sent += 1
+                if sent % 500 == 0:
+                    time.sleep(0.05)
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
+                errors = [m for k, m in tap.decoded("error") if "/cmd/" in m["key"]]
+                if len(errors) >= sent:
+                    break
+                time.sleep(0.2)
+            presence.undeclare()  # the fuzzer leaves: c is lost, the run can end
+            assert world.wait(timeout=180) == 0, log.read_text()[-3000:]
+    finally:
+        stop(world, *agents)
+    print(f"{sent} hostile commands, {len(errors)} answered on the errors key, {query_answers} query replies")
+    assert sent >= 10_000 and len(errors) >= sent
+    assert all(e["reason"] and e["severity"] == "error" for e in errors)
+    assert query_answers == 200  # every query got an answer (a join_ok is impossible: c is driven)
+    data = json.loads(report.read_text())
+    robots = {r["id"]: r for r in data["robots"]}
+    assert robots["a"]["caught"] and robots["b"]["caught"] and robots["c"]["status"] == "lost"
+    c_path = np.array(data["trajectories"]["c"])
+    assert np.all(c_path == c_path[0])  # no hostile command ever moved c
+    assert data["collisions"] == {"obstacle": 0, "robot": 0}
+
+
+def test_two_runs_on_one_endpoint_do_not_see_each_other(tmp_path):
+    hub = endpoint()
+    report_one, report_two = tmp_path / "one.json", tmp_path / "two.json"
+    # run one is the hub of the other's traffic too, so it must outlast it: make it slow
+    one = spawn(["world", THREE, "--listen", hub, "--run-id", "one", "--report", str(report_one), *SLOW], log=tmp_path / "one.log")
+    two = spawn(["world", THREE, "--listen", endpoint(), "--connect", hub, "--run-id", "two", "--report", str(report_two)], log=tmp_path / "two.log")
+    agents = [agent(hub, run, r) for run in ("one", "two") for r in "abc"]  # all of them through the first world's port
+    try:
+        assert two.wait(timeout=120) == 0
+        assert one.wait(timeout=120) == 0
+    finally:
+        stop(one, two, *agents)
+    first, second = json.loads(report_one.read_text()), json.loads(report_two.read_text())
+    assert {r["pid"] for r in first["robots"]} == {p.pid for p in agents[:3]}
+    assert {r["pid"] for r in second["robots"]} == {p.pid for p in agents[3:]}
+    assert first["errors_sent"] == 0 and second["errors_sent"] == 0  # no stray traffic of the other run
+    assert first["outcome"] == second["outcome"] == "caught"
+
+
+def _netns_available() -> str | None:
+    if shutil.which("ip") is None:
+        return "no 'ip' command"
+    name = f"swp{os.getpid()}"
+    result = subprocess.run(["ip", "netns", "add", name], capture_output=True, text=True)
+    if result.returncode != 0:
+        return f"ip netns not permitted here: {result.stderr.strip()}"
+    subprocess.run(["ip", "netns", "del", name], capture_output=True)
+    return None
+
+
+@pytest.mark.skipif(_netns_available() is not None, reason=str(_netns_available()))
+def test_world_and_agents_on_two_hosts_over_tcp(tmp_path):
+    tag = f"{os.getpid() % 10000}"
+    hosts, veth = (f"swworld{tag}", f"swagents{tag}"), (f"vw{tag}", f"va{tag}")
+    subnet = f"10.{200 + os.getpid() % 50}.{os.getpid() % 250}"
+    world_ip, agent_ip = f"{subnet}.1", f"{subnet}.2"
+
+    def ip(*args):
+        subprocess.run(["ip", *args], check=True, capture_output=True, timeout=10)
+
+    try:
+        for host in hosts:
+            ip("netns", "add", host)
+        ip("link", "add", veth[0], "type", "veth", "peer", "name", veth[1])
+        for host, end, address in zip(hosts, veth, (world_ip, agent_ip)):
+            ip("link", "set", end, "netns", host)
+            ip("-n", host, "addr", "add", f"{address}/30", "dev", end)
+            ip("-n", host, "link", "set", end, "up")
+            ip("-n", host, "link", "set", "lo", "up")
+        report = tmp_path / "world.json"
+        where = f"tcp/{world_ip}:7447"
+        in_host = lambda host: ["ip", "netns", "exec", host]  # noqa: E731
+        world = subprocess.Popen(in_host(hosts[0]) + SWARM + ["world", THREE, "--listen", where, "--run-id", "hosts", "--report", str(report)],
+                                 cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        agents = [subprocess.Popen(in_host(hosts[1]) + SWARM + ["agent", "--connect", where, "--run-id", "hosts", "--robot", r],
+                                   cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for r in "abc"]
+        try:
+            assert world.wait(timeout=120) == 0
+            for a in agents:
+                assert a.wait(timeout=15) == 0
+        finally:
+            stop(world, *agents)
+        data = json.loads(report.read_text())
+        assert data["outcome"] == "caught" and all(r["caught"] for r in data["robots"])
+    finally:
+        for host in hosts:
+            subprocess.run(["ip", "netns", "del", host], capture_output=True, timeout=10)
