@@ -102,7 +102,8 @@ def run_bench(
                 if progress:
                     progress(done, runs)
     summary = summarise([r for r in records if r is not None], np.concatenate(plan_times) if plan_times else np.zeros(0))
-    summary.update(scenario=scenario.name, source=scenario.source, base_seed=base, jobs=jobs)
+    summary.update(scenario=scenario.name, source=scenario.source, base_seed=base, jobs=jobs, dt=scenario.dt,
+                   planners=sorted({r.planner for r in scenario.robots}))
     summary["moving_step"] = sorted({r.moving_step for r in scenario.robots})
     summary["wall_s"] = round(time.perf_counter() - started, 3)
     return summary
@@ -159,6 +160,27 @@ def format_summary(summary: dict[str, Any]) -> str:
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def format_comparison(summaries: dict[str, dict[str, Any]]) -> str:
+    """One row per planner: success, collisions, steps and time to catch, path, clearance, plan time."""
+
+    def num(value, fmt="{:.0f}"):
+        return "-" if value is None else fmt.format(value)
+
+    header = ["planner", "success", "coll. obstacle", "coll. robot", "steps (median)", "time to catch s", "path m (median)",
+              "min clearance m", "plan ms p50", "plan ms p99"]
+    rows = []
+    for name, s in summaries.items():
+        dt = s.get("dt", 1.0)
+        median = s["steps"]["median"]
+        rows.append([name, f"{100 * s['success_rate']:.0f} % ({s['caught']}/{s['runs']})", str(s["collisions_obstacle"]),
+                     str(s["collisions_robot"]), num(median, "{:g}"), num(None if median is None else median * dt, "{:g}"),
+                     num(s["path_length"]["median"], "{:.1f}"), num(s["min_clearance"], "{:.3f}"),
+                     num(s["plan_ms"]["p50"], "{:.3f}"), num(s["plan_ms"]["p99"], "{:.3f}")])
+    widths = [max(len(str(x)) for x in col) for col in zip(header, *rows)]
+    line = lambda cells: "  ".join(str(c).ljust(w) for c, w in zip(cells, widths))  # noqa: E731
+    return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
 
 
 def progress_printer(stream=sys.stderr, label: str = "runs") -> Callable[[int, int], None]:

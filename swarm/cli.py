@@ -59,6 +59,11 @@ def _positive_float(text: str) -> float:
 
 def _scenario(args: argparse.Namespace) -> Scenario:
     scenario = load_scenario(args.scenario)
+    if getattr(args, "planner", None) is not None and getattr(args, "verb", "") != "bench":
+        names = _planner_list(args.planner)
+        if len(names) != 1:
+            raise UsageError("--planner takes one name here")
+        scenario = scenario.with_planner(names[0])
     if getattr(args, "robots", None) is not None:
         from .scaling import scale_robots
 
@@ -88,6 +93,26 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_summary, progress_printer, run_bench
 
     scenario = _scenario(args)
+    planners = _planner_list(args.planner)
+    if len(planners) > 1:
+        if args.record:
+            raise UsageError("--record takes one planner; run each planner on its own to record it")
+        from .bench import format_comparison
+
+        summaries = {}
+        for name in planners:
+            if not args.quiet:
+                print(f"{name}:", file=sys.stderr)
+            progress = None if args.quiet else progress_printer(label=f"runs ({name})")
+            summaries[name] = run_bench(scenario.with_planner(name), args.runs, seed=args.seed, jobs=args.jobs, progress=progress)
+        print(f"{scenario.name}: {args.runs} seeds from {summaries[planners[0]]['base_seed']}")
+        print(format_comparison(summaries))
+        _write_json(args.report, {"scenario": scenario.name, "runs": args.runs, "planners": summaries})
+        if args.report:
+            print(f"report: {args.report}")
+        return 0
+    if planners:
+        scenario = scenario.with_planner(planners[0])
     progress = None if args.quiet else progress_printer()
     paths: dict | None = {} if args.record else None
     summary = run_bench(scenario, args.runs, seed=args.seed, jobs=args.jobs, progress=progress, trajectories=paths)
@@ -105,6 +130,21 @@ def cmd_bench(args: argparse.Namespace) -> int:
         record_bench(args.record, summary, paths, bodies)
         print(f"recording: {args.record} (open it with: rerun {args.record})")
     return 0
+
+
+def _planner_list(text: str | None) -> list[str]:
+    from .planners import planner_names
+
+    if text is None:
+        return []
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    known = planner_names()
+    for name in names:
+        if name not in known:
+            raise UsageError(f"--planner {name}: unknown planner (known: {', '.join(known)})")
+    if not names:
+        raise UsageError("--planner: give one name or a comma-separated list")
+    return names
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -223,7 +263,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if unknown:
         raise UsageError(f"--external {unknown[0]}: no such robot (robots: {', '.join(r.id for r in scenario.robots)})")
     options = RunOptions(
-        scenario=args.scenario, robot_ids=tuple(r.id for r in scenario.robots), max_ticks=scenario.max_ticks,
+        scenario=args.scenario, planner=args.planner, robot_ids=tuple(r.id for r in scenario.robots), max_ticks=scenario.max_ticks,
         seed=args.seed, mode=args.mode, moving_step=args.moving_step, robots=args.robots, max_ticks_override=args.max_ticks,
         report=args.report,
         listen=args.listen, tick_period=args.tick_period, step_timeout=args.step_timeout, join_timeout=args.join_timeout,
@@ -276,6 +316,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
     bench.add_argument("--max-ticks", type=_positive_int, default=None, help="override the scenario's max ticks")
     bench.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here")
+    bench.add_argument("--planner", default=None,
+                       help="drive every robot with this planner, or compare several: soma,orca,potential,greedy")
     bench.add_argument("--quiet", action="store_true", help="no progress output")
     bench.add_argument("--record", metavar="PATH", default=None,
                        help="write a Rerun .rrd: all runs' trajectories overlaid (Fig. 7) and steps per run (Fig. 8)")
@@ -293,6 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=_non_negative_int, default=None, help="run seed (default: the scenario's)")
     run.add_argument("--robots", type=_positive_int, default=None,
                         help="scale the swarm to N robots (rule in docs/scenarios.md)")
+    run.add_argument("--planner", default=None, help="drive every robot with this planner (soma, orca, potential, greedy)")
     run.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
     run.add_argument("--max-ticks", type=_positive_int, default=None)
     run.add_argument("--listen", type=_endpoint, default=None, help="world endpoint (default: a free port on 127.0.0.1)")
@@ -327,6 +370,7 @@ def build_parser() -> argparse.ArgumentParser:
     world.add_argument("--seed", type=_non_negative_int, default=None)
     world.add_argument("--robots", type=_positive_int, default=None,
                         help="scale the swarm to N robots (rule in docs/scenarios.md)")
+    world.add_argument("--planner", default=None, help="drive every robot with this planner (soma, orca, potential, greedy)")
     world.add_argument("--moving-step", type=_positive_float, default=None)
     world.add_argument("--max-ticks", type=_positive_int, default=None)
     world.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here at the end")

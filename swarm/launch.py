@@ -29,6 +29,7 @@ __all__ = ["RunOptions", "launch", "free_port", "format_report"]
 class RunOptions:
     scenario: str
     robot_ids: tuple[str, ...]
+    planner: str | None = None
     max_ticks: int
     seed: int | None = None
     mode: str = "lockstep"
@@ -107,6 +108,8 @@ def launch(options: RunOptions) -> int:
         "--tick-period", repr(options.tick_period), "--step-timeout", repr(options.step_timeout),
         "--join-timeout", repr(options.join_timeout), "--report", report_path,
     ]  # fmt: skip
+    if options.planner is not None:
+        world_cmd += ["--planner", options.planner]
     for flag, value in (("--seed", options.seed), ("--moving-step", options.moving_step), ("--robots", options.robots),
                         ("--max-ticks", options.max_ticks_override)):
         if value is not None:

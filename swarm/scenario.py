@@ -92,6 +92,12 @@ class Scenario:
     def catch_radius_of(self, robot: RobotSpec) -> float:
         return robot.radius if self.catch_radius is None else self.catch_radius
 
+    def with_planner(self, name: str) -> "Scenario":
+        """Every robot driven by planner ``name``; robots that already use it keep their parameters."""
+        cls = planner_class(name)
+        robots = tuple(r if r.planner == name else dataclasses.replace(r, planner=name, planner_params=cls.params_type()) for r in self.robots)
+        return dataclasses.replace(self, robots=robots)
+
     def with_overrides(self, *, seed: int | None = None, moving_step: float | None = None, max_ticks: int | None = None) -> "Scenario":
         """A copy with CLI overrides applied (``--seed``, ``--moving-step``, ``--max-ticks``)."""
         changes: dict[str, Any] = {}

@@ -1,7 +1,10 @@
 """Planners, registered by name; a scenario or the CLI picks one (``planner = { name = "soma" }``)."""
 
 from .base import Plan, Planner, RobotBody, planner_class, planner_names, register_planner
-from . import soma as _soma  # noqa: F401  (registers "soma")
+from . import greedy as _greedy  # noqa: F401  (each module registers its planner)
+from . import orca as _orca  # noqa: F401
+from . import potential as _potential  # noqa: F401
+from . import soma as _soma  # noqa: F401
 
 __all__ = ["Plan", "Planner", "RobotBody", "planner_class", "planner_names", "register_planner", "make_planner"]
 
