@@ -29,8 +29,8 @@ __all__ = ["RunOptions", "launch", "free_port", "format_report"]
 class RunOptions:
     scenario: str
     robot_ids: tuple[str, ...]
-    planner: str | None = None
     max_ticks: int
+    planner: str | None = None
     seed: int | None = None
     mode: str = "lockstep"
     moving_step: float | None = None
