@@ -42,6 +42,9 @@ class MapTerms:
     inertia: np.float32  # cost per metre between the candidate move and the previous move
     last_move: np.complex64
     side_bias: np.complex64  # cost of a move z is Re(z * side_bias): a constant lean to one side, or 0
+    # far hills, to second order around the robot: A·|z|² + Re(conj(B)·z²) (their gradient is in side_bias)
+    curvature: np.float32
+    twist: np.complex64
     walls: tuple[float, float, float, float] | None  # relative xmin, ymin, xmax, ymax for the centre, if near
 
     @classmethod
@@ -66,11 +69,17 @@ class MapTerms:
         lean_right: float = 0.0,
         reserve: np.ndarray | None = None,
         keeps_right: np.ndarray | None = None,
+        smooth_beyond: float = np.inf,
     ) -> "MapTerms":
         """Terms for candidates within ``reach`` of ``origin`` (absolute coordinates in, relative out).
 
         The side bias is ``keep_right`` while a guarded body flagged in ``keeps_right`` (default: any) is near,
         plus ``lean_right`` always.
+
+        Hills of unguarded bodies whose gap at the origin exceeds ``smooth_beyond`` metres are summed into one
+        second-order Taylor expansion around the origin (exact gradient and Hessian): over a disc of a moving
+        step their third-order remainder is far below any difference SOMA ranks, and each such body then costs
+        nothing per candidate instead of a row of the (bodies × candidates) arrays.
         """
         origin = np.asarray(origin, dtype=float)
         radii = np.asarray(radii, dtype=float).reshape(-1)
@@ -83,6 +92,13 @@ class MapTerms:
         rel, contact, heights, reserve = rel[order], contact[order], heights[order], reserve[order]
         guards = int(near.sum())
         leaning = near if keeps_right is None else near & np.asarray(keeps_right, dtype=bool).reshape(-1)
+        gradient, hessian = np.zeros(2), np.zeros((2, 2))
+        if np.isfinite(smooth_beyond) and len(rel):
+            far = ~near[order] & (np.hypot(rel[:, 0], rel[:, 1]) - contact > smooth_beyond)
+            if far.any():
+                gradient, hessian = _hill_taylor(-rel[far], contact[far], heights[far], b)
+                keep = ~far
+                rel, contact, heights = rel[keep], contact[keep], heights[keep]
         walls = None
         if bounds is not None:
             xmin, ymin, xmax, ymax = bounds
@@ -101,6 +117,8 @@ class MapTerms:
         if lean and distance > 0:
             # Re(z * conj(i*u)) is the leftward part of the move z, u the unit vector toward the target
             side_bias = lean * np.conj(1j * complex(target_rel[0], target_rel[1]) / distance)
+        side_bias += complex(gradient[0], -gradient[1])  # Re(z * conj(G)) = G · z
+        hxx, hxy, hyy = hessian[0, 0], hessian[0, 1], hessian[1, 1]
         return cls(
             target=COMPLEX(complex(target_rel[0], target_rel[1])),
             centres=(rel[:, 0] + 1j * rel[:, 1]).astype(COMPLEX)[:, None],
@@ -115,8 +133,25 @@ class MapTerms:
             inertia=REAL(inertia if last_move is not None else 0.0),
             last_move=COMPLEX(0.0 if last_move is None else complex(last_move[0], last_move[1])),
             side_bias=COMPLEX(side_bias),
+            curvature=REAL(0.25 * (hxx + hyy)),
+            twist=COMPLEX(complex(0.25 * (hxx - hyy), -0.5 * hxy)),  # stored conjugated
             walls=walls,
         )
+
+
+def _hill_taylor(u: np.ndarray, contact: np.ndarray, heights: np.ndarray, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """Summed gradient and Hessian at the origin of h_j = H_j / (b + g_j²), g_j = |u_j| − R_j, u_j = origin − o_j."""
+    rho = np.hypot(u[:, 0], u[:, 1])
+    unit = u / rho[:, None]
+    g = rho - contact
+    d = b + g * g
+    radial = -2.0 * heights * g / d**2  # dh/drho
+    along = heights * (8.0 * g * g / d**3 - 2.0 / d**2)  # d2h/drho2
+    across = radial / rho  # curvature across the radius
+    gradient = (radial[:, None] * unit).sum(axis=0)
+    outer = unit[:, :, None] * unit[:, None, :]
+    hessian = (along[:, None, None] * outer + across[:, None, None] * (np.eye(2) - outer)).sum(axis=0)
+    return gradient, hessian
 
 
 def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
@@ -128,11 +163,15 @@ def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
     """
     # the scalars in ``terms`` are already float32/complex64: no per-call conversions, no upcasts
     cost = np.abs(z - terms.target)
-    cost *= terms.alpha
+    if terms.alpha != 1:
+        cost *= terms.alpha
     if terms.inertia:
         cost += terms.inertia * np.abs(z - terms.last_move)
     if terms.side_bias:
         cost += (z * terms.side_bias).real
+    if terms.curvature or terms.twist:
+        # A|z|² + Re(conj(B) z²) = Re(z (A conj(z) + conj(B) z)): complex ops only, no strided real/imag passes
+        cost += (z * (z * terms.twist + terms.curvature * z.conj())).real
     if terms.centres.size:
         gap = np.abs(z - terms.centres)  # (n, K)
         gap -= terms.reach

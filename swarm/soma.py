@@ -95,9 +95,8 @@ def soma_minimize(
         evaluations += values.size
         best = flat_rows + values.reshape(pop_size, n_jumps).argmin(axis=1)  # flat index of each path's best
         best_values = values[best]
-        better = best_values < fitness
-        population = np.where(better, flat[best], population)
-        fitness = np.where(better, best_values, fitness)
+        population = np.where(best_values < fitness, flat[best], population)
+        fitness = np.minimum(best_values, fitness)
     best = int(fitness.argmin())
     return SomaResult(complex(population[best]), float(fitness[best]), population, evaluations)
 

@@ -110,3 +110,17 @@ def test_same_seed_same_result_different_seed_different_population():
     c = soma_minimize(cost, 0.3, TABLE3, np.random.default_rng(43))
     assert a.best == b.best and np.array_equal(a.population, b.population)
     assert not np.array_equal(a.population, c.population)
+
+
+def test_far_hills_to_second_order_match_the_exact_map():
+    rng = np.random.default_rng(5)
+    centres = np.array([[3.0, 0.5], [-2.0, 2.8], [0.3, -3.6], [2.5, 2.5]])
+    radii = np.array([0.6, 0.8, 0.5, 0.7])
+    kwargs = dict(target=np.array([20.0, 5.0]), centres=centres, radii=radii, c=1.0, robot_radius=0.5, alpha=1.0, b=2.0, reach=0.3)
+    exact = MapTerms.relative_to(np.zeros(2), **kwargs)
+    smooth = MapTerms.relative_to(np.zeros(2), smooth_beyond=1.0, **kwargs)
+    assert smooth.centres.size == 0 and exact.centres.size == 4  # all four are far: folded into one quadratic
+    z = (rng.uniform(-0.3, 0.3, 500) + 1j * rng.uniform(-0.3, 0.3, 500)).astype(np.complex64)
+    difference = map_cost(z, smooth) - map_cost(z, exact)
+    difference -= difference.mean()  # the constant part of the expansion does not matter to SOMA
+    assert np.abs(difference).max() < 2e-3  # third-order remainder over a 0.3 m disc

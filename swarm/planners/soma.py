@@ -42,6 +42,7 @@ class SomaParams:
     penalty: float = spec(1000.0, min=0.0, doc="cost per metre of clearance below the margin")
     predict: bool = spec(True, doc="use bodies' estimated velocities (else: assume they stand still)")
     inertia: float = spec(0.1, min=0.0, doc="cost per metre of change from the previous move (commits to a side)")
+    smooth_beyond: float = spec(1.5, min=0.0, doc="hills of bodies farther than this (gap, m) are evaluated to second order around the robot (exact Taylor); inf: all exact")
     memory: int = spec(200, min=0, doc="ticks a detected obstacle stays on the map after it left sensor range")
     keep_right: float = spec(0.3, min=0.0, doc="lean to the right (cost per metre of leftward move) while a peer robot is close: the head-on tie-break")
     peer_reserve: float = spec(1.0, min=0.0, doc="a peer may move this many of its observed or our own moving steps this tick; the guard keeps the margin beyond")
@@ -119,6 +120,7 @@ class SomaPlanner(Planner):
             keep_right=params.keep_right,
             reserve=reserve,
             keeps_right=is_peer,
+            smooth_beyond=params.smooth_beyond,
             lean_right=params.trap_lean if self._trap.escaping else 0.0,
             last_move=self._last_move(observation.tick, here),
         )
