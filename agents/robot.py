@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import queue
-import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -16,7 +15,7 @@ from typing import Any
 
 from swarm import protocol
 from swarm.config import ConfigError, build
-from swarm.net import agent_config, open_session
+from swarm.net import agent_config, close_session, open_session, stop_signals
 from swarm.planners import make_planner, planner_class
 from swarm.planners.base import RobotBody
 from swarm.protocol import Keys, ProtocolError, encode
@@ -89,19 +88,22 @@ def _planner_from(join: dict[str, Any]):
 
 
 def run_agent(options: AgentOptions) -> int:
-    import zenoh
-
     keys = Keys(options.run_id)
     inbox: queue.SimpleQueue = queue.SimpleQueue()
     stop = {"signal": False}
 
-    def on_signal(signum, _frame):
+    def on_signal(signum):
         stop["signal"] = True
         inbox.put(("signal", None))
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    with stop_signals(on_signal):
+        return _run(options, keys, inbox, stop, [])
+
+
+def _run(options: AgentOptions, keys: Keys, inbox: queue.SimpleQueue, stop: dict, entities: list) -> int:
+    import zenoh
+
     session = None
-    entities: list[Any] = []
     try:
         try:
             session = open_session(lambda: agent_config(options.connect, options.zenoh_config),
@@ -126,15 +128,7 @@ def run_agent(options: AgentOptions) -> int:
             _log(options.robot, stopped.message)
         return stopped.code
     finally:
-        for entity in reversed(entities):
-            try:
-                entity.undeclare()
-            except zenoh.ZError:
-                pass
-        if session is not None:
-            session.close()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        close_session(session, entities)
 
 
 def _loop(options: AgentOptions, inbox, planner, token: str, command_pub, debug_pub) -> int:

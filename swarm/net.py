@@ -6,11 +6,14 @@ endpoints, multicast scouting off, and a 1 s link lease so a hung peer is notice
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
+import signal
 import time
 
-__all__ = ["DEFAULT_ENDPOINT", "EndpointError", "check_endpoint", "world_config", "agent_config", "open_session"]
+__all__ = ["DEFAULT_ENDPOINT", "EndpointError", "check_endpoint", "world_config", "agent_config", "open_session",
+           "close_session", "stop_signals"]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 LEASE_MS = 1000
@@ -68,3 +71,28 @@ def open_session(config_factory, *, retry_for: float = 0.0, should_stop=lambda: 
                 raise ConnectionError(str(exc).split(" at ")[0]) from None
             time.sleep(delay)
             delay = min(delay * 2, 0.5)
+
+
+def close_session(session, entities) -> None:
+    """Undeclare ``entities`` (newest first), then close ``session``: a callback still declared at interpreter
+    exit can hang the process, so every shell ends through here, in a ``finally``."""
+    import zenoh
+
+    for entity in reversed(entities):
+        try:
+            entity.undeclare()
+        except zenoh.ZError:
+            pass
+    if session is not None:
+        session.close()
+
+
+@contextlib.contextmanager
+def stop_signals(on_stop):
+    """Within the block, SIGTERM and SIGINT call ``on_stop(signum)`` instead of killing the process."""
+    previous = {s: signal.signal(s, lambda signum, _frame: on_stop(signum)) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)

@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import os
 import queue
-import signal
 import sys
 import time
 from dataclasses import dataclass
 from typing import Any
 
 from swarm import protocol
-from swarm.net import agent_config, open_session
+from swarm.net import agent_config, close_session, open_session, stop_signals
 from swarm.protocol import Keys, ProtocolError
 
 __all__ = ["RecorderOptions", "run_recorder"]
@@ -52,16 +51,20 @@ def _fetch_info(session, keys: Keys, timeout: float) -> dict[str, Any] | None:
 
 
 def run_recorder(options: RecorderOptions) -> int:
-    import zenoh
-
     keys = Keys(options.run_id)
     inbox: queue.SimpleQueue = queue.SimpleQueue()
     stop = {"signal": False}
 
-    def on_signal(signum, _frame):
+    def on_signal(signum):
         stop["signal"] = True
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    with stop_signals(on_signal):
+        return _record(options, keys, inbox, stop)
+
+
+def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop: dict) -> int:
+    import zenoh
+
     session = None
     entities: list[Any] = []
     recorder = None
@@ -101,17 +104,8 @@ def run_recorder(options: RecorderOptions) -> int:
             if kind == "world":
                 world_gone_at = None if payload else time.monotonic()
             elif kind != "idle":
-                try:
-                    message = protocol.decode(payload, kind)
-                except ProtocolError:
-                    continue
-                if kind == "state":
-                    recorder.log_state(message)
-                elif kind == "debug":
-                    recorder.log_debug(message)
-                elif kind == "error":
-                    recorder.log_error(message)
-                elif kind == "status" and message.get("phase") == "ended":
+                message = _dispatch(recorder, kind, payload)
+                if message is not None and kind == "status" and message.get("phase") == "ended":
                     _drain(inbox, recorder)
                     recorder.log_end(message)
                     return 0
@@ -125,15 +119,19 @@ def run_recorder(options: RecorderOptions) -> int:
     finally:
         if recorder is not None:
             recorder.close()
-        for entity in reversed(entities):
-            try:
-                entity.undeclare()
-            except zenoh.ZError:
-                pass
-        if session is not None:
-            session.close()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        close_session(session, entities)
+
+
+def _dispatch(recorder, kind: str, payload: bytes) -> dict[str, Any] | None:
+    """Decode one message and log it; None if it was unreadable."""
+    try:
+        message = protocol.decode(payload, kind)
+    except ProtocolError:
+        return None
+    log = {"state": recorder.log_state, "debug": recorder.log_debug, "error": recorder.log_error}.get(kind)
+    if log is not None:
+        log(message)
+    return message
 
 
 def _drain(inbox: queue.SimpleQueue, recorder) -> None:
@@ -143,11 +141,5 @@ def _drain(inbox: queue.SimpleQueue, recorder) -> None:
             kind, payload = inbox.get_nowait()
         except queue.Empty:
             return
-        try:
-            message = protocol.decode(payload, kind) if kind in ("state", "debug") else None
-        except ProtocolError:
-            continue
-        if kind == "state":
-            recorder.log_state(message)
-        elif kind == "debug":
-            recorder.log_debug(message)
+        if kind in ("state", "debug"):
+            _dispatch(recorder, kind, payload)

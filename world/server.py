@@ -12,7 +12,6 @@ import json
 import os
 import queue
 import secrets
-import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -23,7 +22,7 @@ import numpy as np
 
 from swarm import protocol
 from swarm.config import to_table
-from swarm.net import open_session, world_config
+from swarm.net import close_session, open_session, stop_signals, world_config
 from swarm.protocol import Keys, ProtocolError, encode
 from swarm.scenario import Scenario
 from swarm.world import World
@@ -142,12 +141,7 @@ class WorldServer:
                 self._publish(self.keys.status, self._status_message(outcome))
                 self._write_report(outcome)
             finally:
-                for entity in reversed(entities):
-                    try:
-                        entity.undeclare()
-                    except zenoh.ZError:
-                        pass
-                self.session.close()
+                close_session(self.session, entities)
 
     def _run(self) -> str:
         if not self._wait_for_joins():
@@ -518,15 +512,8 @@ class WorldServer:
 def serve_world(scenario: Scenario, seed: int, options: WorldOptions) -> int:
     server = WorldServer(scenario, seed, options)
 
-    def on_signal(signum, _frame):
-        server.request_stop("interrupted")
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
-    try:
+    with stop_signals(lambda signum: server.request_stop("interrupted")):
         return server.serve()
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
 
 
 def scenario_for_run(scenario: Scenario, seed: int | None) -> tuple[Scenario, int]:
