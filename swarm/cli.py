@@ -199,8 +199,10 @@ def cmd_perf_record(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"{result['robots']} robots, {result['ticks']} ticks: run {result['run_s_plain']:.2f} s plain, "
-              f"{result['run_s_recorded']:.2f} s recorded (+{100 * result['overhead']:.0f} %), .rrd {result['rrd_mb']:.1f} MB")
+        print(f"{result['robots']} robots, {result['ticks']} ticks: ticking {result['ticking_s_plain']:.2f} s plain, "
+              f"{result['ticking_s_recorded']:.2f} s recorded ({100 * result['ticking_overhead']:+.0f} %); launch to end "
+              f"{result['wall_s_plain']:.2f} s / {result['wall_s_recorded']:.2f} s ({100 * result['wall_overhead']:+.0f} %); "
+              f".rrd {result['rrd_mb']:.1f} MB")
     return 0
 
 
