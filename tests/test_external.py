@@ -103,3 +103,37 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
 
 def encode_join(robot: str) -> bytes:
     return protocol.encode(protocol.join_request(robot, 1, "hostile-test"))
+
+
+RUST_DIR = ROOT / "examples" / "rust_agent"
+RUST_BIN = RUST_DIR / "target" / "release" / "swarm-rust-agent"
+
+
+def _rust_agent() -> str | None:
+    import os
+    import shutil
+
+    if os.environ.get("SWARM_BUILD_RUST") == "1" and shutil.which("cargo"):
+        subprocess.run(["cargo", "build", "--release"], cwd=RUST_DIR, check=True, timeout=1200, capture_output=True)
+    return str(RUST_BIN) if RUST_BIN.exists() else None
+
+
+def test_rust_agent_in_a_mixed_run(tmp_path):
+    import pytest
+
+    binary = _rust_agent()
+    if binary is None:
+        pytest.skip("examples/rust_agent is not built (cargo build --release there, or set SWARM_BUILD_RUST=1)")
+    where = endpoint()
+    report = tmp_path / "run.json"
+    run = spawn(["run", THREE, "--external", "c", "--listen", where, "--run-id", "rusty", "--report", str(report)])
+    outside = subprocess.Popen([binary, "--connect", where, "--run-id", "rusty", "--robot", "c"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        assert run.wait(timeout=180) == 0
+        assert outside.wait(timeout=15) == 0
+    finally:
+        stop(run, outside)
+    data = json.loads(report.read_text())
+    c = {r["id"]: r for r in data["robots"]}["c"]
+    assert c["agent"] == "examples/rust_agent" and c["pid"] == outside.pid and c["caught"]
+    assert data["collisions"] == {"obstacle": 0, "robot": 0}

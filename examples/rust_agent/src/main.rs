@@ -1,0 +1,199 @@
+//! An outside robot agent for swarm in Rust, written against docs/protocol.md only.
+//!
+//! The same greedy planner as examples/external_agent.py: head straight for the target by one moving step;
+//! if that point comes within `--margin` of anything sensed, try directions turned by ±15°, ±30°, … and take
+//! the first safe one; if none is safe, stay put.
+//!
+//!     cargo run --release -- --connect tcp/127.0.0.1:7447 --run-id demo --robot r0
+
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+use zenoh::sample::SampleKind;
+
+type Error = Box<dyn std::error::Error + Send + Sync>;
+
+const PROTOCOL_VERSION: i64 = 1;
+
+struct Args {
+    connect: String,
+    run_id: String,
+    robot: String,
+    margin: f64,
+    join_timeout: f64,
+}
+
+fn parse_args() -> Result<Args, Error> {
+    let mut args = Args {
+        connect: "tcp/127.0.0.1:7447".into(),
+        run_id: "default".into(),
+        robot: String::new(),
+        margin: 0.3,
+        join_timeout: 30.0,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let value = it.next().ok_or(format!("{flag} needs a value"))?;
+        match flag.as_str() {
+            "--connect" => args.connect = value,
+            "--run-id" => args.run_id = value,
+            "--robot" => args.robot = value,
+            "--margin" => args.margin = value.parse()?,
+            "--join-timeout" => args.join_timeout = value.parse()?,
+            other => return Err(format!("unknown flag {other}").into()),
+        }
+    }
+    if args.robot.is_empty() {
+        return Err("--robot is required".into());
+    }
+    Ok(args)
+}
+
+fn log(robot: &str, text: &str) {
+    eprintln!("[rust {robot}] {text}");
+}
+
+fn point(value: &Value) -> Option<(f64, f64)> {
+    Some((value.get(0)?.as_f64()?, value.get(1)?.as_f64()?))
+}
+
+/// Smallest surface-to-surface gap between a robot at `p` and every sensed body.
+fn clearance(p: (f64, f64), radius: f64, bodies: &[((f64, f64), f64)]) -> f64 {
+    bodies
+        .iter()
+        .map(|((x, y), r)| ((p.0 - x).hypot(p.1 - y)) - r - radius)
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn greedy_waypoint(sense: &Value, radius: f64, step: f64, margin: f64) -> Option<(f64, f64)> {
+    let (x, y) = point(&sense["position"])?;
+    let Some((tx, ty)) = point(&sense["target"]) else { return Some((x, y)) };
+    let distance = (tx - x).hypot(ty - y);
+    if distance < 1e-9 {
+        return Some((x, y));
+    }
+    let reach = step.min(distance);
+    let heading = (ty - y).atan2(tx - x);
+    let mut bodies = Vec::new();
+    for key in ["obstacles", "peers"] {
+        for body in sense[key].as_array()? {
+            bodies.push((point(&body["position"])?, body["radius"].as_f64()?));
+        }
+    }
+    let mut turns = vec![0i32];
+    for k in (15..=180).step_by(15) {
+        turns.push(k);
+        turns.push(-k);
+    }
+    for turn in turns {
+        let angle = heading + (turn as f64).to_radians();
+        let candidate = (x + reach * angle.cos(), y + reach * angle.sin());
+        if clearance(candidate, radius, &bodies) >= margin {
+            return Some(candidate);
+        }
+    }
+    Some((x, y))
+}
+
+async fn open(connect: &str, patience: f64) -> Result<zenoh::Session, Error> {
+    let deadline = Instant::now() + Duration::from_secs_f64(patience);
+    loop {
+        let mut config = zenoh::Config::default();
+        config.insert_json5("mode", r#""client""#)?;
+        config.insert_json5("connect/endpoints", &format!(r#"["{connect}"]"#))?;
+        config.insert_json5("scouting/multicast/enabled", "false")?;
+        config.insert_json5("transport/link/tx/lease", "1000")?;
+        match zenoh::open(config).await {
+            Ok(session) => return Ok(session),
+            Err(error) if Instant::now() > deadline => return Err(error),
+            Err(_) => tokio::time::sleep(Duration::from_millis(200)).await, // the world may not be up yet
+        }
+    }
+}
+
+async fn join(session: &zenoh::Session, prefix: &str, robot: &str, patience: f64) -> Result<Value, Error> {
+    let request = json!({"v": PROTOCOL_VERSION, "type": "join", "robot": robot, "pid": std::process::id(), "agent": "examples/rust_agent"});
+    let deadline = Instant::now() + Duration::from_secs_f64(patience);
+    while Instant::now() < deadline {
+        let replies = session
+            .get(format!("{prefix}/join/{robot}"))
+            .payload(request.to_string())
+            .timeout(Duration::from_secs(1))
+            .await?;
+        while let Ok(reply) = replies.recv_async().await {
+            if let Ok(sample) = reply.result() {
+                let message: Value = serde_json::from_str(&sample.payload().try_to_string()?)?;
+                if message["type"] == "join_ok" {
+                    return Ok(message);
+                }
+                return Err(format!("join refused: {}", message["reason"]).into());
+            }
+        }
+        tokio::time::sleep(Duration::from_millis(200)).await; // nobody answered yet
+    }
+    Err(format!("no world answered within {patience} s").into())
+}
+
+async fn run(args: &Args) -> Result<i32, Error> {
+    let prefix = format!("swarm/{}", args.run_id);
+    let session = open(&args.connect, args.join_timeout).await?;
+    // Declared entities live as long as these bindings: dropping one undeclares it.
+    let world_alive = session.liveliness().declare_subscriber(format!("{prefix}/world/alive")).history(true).await?;
+    let status = session.declare_subscriber(format!("{prefix}/status")).await?;
+    let welcome = join(&session, &prefix, &args.robot, args.join_timeout).await?;
+    let token = welcome["token"].as_str().ok_or("join_ok without a token")?.to_string();
+    let radius = welcome["robot"]["radius"].as_f64().ok_or("join_ok without a radius")?;
+    let step = welcome["robot"]["moving_step"].as_f64().ok_or("join_ok without a moving step")?;
+    let sense = session.declare_subscriber(format!("{prefix}/sense/{}", args.robot)).await?;
+    let _presence = session.liveliness().declare_token(format!("{prefix}/alive/{}", args.robot)).await?;
+    let commands = session.declare_publisher(format!("{prefix}/cmd/{}", args.robot)).await?;
+    log(&args.robot, &format!("joined run {} at tick {}", args.run_id, welcome["tick"]));
+    let mut world_gone: Option<Instant> = None;
+    let code = loop {
+        tokio::select! {
+            Ok(sample) = sense.recv_async() => {
+                let message: Value = serde_json::from_str(&sample.payload().try_to_string()?)?;
+                if let Some((x, y)) = greedy_waypoint(&message, radius, step, args.margin) {
+                    let command = json!({"v": PROTOCOL_VERSION, "type": "cmd", "tick": message["tick"], "waypoint": [x, y], "token": token});
+                    commands.put(command.to_string()).await?;
+                }
+            }
+            Ok(sample) = status.recv_async() => {
+                let message: Value = serde_json::from_str(&sample.payload().try_to_string()?)?;
+                if message["phase"] == "ended" {
+                    log(&args.robot, &format!("run ended: {}", message["outcome"]));
+                    break 0;
+                }
+            }
+            Ok(sample) = world_alive.recv_async() => {
+                world_gone = if sample.kind() == SampleKind::Delete { Some(Instant::now()) } else { None };
+            }
+            _ = tokio::time::sleep(Duration::from_millis(250)) => {}
+        }
+        if world_gone.is_some_and(|t| t.elapsed() > Duration::from_secs(1)) {
+            log(&args.robot, "the world disappeared; exiting");
+            break 3;
+        }
+    };
+    session.close().await?;
+    Ok(code)
+}
+
+#[tokio::main]
+async fn main() {
+    let args = match parse_args() {
+        Ok(args) => args,
+        Err(error) => {
+            eprintln!("swarm-rust-agent: error: {error}");
+            std::process::exit(2);
+        }
+    };
+    let code = match run(&args).await {
+        Ok(code) => code,
+        Err(error) => {
+            log(&args.robot, &format!("{error}"));
+            4
+        }
+    };
+    std::process::exit(code);
+}
