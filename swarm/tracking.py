@@ -12,7 +12,7 @@ import numpy as np
 
 from .observation import Sensed
 
-__all__ = ["BodyMemory", "Recalled"]
+__all__ = ["BodyMemory", "Recalled", "Surroundings", "SurroundingsMemory"]
 
 
 @dataclass(frozen=True)
@@ -85,4 +85,37 @@ class BodyMemory:
             np.array(rad, dtype=float),
             np.array(view, dtype=bool),
             np.array(still, dtype=bool),
+        )
+
+
+@dataclass(frozen=True)
+class Surroundings:
+    """Every body a robot knows of this tick: sensed or recalled obstacles first, then its peers."""
+
+    ids: tuple[str, ...]  # peers' ids are prefixed "robot:"
+    positions: np.ndarray  # (k, 2)
+    velocities: np.ndarray  # (k, 2) estimated
+    radii: np.ndarray  # (k,)
+    still: np.ndarray  # (k,) bool
+    is_peer: np.ndarray  # (k,) bool
+
+
+class SurroundingsMemory:
+    """The two memories a planner keeps: obstacles (recalled out of view for ``recall`` ticks if still) and peers
+    (never recalled: they move as fast as we do)."""
+
+    def __init__(self, dt: float, recall: int = 0):
+        self.obstacles = BodyMemory(dt, recall=recall)
+        self.peers = BodyMemory(dt)
+
+    def update(self, tick: int, obstacles: Sensed, peers: Sensed) -> Surroundings:
+        o = self.obstacles.update(tick, obstacles)
+        p = self.peers.update(tick, peers, prefix="robot:")
+        return Surroundings(
+            ids=o.ids + p.ids,
+            positions=np.concatenate([o.positions, p.positions]),
+            velocities=np.concatenate([o.velocities, p.velocities]),
+            radii=np.concatenate([o.radii, p.radii]),
+            still=np.concatenate([o.still, p.still]),
+            is_peer=np.arange(len(o.ids) + len(p.ids)) >= len(o.ids),
         )

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..config import spec
 from ..observation import Observation
-from ..tracking import BodyMemory
+from ..tracking import SurroundingsMemory
 from .base import Plan, Planner, register_planner
 from .greedy import step_toward
 
@@ -43,8 +43,7 @@ class OrcaPlanner(Planner):
         import pyrvo  # imported here: only runs that use ORCA need it
 
         self._rvo = pyrvo
-        self._obstacles = BodyMemory(body.dt)
-        self._peers = BodyMemory(body.dt)
+        self._memory = SurroundingsMemory(body.dt)
         self._last: tuple[int, np.ndarray] | None = None
 
     def plan(self, observation: Observation) -> Plan:
@@ -67,13 +66,13 @@ class OrcaPlanner(Planner):
         me = sim.add_agent(_pair(here))
         sim.set_agent_velocity(me, _pair(velocity))
         sim.set_agent_pref_velocity(me, _pair(preferred))
-        for seen in (self._obstacles.update(observation.tick, observation.obstacles), self._peers.update(observation.tick, observation.peers, "robot:")):
-            for position, v, radius in zip(seen.positions, seen.velocities, seen.radii):
-                other = sim.add_agent(_pair(position))
-                sim.set_agent_radius(other, float(radius) + p.margin)
-                sim.set_agent_max_speed(other, max(float(np.hypot(*v)), speed))
-                sim.set_agent_velocity(other, _pair(v))
-                sim.set_agent_pref_velocity(other, _pair(v))
+        known = self._memory.update(observation.tick, observation.obstacles, observation.peers)
+        for position, v, radius in zip(known.positions, known.velocities, known.radii):
+            other = sim.add_agent(_pair(position))
+            sim.set_agent_radius(other, float(radius) + p.margin)
+            sim.set_agent_max_speed(other, max(float(np.hypot(*v)), speed))
+            sim.set_agent_velocity(other, _pair(v))
+            sim.set_agent_pref_velocity(other, _pair(v))
         sim.do_step()
         x, y = sim.get_agent_position(me).to_tuple()
         return Plan(waypoint=np.array([x, y]))

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..config import spec
 from ..observation import Observation
-from ..tracking import BodyMemory
+from ..tracking import SurroundingsMemory
 from .base import Plan, Planner, register_planner
 
 __all__ = ["PotentialParams", "PotentialPlanner"]
@@ -35,8 +35,7 @@ class PotentialPlanner(Planner):
 
     def __init__(self, body, params, rng):
         super().__init__(body, params, rng)
-        self._obstacles = BodyMemory(body.dt)
-        self._peers = BodyMemory(body.dt)
+        self._memory = SurroundingsMemory(body.dt)
 
     def plan(self, observation: Observation) -> Plan:
         here = np.asarray(observation.position, dtype=float)
@@ -48,9 +47,9 @@ class PotentialPlanner(Planner):
         if distance < 1e-12:
             return Plan(waypoint=here.copy())
         force = p.k_att * to_target / distance
-        seen = [self._obstacles.update(observation.tick, observation.obstacles), self._peers.update(observation.tick, observation.peers, "robot:")]
-        centres = np.concatenate([s.positions + s.velocities * self.body.dt for s in seen])
-        radii = np.concatenate([s.radii for s in seen])
+        known = self._memory.update(observation.tick, observation.obstacles, observation.peers)
+        centres = known.positions + known.velocities * self.body.dt
+        radii = known.radii
         if len(radii):
             away = here - centres
             centre_distance = np.maximum(np.hypot(away[:, 0], away[:, 1]), 1e-9)

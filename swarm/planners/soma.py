@@ -19,7 +19,7 @@ from ..config import spec
 from ..fitness import MapTerms, imaginary_map, map_cost
 from ..observation import Observation, Sensed
 from ..soma import SomaSettings, soma_minimize
-from ..tracking import BodyMemory, Recalled
+from ..tracking import BodyMemory, SurroundingsMemory
 from .base import Plan, Planner, RobotBody, register_planner
 
 __all__ = ["SomaParams", "SomaPlanner"]
@@ -68,8 +68,7 @@ class SomaPlanner(Planner):
     def __init__(self, body: RobotBody, params: SomaParams, rng: np.random.Generator):
         super().__init__(body, params, rng)
         self._settings = params.soma
-        self._obstacles = BodyMemory(body.dt, recall=params.memory)
-        self._peers = BodyMemory(body.dt)  # peers move as fast as we do: no recall out of view
+        self._memory = SurroundingsMemory(body.dt, recall=params.memory)
         self._target = BodyMemory(body.dt)
         self._trap = TrapMonitor(params, body.moving_step)
         self._last: tuple[int, np.ndarray] | None = None  # (tick, position) of the previous plan
@@ -84,22 +83,15 @@ class SomaPlanner(Planner):
         seen_target = self._target.update(observation.tick, Sensed(("target",), target[None, :], np.zeros(1)))
         predicted_target = target + seen_target.velocities[0] * body.dt
 
-        obstacles = self._obstacles.update(observation.tick, observation.obstacles)
-        peers = self._peers.update(observation.tick, observation.peers, prefix="robot:")
-        ids = obstacles.ids + peers.ids
-        positions = np.concatenate([obstacles.positions, peers.positions])
-        velocities = np.concatenate([obstacles.velocities, peers.velocities])
-        radii = np.concatenate([obstacles.radii, peers.radii])
-        if not params.predict:
-            velocities = np.zeros_like(velocities)
+        known = self._memory.update(observation.tick, observation.obstacles, observation.peers)
+        ids, positions, radii, still, is_peer = known.ids, known.positions, known.radii, known.still, known.is_peer
+        velocities = known.velocities.copy() if params.predict else np.zeros_like(known.velocities)
         # Peers are planning too, at the same moment: instead of guessing their move, guard their current
         # position plus all the room they can move into this tick. If every robot does this, no two can touch.
-        is_peer = np.arange(len(ids)) >= len(obstacles.ids)
-        peer_speed = np.hypot(peers.velocities[:, 0], peers.velocities[:, 1]) * body.dt
+        peer_speed = np.hypot(known.velocities[is_peer, 0], known.velocities[is_peer, 1]) * body.dt
         reserve = np.zeros(len(ids))
         reserve[is_peer] = params.peer_reserve * np.maximum(peer_speed, body.moving_step)
         velocities[is_peer] = 0.0
-        still = np.concatenate([obstacles.still, peers.still])
         trapped = self._trap.update(observation.tick, float(np.hypot(*(target - here))), tuple(i for i, s in zip(ids, still) if s))
         gains = self._trap.gains(ids)
 
