@@ -251,3 +251,20 @@ def test_world_and_agents_on_two_hosts_over_tcp(tmp_path):
     finally:
         for host in hosts:
             subprocess.run(["ip", "netns", "del", host], capture_output=True, timeout=10)
+
+
+def test_wildcard_queries_get_a_reason_and_do_not_hurt_the_world(tmp_path):
+    where = endpoint()
+    world = spawn(["world", THREE, "--listen", where, "--run-id", "wild", "--join-timeout", "5"])
+    try:
+        with Tap(where, "wild") as tap:
+            replies = []
+            deadline = time.monotonic() + 20
+            while not replies and time.monotonic() < deadline:
+                replies = tap.get("join/**", b'{"v":1,"type":"join","robot":"a"}')
+            answer = json.loads(replies[0])
+            assert answer["type"] == "error" and "a join must be asked on swarm/wild/join/<robot id>" in answer["reason"]
+            assert json.loads(tap.get("join/a", protocol.encode(protocol.join_request("a", 1, "t")))[0])["type"] == "join_ok"
+            assert world.poll() is None
+    finally:
+        stop(world)

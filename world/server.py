@@ -196,6 +196,8 @@ class WorldServer:
         key = str(query.key_expr)
         robot = self.keys.robot_of(key)
         try:
+            if robot == protocol.UNKNOWN_ROBOT:
+                raise ProtocolError(f"a join must be asked on {self.keys.join('<robot id>')}, not on {key[:200]!r}")
             request = protocol.parse_join_request(query.payload.to_bytes() if query.payload is not None else None, robot)
             reply = self._accept_join(robot, request)
         except ProtocolError as exc:
