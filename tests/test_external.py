@@ -7,7 +7,7 @@ import time
 
 from swarm import protocol
 
-from .procs import ROOT, endpoint, spawn, stop, wait_for_text
+from .procs import ROOT, endpoint, spawn, stop
 from .zenoh_tap import Tap
 
 THREE = str(ROOT / "tests" / "scenarios" / "three.toml")

@@ -2,7 +2,6 @@
 
 import json
 import time
-from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -12,7 +11,7 @@ from swarm import protocol
 from swarm.observation import Observation, Sensed
 from swarm.protocol import ProtocolError, decode, encode, parse_command
 
-from .procs import ROOT, endpoint, spawn, stop, wait_for_text
+from .procs import ROOT, endpoint, spawn, stop
 from .zenoh_tap import Tap
 
 SCHEMA_DIR = ROOT / "docs" / "schemas"

@@ -5,12 +5,12 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 import uuid
 
 import numpy as np
 import pytest
+import zenoh
 
 from swarm import protocol
 
@@ -158,7 +158,7 @@ def test_fuzzing_every_world_key_changes_nothing(tmp_path):
                 payload = [rng.bytes(20), b"{}", protocol.encode(protocol.join_request("c", 1, "x")), b'{"v":1,"type":"join","robot":"q"}'][k % 4]
                 query_answers += len(tap.get(key, payload, timeout=2.0))
             for robot, payload in fuzz_payloads(rng, token, 10_000):
-                tap.session.put(f"swarm/fuzz/cmd/{robot}", payload, congestion_control=__import__("zenoh").CongestionControl.BLOCK)
+                tap.session.put(f"swarm/fuzz/cmd/{robot}", payload, congestion_control=zenoh.CongestionControl.BLOCK)
                 sent += 1
                 if sent % 500 == 0:
                     time.sleep(0.05)

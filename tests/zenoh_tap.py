@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import threading
 
-import zenoh
-
 from swarm.net import agent_config
 
 
