@@ -150,3 +150,47 @@ def test_circle_swap_8_over_zenoh_has_no_collision(tmp_path):
     assert data["outcome"] == "caught" and all(r["caught"] for r in data["robots"])
     assert data["collisions"] == {"obstacle": 0, "robot": 0}
     assert all(r["min_clearance"] > 0 for r in data["robots"])
+
+
+def test_realtime_mode_keeps_its_period_and_applies_late_commands(tmp_path):
+    from swarm import protocol
+
+    from .zenoh_tap import Tap
+
+    where = endpoint()
+    report = tmp_path / "rt.json"
+    world = spawn(["world", str(ROOT / "tests" / "scenarios" / "three.toml"), "--listen", where, "--run-id", "rt", "--mode", "realtime",
+                   "--tick-period", "0.05", "--max-ticks", "60", "--trajectories", "--report", str(report)], log=tmp_path / "w.log")
+    agents = [spawn(["agent", "--connect", where, "--run-id", "rt", "--robot", r]) for r in "ab"]
+    try:
+        with Tap(where, "rt") as tap:
+            replies = []
+            deadline = time.monotonic() + 30
+            while not replies and time.monotonic() < deadline:
+                replies = tap.get("join/c", protocol.encode(protocol.join_request("c", 1, "late")))
+            token = json.loads(replies[0])["token"]
+            presence = tap.declare_token("alive/c")
+            answered = set()
+            while world.poll() is None and time.monotonic() < deadline + 30:
+                senses = [m for k, m in tap.decoded("sense") if k.endswith("/sense/c")]
+                if not senses or senses[-1]["tick"] in answered:
+                    time.sleep(0.005)
+                    continue
+                sense = senses[-1]
+                answered.add(sense["tick"])
+                x, y = sense["position"]
+                # always one tick late: in realtime mode the world applies it at the next tick
+                late = max(sense["tick"] - 1, 0)
+                tap.put("cmd/c", protocol.encode(protocol.command_message(late, [x + 0.3, y], token)))
+            assert world.wait(timeout=60) == 0
+            errors = [m for _, m in tap.decoded("error") if m["robot"] == "c" and m["severity"] == "error"]
+            presence.undeclare()
+    finally:
+        stop(world, *agents)
+    data = json.loads(report.read_text())
+    assert data["mode"] == "realtime" and data["ticks"] >= 1
+    tick_ms = data["timing"]["tick_ms"]["p50"]
+    assert 45 <= tick_ms <= 80, tick_ms  # the period, not the agents, sets the pace
+    c_path = np.array(data["trajectories"]["c"])
+    assert c_path[-1][0] > c_path[0][0] + 1.0  # the late commands moved c
+    assert not [e for e in errors if "stale" in e["reason"]]  # tick - 1 is on time in realtime mode
