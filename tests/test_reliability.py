@@ -77,6 +77,7 @@ def test_hung_agent_holds_then_is_lost_and_the_run_completes(tmp_path):
     assert robots["a"]["caught"] and robots["c"]["caught"]
     b = robots["b"]
     assert b["status"] == "lost" and not b["caught"]
+    assert b["missed_ticks"] >= 1  # it held at the lockstep deadline before its lease ran out
     detection = b["lost_at"][0] - stopped_at
     print(f"hung agent detected after {detection * 1e3:.0f} ms (link lease 1000 ms)")
     assert detection <= 2.5
