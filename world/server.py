@@ -29,6 +29,8 @@ from swarm.world import World
 
 __all__ = ["WorldOptions", "WorldServer"]
 
+PROGRESS_EVERY = 5.0  # seconds between progress lines on stderr during a long run
+
 
 @dataclass(frozen=True)
 class WorldOptions:
@@ -151,7 +153,13 @@ class WorldServer:
         self._publish(self.keys.status, self._status_message(None))
         self._publish(self.keys.state, self._state_message(self.world.events))  # tick 0, before any move
         idle_since = None
+        next_progress = time.monotonic() + PROGRESS_EVERY
         while not self.world.done:
+            if time.monotonic() >= next_progress:
+                next_progress += PROGRESS_EVERY
+                caught = sum(1 for s in self.world.stats.values() if s.caught)
+                self._log(f"tick {self.world.tick}/{self.scenario.max_ticks}: {caught} of {len(self.drivers)} robot(s) caught, "
+                          f"{sum(s.collisions_obstacle for s in self.world.stats.values())} obstacle collision(s)")
             if self.stop_reason:
                 return self.stop_reason
             if not self._any_active_robot_driven():
