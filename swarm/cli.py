@@ -11,7 +11,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from .scenario import Scenario, ScenarioError, load_scenario
+from .scenario import Scenario, ScenarioError, load_scenario, scenario_warnings
 
 __all__ = ["main"]
 
@@ -65,11 +65,15 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         from .scaling import scale_robots
 
         scenario = scale_robots(scenario, args.robots)
-    return scenario.with_overrides(
+    scenario = scenario.with_overrides(
         seed=getattr(args, "seed", None),
         moving_step=getattr(args, "moving_step", None),
         max_ticks=getattr(args, "max_ticks", None),
     )
+    if getattr(args, "verb", "") in ("bench", "run", "floor"):  # the world and agents of a run are quiet
+        for warning in scenario_warnings(scenario):
+            print(f"warning: {warning}", file=sys.stderr)
+    return scenario
 
 
 def _write_json(path: str | None, payload: dict[str, Any]) -> None:
@@ -147,6 +151,8 @@ def _planner_list(text: str | None) -> list[str]:
 def cmd_validate(args: argparse.Namespace) -> int:
     for path in args.scenarios:
         scenario = load_scenario(path)
+        for warning in scenario_warnings(scenario):
+            print(f"warning: {warning}", file=sys.stderr)
         print(
             f"{path}: ok: {len(scenario.robots)} robot(s), {len(scenario.obstacles)} obstacle(s), "
             f"{len(scenario.targets)} target(s), max {scenario.max_ticks} ticks of {scenario.dt:g} s"

@@ -29,6 +29,7 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "parse_scenario",
+    "scenario_warnings",
 ]
 
 MAX_BODIES = 10_000
@@ -400,3 +401,37 @@ def _check_motions(scenario: Scenario) -> None:
                 raise ConfigError(f"{key}[{i}].motion", f"position is not finite at t = {t:g} s")
             if np.abs(positions).max() > 1e9:
                 raise ConfigError(f"{key}[{i}].motion", "position exceeds 1e9 m within the run")
+
+
+def scenario_warnings(scenario: Scenario) -> list[str]:
+    """Assumptions of the method that a scenario breaks (not errors: it still runs).
+
+    Sect. 2.1 of the paper: a robot must be faster than every obstacle (else it cannot avoid them) and than its
+    target (else it cannot catch it). Speeds are the largest over the run, sampled at each tick.
+    """
+    warnings: list[str] = []
+    if not scenario.robots:
+        return warnings
+    times = np.arange(min(scenario.max_ticks, 100_000) + 1, dtype=float) * scenario.dt
+    slowest = min(r.moving_step for r in scenario.robots) / scenario.dt
+
+    def top_speed(motion: Motion) -> float:
+        if motion.stateful:
+            return float(getattr(motion, "speed", 0.0))
+        path = motion.positions(times)
+        return float(np.hypot(*np.diff(path, axis=0).T).max() / scenario.dt) if len(path) > 1 else 0.0
+
+    for obstacle in scenario.obstacles:
+        speed = top_speed(obstacle.motion)
+        if speed >= slowest:
+            warnings.append(f"{scenario.source}: obstacle {obstacle.id} reaches {speed:.3g} m/s, not slower than the slowest "
+                            f"robot ({slowest:.3g} m/s): the method assumes robots outrun obstacles (paper, Sect. 2.1)")
+    for target in scenario.targets:
+        chasers = [r for r in scenario.robots if r.target == target.id]
+        if not chasers:
+            continue
+        speed, fastest = top_speed(target.motion), max(r.moving_step for r in chasers) / scenario.dt
+        if speed >= fastest:
+            warnings.append(f"{scenario.source}: target {target.id} reaches {speed:.3g} m/s, not slower than its fastest "
+                            f"robot ({fastest:.3g} m/s): it may never be caught")
+    return warnings

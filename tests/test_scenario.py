@@ -149,3 +149,15 @@ def test_several_targets_need_a_choice():
     text = MINIMAL + '[[targets]]\nid = "u"\nstart = [5, 5]\n'
     with pytest.raises(ScenarioError, match=r"robots\[0\].target: missing: several targets"):
         parse_scenario(text)
+
+
+def test_warnings_when_the_papers_speed_assumption_is_broken():
+    from swarm.scenario import scenario_warnings
+
+    for path in sorted(SCENARIOS.glob("*.toml")):
+        assert scenario_warnings(load_scenario(path)) == [], path  # the library respects it
+    slow = load_scenario(SCENARIOS / "paper.toml").with_overrides(moving_step=0.05)
+    warned = {w.split(": ")[1].split(" reaches")[0] for w in scenario_warnings(slow)}
+    assert {"obstacle 1", "obstacle 2"} <= warned and "obstacle 7" not in warned  # 7 is static
+    fast_prey = parse_scenario(MINIMAL.replace('start = [50, 50]', 'start = [50, 50]\nmotion = { type = "linear", velocity = [0.6, 0.0] }'))
+    assert any("target t reaches 0.6" in w for w in scenario_warnings(fast_prey))
