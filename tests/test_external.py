@@ -45,18 +45,12 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
     agents = [spawn(["agent", "--connect", where, "--run-id", "hostile", "--robot", r]) for r in "ab"]
     try:
         with Tap(where, "hostile") as tap:
-            replies = []
+            token = tap.join("c", "hostile-test")["token"]
             deadline = time.monotonic() + 30
-            while not replies and time.monotonic() < deadline:
-                replies = tap.get("join/c", encode_join("c"))
-                time.sleep(0.1)
-            welcome = json.loads(replies[0])
-            assert welcome["type"] == "join_ok"
-            token = welcome["token"]
             # a second agent may not take over a robot that is driven
             tap_token = tap.declare_token("alive/c")
             time.sleep(0.3)
-            refused = json.loads(tap.get("join/c", encode_join("c"))[0])
+            refused = tap.ask("join/c", protocol.encode(protocol.join_request("c", 1, "hostile-test")))
             assert refused["type"] == "error" and "already driven" in refused["reason"]
             sent = 0
             answered_ticks = set()
@@ -100,9 +94,6 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
     assert by_id["c"]["status"] == "lost"
     assert data["outcome"] == "incomplete"  # target c was never caught: its robot left
 
-
-def encode_join(robot: str) -> bytes:
-    return protocol.encode(protocol.join_request(robot, 1, "hostile-test"))
 
 
 RUST_DIR = ROOT / "examples" / "rust_agent"

@@ -146,11 +146,7 @@ def test_fuzzing_every_world_key_changes_nothing(tmp_path):
     sent = 0
     try:
         with Tap(where, "fuzz") as tap:
-            replies = []
-            deadline = time.monotonic() + 30
-            while not replies and time.monotonic() < deadline:
-                replies = tap.get("join/c", protocol.encode(protocol.join_request("c", 1, "fuzzer")))
-            token = json.loads(replies[0])["token"]
+            token = tap.join("c", "fuzzer")["token"]
             presence = tap.declare_token("alive/c")
             # hostile queries: joins with garbage payloads and for robots that do not exist, and the info key
             query_answers = 0
@@ -259,11 +255,7 @@ def test_wildcard_queries_get_a_reason_and_do_not_hurt_the_world(tmp_path):
     world = spawn(["world", THREE, "--listen", where, "--run-id", "wild", "--join-timeout", "5"])
     try:
         with Tap(where, "wild") as tap:
-            replies = []
-            deadline = time.monotonic() + 20
-            while not replies and time.monotonic() < deadline:
-                replies = tap.get("join/**", b'{"v":1,"type":"join","robot":"a"}')
-            answer = json.loads(replies[0])
+            answer = tap.ask("join/**", b'{"v":1,"type":"join","robot":"a"}')
             assert answer["type"] == "error" and "a join must be asked on swarm/wild/join/<robot id>" in answer["reason"]
             assert json.loads(tap.get("join/a", protocol.encode(protocol.join_request("a", 1, "t")))[0])["type"] == "join_ok"
             assert world.poll() is None

@@ -164,11 +164,8 @@ def test_realtime_mode_keeps_its_period_and_applies_late_commands(tmp_path):
     agents = [spawn(["agent", "--connect", where, "--run-id", "rt", "--robot", r]) for r in "ab"]
     try:
         with Tap(where, "rt") as tap:
-            replies = []
+            token = tap.join("c", "late")["token"]
             deadline = time.monotonic() + 30
-            while not replies and time.monotonic() < deadline:
-                replies = tap.get("join/c", protocol.encode(protocol.join_request("c", 1, "late")))
-            token = json.loads(replies[0])["token"]
             presence = tap.declare_token("alive/c")
             answered = set()
             while world.poll() is None and time.monotonic() < deadline + 30:

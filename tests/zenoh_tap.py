@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import threading
+import time
 
+from swarm import protocol
 from swarm.net import agent_config
 
 
@@ -28,6 +30,22 @@ class Tap:
 
     def get(self, key: str, payload: bytes | None = None, timeout: float = 2.0) -> list[bytes]:
         return [r.ok.payload.to_bytes() for r in self.session.get(f"{self.prefix}/{key}", payload=payload, timeout=timeout) if r.ok is not None]
+
+    def ask(self, key: str, payload: bytes | None = None, patience: float = 30.0) -> dict:
+        """The first reply to a query, asked again until one comes (the world may still be starting)."""
+        deadline = time.monotonic() + patience
+        while time.monotonic() < deadline:
+            replies = self.get(key, payload)
+            if replies:
+                return json.loads(replies[0])
+            time.sleep(0.1)
+        raise AssertionError(f"no reply on {self.prefix}/{key} within {patience:g} s")
+
+    def join(self, robot: str, agent: str = "test") -> dict:
+        """Join as ``robot``, like an agent; returns the join_ok message."""
+        welcome = self.ask(f"join/{robot}", protocol.encode(protocol.join_request(robot, 1, agent)))
+        assert welcome["type"] == "join_ok", welcome
+        return welcome
 
     def put(self, key: str, payload: bytes) -> None:
         self.session.put(f"{self.prefix}/{key}", payload)

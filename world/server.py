@@ -7,7 +7,6 @@ most one rejected message, never the world's state or its life.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import queue
@@ -524,8 +523,3 @@ def serve_world(scenario: Scenario, seed: int, options: WorldOptions) -> int:
 
     with stop_signals(lambda signum: server.request_stop("interrupted")):
         return server.serve()
-
-
-def scenario_for_run(scenario: Scenario, seed: int | None) -> tuple[Scenario, int]:
-    run_seed = scenario.seed if seed is None else seed
-    return dataclasses.replace(scenario, seed=run_seed), run_seed
