@@ -199,13 +199,13 @@ def cmd_perf_record(args: argparse.Namespace) -> int:
     from .perf import record_benchmark
 
     try:
-        result = record_benchmark(args.robots, args.ticks, args.map_every)
+        result = record_benchmark(args.robots, args.ticks, args.map_every, args.repeat)
     except RuntimeError as exc:
         raise UsageError(str(exc)) from None
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"{result['robots']} robots, {result['ticks']} ticks: ticking {result['ticking_s_plain']:.2f} s plain, "
+        print(f"{result['robots']} robots, {result['ticks']} ticks, medians of {result['repeat']} interleaved pairs: ticking {result['ticking_s_plain']:.2f} s plain, "
               f"{result['ticking_s_recorded']:.2f} s recorded ({100 * result['ticking_overhead']:+.0f} %); launch to end "
               f"{result['wall_s_plain']:.2f} s / {result['wall_s_recorded']:.2f} s ({100 * result['wall_overhead']:+.0f} %); "
               f".rrd {result['rrd_mb']:.1f} MB")
@@ -431,10 +431,11 @@ def build_parser() -> argparse.ArgumentParser:
     tick.add_argument("--json", action="store_true", help="print JSON")
     tick.set_defaults(func=cmd_perf_tick)
     rec = perf_verbs.add_parser("record", help="cost of recording a run (time and file size)",
-                                description="The same lockstep run without and with --record: run time and .rrd size.")
+                                description="The same lockstep run without and with --record, repeated: median run times and .rrd size.")
     rec.add_argument("--robots", type=_positive_int, default=5)
     rec.add_argument("--ticks", type=_positive_int, default=200)
     rec.add_argument("--map-every", type=_non_negative_int, default=20)
+    rec.add_argument("--repeat", type=_positive_int, default=3, help="pairs of runs (plain, recorded), interleaved")
     rec.add_argument("--json", action="store_true")
     rec.set_defaults(func=cmd_perf_record)
     return parser

@@ -155,27 +155,29 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: 
     }
 
 
-def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20) -> dict[str, Any]:
-    """The same run twice, without and with a recording: wall time ratio and file size."""
+def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, repeat: int = 3) -> dict[str, Any]:
+    """The same run without and with a recording, ``repeat`` times interleaved: median wall times, their ratio, size."""
     import os
     import tempfile
 
-    plain = tick_benchmark(robots, ticks)
+    plain, recorded, sizes = [], [], []
     with tempfile.TemporaryDirectory(prefix="swarm-rec-") as tmp:
-        path = os.path.join(tmp, "run.rrd")
-        recorded = tick_benchmark(robots, ticks, record=path, map_every=map_every)
-        size = os.path.getsize(path) if os.path.exists(path) else None
-    return {
-        "robots": robots,
-        "ticks": ticks,
-        "map_every": map_every,
-        "ticking_s_plain": plain["ticking_s"],
-        "ticking_s_recorded": recorded["ticking_s"],
-        "ticking_overhead": recorded["ticking_s"] / plain["ticking_s"] - 1.0,
-        "wall_s_plain": plain["wall_s"],
-        "wall_s_recorded": recorded["wall_s"],
-        "wall_overhead": recorded["wall_s"] / plain["wall_s"] - 1.0,
-        "rrd_mb": None if size is None else size / 2**20,
-        "ticks_per_s_plain": plain["ticks_per_s"],
-        "ticks_per_s_recorded": recorded["ticks_per_s"],
-    }
+        for k in range(repeat):
+            plain.append(tick_benchmark(robots, ticks))
+            path = os.path.join(tmp, f"run{k}.rrd")
+            recorded.append(tick_benchmark(robots, ticks, record=path, map_every=map_every))
+            sizes.append(os.path.getsize(path) if os.path.exists(path) else None)
+
+    def median(runs, key):
+        values = [r[key] for r in runs if r[key] is not None]
+        return float(np.median(values)) if values else None
+
+    out = {"robots": robots, "ticks": ticks, "map_every": map_every, "repeat": repeat}
+    for key in ("wall_s", "ticking_s", "ticks_per_s"):
+        out[f"{key}_plain"] = median(plain, key)
+        out[f"{key}_recorded"] = median(recorded, key)
+    out["wall_overhead"] = out["wall_s_recorded"] / out["wall_s_plain"] - 1.0
+    out["ticking_overhead"] = out["ticking_s_recorded"] / out["ticking_s_plain"] - 1.0
+    out["wall_s_each"] = {"plain": [round(r["wall_s"], 3) for r in plain], "recorded": [round(r["wall_s"], 3) for r in recorded]}
+    out["rrd_mb"] = None if sizes[-1] is None else sizes[-1] / 2**20
+    return out

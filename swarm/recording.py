@@ -1,5 +1,7 @@
-"""Every Rerun call of the project. Takes plain run data (protocol messages, bench records); the core never
-imports rerun, and agents never load it (it costs ~0.7 s and ~80 MB per process, measured).
+"""What the project records, from plain run data (protocol messages, bench records). The core never imports
+rerun and agents never load it (~0.7 s and ~80 MB per process, measured). A run is written through
+swarm.rerun_arrow (rerun_bindings + pyarrow, ~0.1 s to load); a bench, which runs for minutes anyway, through
+the rerun SDK (its bar chart is a tensor, not worth encoding by hand).
 
 Entity tree (mirrors the scene):
 
@@ -40,17 +42,14 @@ def _colour(k: int) -> tuple[int, int, int, int]:
     return (*PALETTE[k % len(PALETTE)], 255)
 
 
-def blueprint(first_robot: str | None):
-    import rerun.blueprint as rrb
+def layout(robots: Sequence[str]):
+    """The viewer's layout: the 2-D world on the left; the first robot's imaginary map, time series and events right."""
+    from .rerun_arrow import Container, View
 
-    right = [rrb.TimeSeriesView(origin="/metrics", name="Distance, clearance, plan time"),
-             rrb.TextLogView(origin="/events", name="Events")]
-    if first_robot is not None:
-        right.insert(0, rrb.Spatial3DView(origin=f"/map/{first_robot}", name=f"Imaginary map of {first_robot}"))
-    return rrb.Blueprint(
-        rrb.Horizontal(rrb.Spatial2DView(origin="/world", name="World (top view)"), rrb.Vertical(*right), column_shares=[3, 2]),
-        collapse_panels=True,
-    )
+    right = [View("TimeSeries", "/metrics", "Distance, clearance, plan time"), View("TextLog", "/events", "Events")]
+    if robots:
+        right.insert(0, View("3D", f"/map/{robots[0]}", f"Imaginary map of {robots[0]}"))
+    return Container("horizontal", [View("2D", "/world", "World (top view)"), Container("vertical", right)], column_shares=[3, 2])
 
 
 class _ColumnBuffer:
@@ -69,25 +68,12 @@ class _ColumnBuffer:
         for name, value in fields.items():
             entry["fields"][name].extend(value)
 
-    def send(self, rec, rr, dt: float) -> None:
+    def send(self, rec, dt: float) -> None:
         for entity, entry in self.rows.items():
-            if not entry["ticks"]:
-                continue
-            ticks = np.asarray(entry["ticks"], dtype=np.int64)
-            fields = {}
-            for name, values in entry["fields"].items():
-                if name == "strips":
-                    fields[name] = values  # already float32 arrays
-                elif name == "colors":
-                    fields[name] = np.asarray(values, dtype=np.uint8)
-                elif name == "scalars":
-                    fields[name] = np.asarray(values, dtype=np.float64)
-                else:
-                    fields[name] = np.asarray(values, dtype=np.float32)
-            columns = entry["archetype"].columns(**fields).partition(entry["lengths"])
-            rec.send_columns(entity, indexes=[rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("sim_time", duration=ticks * dt)], columns=columns)
-            entry["ticks"], entry["lengths"] = [], []
-            entry["fields"] = {k: [] for k in entry["fields"]}
+            if entry["ticks"]:
+                rec.send_columns(entity, entry["archetype"], entry["ticks"], dt, entry["lengths"], **entry["fields"])
+                entry["ticks"], entry["lengths"] = [], []
+                entry["fields"] = {k: [] for k in entry["fields"]}
 
 
 class RunRecorder:
@@ -97,12 +83,11 @@ class RunRecorder:
     second and at the end), so recording costs little CPU next to the robots it records.
     """
 
-    def __init__(self, path: str, info: dict[str, Any], *, recording_id: str | None = None, spawn_viewer: bool = False):
-        import rerun as rr
+    def __init__(self, path: str, info: dict[str, Any], *, recording_id: str | None = None, viewer_port: int | None = None):
+        from .rerun_arrow import Recording
 
-        self.rr = rr
         self.info = info
-        self.rec = rr.RecordingStream("swarm", recording_id=recording_id or info.get("run_id"))
+        self.rec = Recording("swarm", recording_id or info.get("run_id"))
         robots = [r["id"] for r in info["robots"]]
         self.colours = {rid: _colour(k) for k, rid in enumerate(robots)}
         self.radius = {r["id"]: float(r["radius"]) for r in info["robots"]}
@@ -112,55 +97,54 @@ class RunRecorder:
         self.dt = float(info["dt"])
         self.buffer = _ColumnBuffer()
         self._styled: set[str] = set()
-        if spawn_viewer:
-            self.rec.spawn(default_blueprint=blueprint(robots[0] if robots else None))
-        self.rec.save(path, default_blueprint=blueprint(robots[0] if robots else None))
+        self.rec.open(path, layout(robots), viewer_port=viewer_port)
         self._log_static()
 
     def _time(self, tick: int) -> None:
-        self.rec.set_time("tick", sequence=int(tick))
-        self.rec.set_time("sim_time", duration=float(tick) * self.dt)
+        self.rec.set_time(tick, self.dt)
 
     def _style(self, entity: str, make_archetype) -> None:
         """Constant properties (colour, radius, label) once, static, instead of on every row."""
         if entity not in self._styled:
             self._styled.add(entity)
-            self.rec.log(entity, make_archetype(), static=True)
+            archetype, fields = make_archetype()
+            self.rec.log(entity, archetype, static=True, **fields)
 
     def _log_static(self) -> None:
-        rr = self.rr
         xmin, ymin, xmax, ymax = self.info["bounds"]
-        self.rec.log("world/bounds", rr.Boxes2D(mins=[[xmin, ymin]], sizes=[[xmax - xmin, ymax - ymin]], colors=[(80, 80, 80, 255)]), static=True)
+        self.rec.log("world/bounds", "Boxes2D", static=True, centers=[[(xmin + xmax) / 2, (ymin + ymax) / 2]],
+                     half_sizes=[[(xmax - xmin) / 2, (ymax - ymin) / 2]], colors=[(80, 80, 80, 255)])
         obstacles = self.info.get("obstacles", [])
         if obstacles:
-            self.rec.log("world/obstacles", rr.Ellipses2D.from_fields(labels=[o["id"] for o in obstacles], line_radii=[0.05]), static=True)
+            self.rec.log("world/obstacles", "Ellipses2D", static=True, labels=[o["id"] for o in obstacles], line_radii=[0.05])
         for rid, colour in self.colours.items():
             for metric, name in (("distance_to_target", "distance to target (m)"), ("clearance", "clearance (m)"), ("plan_ms", "plan time (ms)")):
-                self.rec.log(f"metrics/{rid}/{metric}", rr.SeriesLines(colors=[colour], names=[f"{rid} {name}"]), static=True)
-            self.rec.log(f"world/robots/{rid}/body", rr.Ellipses2D.from_fields(colors=[colour], labels=[rid], line_radii=[0.06]), static=True)
-            self.rec.log(f"world/robots/{rid}/sensor", rr.Ellipses2D.from_fields(colors=[SENSOR], line_radii=[0.02]), static=True)
-            self.rec.log(f"world/robots/{rid}/trail", rr.LineStrips2D.from_fields(colors=[colour], radii=[0.05]), static=True)
-            self.rec.log(f"world/robots/{rid}/population", rr.Points2D.from_fields(radii=[0.03], colors=[POPULATION]), static=True)
-            self.rec.log(f"world/robots/{rid}/waypoint", rr.Points2D.from_fields(radii=[0.08], colors=[WAYPOINT]), static=True)
-        self.rec.log("events", rr.TextLog(f"run {self.info.get('run_id')}: scenario {self.info.get('scenario')}, "
-                                          f"{len(self.colours)} robot(s), seed {self.info.get('seed')}", level="INFO"), static=True)
+                self.rec.log(f"metrics/{rid}/{metric}", "SeriesLines", static=True, colors=[colour], names=[f"{rid} {name}"])
+            self.rec.log(f"world/robots/{rid}/body", "Ellipses2D", static=True, colors=[colour], labels=[rid], line_radii=[0.06])
+            self.rec.log(f"world/robots/{rid}/sensor", "Ellipses2D", static=True, colors=[SENSOR], line_radii=[0.02])
+            self.rec.log(f"world/robots/{rid}/trail", "LineStrips2D", static=True, colors=[colour], radii=[0.05])
+            self.rec.log(f"world/robots/{rid}/population", "Points2D", static=True, radii=[0.03], colors=[POPULATION])
+            self.rec.log(f"world/robots/{rid}/waypoint", "Points2D", static=True, radii=[0.08], colors=[WAYPOINT])
+        self.rec.log("events", "TextLog", static=True, level=["INFO"],
+                     text=[f"run {self.info.get('run_id')}: scenario {self.info.get('scenario')}, "
+                           f"{len(self.colours)} robot(s), seed {self.info.get('seed')}"])
 
     def log_state(self, state: dict[str, Any]) -> None:
-        rr, add = self.rr, self.buffer.add
+        add = self.buffer.add
         tick = int(state["tick"])
         obstacles = state["obstacles"]
         if obstacles:
-            add("world/obstacles", rr.Ellipses2D, tick, len(obstacles),
+            add("world/obstacles", "Ellipses2D", tick, len(obstacles),
                 centers=[o["position"] for o in obstacles],
                 half_sizes=[(o["radius"], o["radius"]) for o in obstacles],
                 colors=[OBSTACLE_DETECTED if o["detected_by"] else OBSTACLE for o in obstacles])
         for t in state["targets"]:
             trail = self.target_trails.setdefault(t["id"], _Trail())
             trail.append(t["position"])
-            self._style(f"world/targets/{t['id']}", lambda: rr.Points2D.from_fields(radii=[0.4], colors=[TARGET], labels=[t["id"]]))
-            self._style(f"world/targets/{t['id']}/trail", lambda: rr.LineStrips2D.from_fields(colors=[TARGET], radii=[0.04]))
-            add(f"world/targets/{t['id']}", rr.Points2D, tick, 1, positions=[t["position"]])
-            add(f"world/targets/{t['id']}/trail", rr.LineStrips2D, tick, 1, strips=[trail.snapshot()])
+            self._style(f"world/targets/{t['id']}", lambda: ("Points2D", dict(radii=[0.4], colors=[TARGET], labels=[t["id"]])))
+            self._style(f"world/targets/{t['id']}/trail", lambda: ("LineStrips2D", dict(colors=[TARGET], radii=[0.04])))
+            add(f"world/targets/{t['id']}", "Points2D", tick, 1, positions=[t["position"]])
+            add(f"world/targets/{t['id']}/trail", "LineStrips2D", tick, 1, strips=[trail.snapshot()])
         for r in state["robots"]:
             rid = r["id"]
             trail = self.trails.setdefault(rid, _Trail())
@@ -168,13 +152,13 @@ class RunRecorder:
             here = [r["position"]]
             radius = self.radius.get(rid, float(r["radius"]))
             reach = self.sensor.get(rid, 0.0)
-            add(f"world/robots/{rid}/body", rr.Ellipses2D, tick, 1, centers=here, half_sizes=[(radius, radius)])
-            add(f"world/robots/{rid}/sensor", rr.Ellipses2D, tick, 1, centers=here, half_sizes=[(reach, reach)])
-            add(f"world/robots/{rid}/trail", rr.LineStrips2D, tick, 1, strips=[trail.snapshot()])
+            add(f"world/robots/{rid}/body", "Ellipses2D", tick, 1, centers=here, half_sizes=[(radius, radius)])
+            add(f"world/robots/{rid}/sensor", "Ellipses2D", tick, 1, centers=here, half_sizes=[(reach, reach)])
+            add(f"world/robots/{rid}/trail", "LineStrips2D", tick, 1, strips=[trail.snapshot()])
             if r.get("target_distance") is not None:
-                add(f"metrics/{rid}/distance_to_target", rr.Scalars, tick, 1, scalars=[r["target_distance"]])
+                add(f"metrics/{rid}/distance_to_target", "Scalars", tick, 1, scalars=[r["target_distance"]])
             if r.get("clearance") is not None:
-                add(f"metrics/{rid}/clearance", rr.Scalars, tick, 1, scalars=[r["clearance"]])
+                add(f"metrics/{rid}/clearance", "Scalars", tick, 1, scalars=[r["clearance"]])
         events = [e for e in state.get("events", []) if e["kind"] != "hold"]
         if events:
             self._time(tick)
@@ -192,27 +176,29 @@ class RunRecorder:
             "absent": f"{robot} never joined",
         }.get(kind, f"{kind}: {robot} {other}")
         level = {"collision": "ERROR", "lost": "WARN", "absent": "WARN", "catch": "INFO"}.get(kind, "DEBUG")
-        self.rec.log("events", self.rr.TextLog(text, level=level))
+        self._text(text, level)
+
+    def _text(self, text: str, level: str) -> None:
+        self.rec.log("events", "TextLog", text=[text], level=[level])
 
     def log_debug(self, debug: dict[str, Any]) -> None:
-        rr, add = self.rr, self.buffer.add
+        add = self.buffer.add
         rid = debug["robot"]
         tick = int(debug["tick"])
         population = debug.get("population") or []
         if population:
-            add(f"world/robots/{rid}/population", rr.Points2D, tick, len(population), positions=population)
-        add(f"world/robots/{rid}/waypoint", rr.Points2D, tick, 1, positions=[debug["waypoint"]])
-        add(f"metrics/{rid}/plan_ms", rr.Scalars, tick, 1, scalars=[debug["plan_ms"]])
+            add(f"world/robots/{rid}/population", "Points2D", tick, len(population), positions=population)
+        add(f"world/robots/{rid}/waypoint", "Points2D", tick, 1, positions=[debug["waypoint"]])
+        add(f"metrics/{rid}/plan_ms", "Scalars", tick, 1, scalars=[debug["plan_ms"]])
         if debug.get("trapped"):
             self._time(tick)
-            self.rec.log("events", rr.TextLog(f"{rid} trapped: hills raised (trap escape)", level="WARN"))
+            self._text(f"{rid} trapped: hills raised (trap escape)", "WARN")
         surface = debug.get("map")
         if surface:
             self._time(tick)
             self._log_map(rid, debug["position"], surface)
 
     def _log_map(self, rid: str, position: Sequence[float], surface: dict[str, Any]) -> None:
-        rr = self.rr
         n = int(surface["cells"])
         values = np.asarray(surface["values"], dtype=np.float32).reshape(n, n)
         x0, y0 = surface["origin"]
@@ -222,29 +208,29 @@ class RunRecorder:
         low, high = float(values.min()), float(values.max())
         shade = (values.ravel() - low) / (high - low + 1e-9)
         colours = np.stack([60 + 195 * shade, 90 + 60 * (1 - shade), 200 * (1 - shade), np.full_like(shade, 255)], axis=1).astype(np.uint8)
-        self.rec.log(f"map/{rid}", rr.Mesh3D(vertex_positions=vertices, triangle_indices=_triangles(n), vertex_colors=colours))
+        self.rec.log(f"map/{rid}", "Mesh3D", vertex_positions=vertices, triangle_indices=_triangles(n), vertex_colors=colours)
         here = np.array(position, dtype=np.float32)
         i = int(np.clip(round((here[1] - y0) / surface["cell"]), 0, n - 1))
         j = int(np.clip(round((here[0] - x0) / surface["cell"]), 0, n - 1))
-        self.rec.log(f"map/{rid}/robot", rr.Points3D([[here[0], here[1], values[i, j]]], radii=[0.15], colors=[(0, 0, 0, 255)]))
+        self.rec.log(f"map/{rid}/robot", "Points3D", positions=[[here[0], here[1], values[i, j]]], radii=[0.15], colors=[(0, 0, 0, 255)])
 
     def log_error(self, error: dict[str, Any]) -> None:
         if error.get("tick") is not None:
             self._time(int(error["tick"]))
         level = "WARN" if error.get("severity") == "warning" else "ERROR"
-        self.rec.log("events", self.rr.TextLog(f"rejected input from {error.get('robot')}: {error.get('reason')}", level=level))
+        self._text(f"rejected input from {error.get('robot')}: {error.get('reason')}", level)
 
     def log_end(self, status: dict[str, Any]) -> None:
         self._time(int(status.get("tick", 0)))
-        self.rec.log("events", self.rr.TextLog(f"run ended: {status.get('outcome')} at tick {status.get('tick')}", level="INFO"))
+        self._text(f"run ended: {status.get('outcome')} at tick {status.get('tick')}", "INFO")
 
     def flush(self) -> None:
-        self.buffer.send(self.rec, self.rr, self.dt)
+        self.buffer.send(self.rec, self.dt)
         self.rec.flush()
 
     def close(self) -> None:
-        self.flush()
-        self.rec.disconnect()
+        self.buffer.send(self.rec, self.dt)
+        self.rec.close()
 
 
 class _Trail:

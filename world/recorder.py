@@ -1,7 +1,7 @@
 """The recorder process (``swarm record``): subscribes to a run and writes one ``.rrd`` of all of it.
 
 Design, chosen by measurement: importing and starting rerun costs ~0.7 s and ~80 MB RSS per process here, so
-robots do not load it. Each agent publishes its own planning data (population, waypoint, its imaginary map every
+robots do not load it, and this process writes through ``rerun_bindings`` directly (swarm.rerun_arrow, ~0.1 s). Each agent publishes its own planning data (population, waypoint, its imaginary map every
 k ticks) on ``swarm/<run>/debug/<robot>``; this one process logs that with the world's ground truth. An outside
 agent that publishes the same messages is recorded the same way. A robot pays nothing when recording is off.
 """
@@ -20,6 +20,8 @@ from swarm.net import agent_config, close_session, open_session, stop_signals
 from swarm.protocol import Keys, ProtocolError
 
 __all__ = ["RecorderOptions", "run_recorder"]
+
+VIEWER_PORT = 9876  # rerun's default: a viewer the user already has open there is reused
 
 
 @dataclass(frozen=True)
@@ -83,8 +85,8 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         if info is None:
             _log(f"no world answered for run {options.run_id!r} within {options.join_timeout:g} s")
             return 3
-        # Present ourselves first, then load rerun (~1.5 s with its blueprint): what arrives meanwhile waits in
-        # the inbox. At a lower CPU priority, so the robots and the world it records are not slowed down by it.
+        # Present ourselves first, then open the file: what arrives meanwhile waits in the inbox. At a lower
+        # CPU priority, so the robots and the world it records are not slowed down by it.
         entities.append(session.liveliness().declare_token(keys.recorder_alive))
         try:
             os.nice(10)
@@ -92,7 +94,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             pass
         from swarm.recording import RunRecorder
 
-        recorder = RunRecorder(options.out, info, spawn_viewer=options.viewer)
+        recorder = RunRecorder(options.out, info, viewer_port=VIEWER_PORT if options.viewer else None)
         _log(f"recording run {options.run_id} to {options.out}")
         world_gone_at = None
         last_flush = time.monotonic()
