@@ -221,6 +221,7 @@ class Recording:
 
     def __init__(self, application_id: str, recording_id: str | None):
         self.application_id = application_id
+        self.viewer_error: str | None = None
         self.native = bindings.new_recording(application_id=application_id, recording_id=recording_id,
                                              make_default=False, make_thread_default=False)
 
@@ -254,8 +255,11 @@ class Recording:
         bindings.send_arrow_chunk(entity, timelines=timelines, components=columns, recording=self.native)
 
     def flush(self) -> None:
-        bindings.flush(recording=self.native)
+        try:
+            bindings.flush(recording=self.native)
+        except RuntimeError as exc:  # a viewer that went away; the file sink still has everything
+            self.viewer_error = str(exc)
 
     def close(self) -> None:
-        bindings.flush(recording=self.native)
+        self.flush()
         bindings.disconnect(recording=self.native)

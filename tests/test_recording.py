@@ -69,3 +69,16 @@ def test_bench_record_has_fig7_and_fig8(tmp_path):
     assert "/bench/trajectories/obstacle_1:LineStrips2D:strips" in table.column_names
     steps = table.column("/bench/steps:BarChart:values").to_pylist()[0][0]["buffer"]
     assert len(steps) == 3 and all(s > 0 for s in steps)
+
+
+def test_viewer_without_a_display_still_writes_the_whole_file(tmp_path):
+    rrd, log = tmp_path / "run.rrd", tmp_path / "run.log"
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    run = spawn(["run", str(ROOT / "scenarios" / "paper.toml"), "--max-ticks", "15", "--record", str(rrd), "--viewer"], log=log, env=env)
+    try:
+        assert run.wait(timeout=120) == 0
+    finally:
+        stop(run)
+    assert "--viewer: no display here" in log.read_text()
+    result = subprocess.run(["rerun", "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60, env={**env, "HOME": str(tmp_path)})
+    assert result.returncode == 0, result.stderr[-1000:]

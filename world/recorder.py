@@ -39,6 +39,12 @@ def _log(text: str) -> None:
     print(f"[record] {text}", file=sys.stderr, flush=True)
 
 
+def _display_available() -> bool:
+    if sys.platform != "linux":
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 def _fetch_info(session, keys: Keys, timeout: float) -> dict[str, Any] | None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -94,7 +100,10 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             pass
         from swarm.recording import RunRecorder
 
-        recorder = RunRecorder(options.out, info, viewer_port=VIEWER_PORT if options.viewer else None)
+        viewer = options.viewer and _display_available()
+        if options.viewer and not viewer:
+            _log(f"--viewer: no display here (DISPLAY and WAYLAND_DISPLAY unset); writing {options.out} only")
+        recorder = RunRecorder(options.out, info, viewer_port=VIEWER_PORT if viewer else None)
         _log(f"recording run {options.run_id} to {options.out}")
         world_gone_at = None
         last_flush = time.monotonic()
@@ -121,6 +130,8 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
     finally:
         if recorder is not None:
             recorder.close()
+            if recorder.rec.viewer_error:
+                _log(f"the live viewer was lost ({recorder.rec.viewer_error}); {options.out} is complete")
         close_session(session, entities)
 
 
