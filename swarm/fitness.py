@@ -33,7 +33,7 @@ class MapTerms:
     centres: np.ndarray  # (n, 1) complex, relative to the robot
     reach: np.ndarray  # (n, 1) r_j + r_robot
     heights: np.ndarray  # (n, 1) c_j + r_j
-    reserve: np.ndarray  # (guards, 1) extra guard distance per guarded body
+    guard_limit: np.ndarray  # (guards, 1) centre distance below which a guarded body's clearance falls short
     guards: int
     alpha: np.float32
     b: np.float32
@@ -43,8 +43,8 @@ class MapTerms:
     last_move: np.complex64
     side_bias: np.complex64  # cost of a move z is Re(z * side_bias): a constant lean to one side, or 0
     # far hills, to second order around the robot: A·|z|² + Re(conj(B)·z²) (their gradient is in side_bias)
-    curvature: np.float32
-    twist: np.complex64
+    curvature: np.float32  # A
+    twist: np.complex64  # conj(B)
     walls: tuple[float, float, float, float] | None  # relative xmin, ymin, xmax, ymax for the centre, if near
 
     @classmethod
@@ -81,50 +81,44 @@ class MapTerms:
         step their third-order remainder is far below any difference SOMA ranks, and each such body then costs
         nothing per candidate instead of a row of the (bodies × candidates) arrays.
         """
-        origin = np.asarray(origin, dtype=float)
+        ox, oy = float(origin[0]), float(origin[1])
         radii = np.asarray(radii, dtype=float).reshape(-1)
-        heights = np.broadcast_to(np.asarray(c, dtype=float), radii.shape) + radii
-        rel = np.asarray(centres, dtype=float).reshape(-1, 2) - origin
+        heights = radii + c
+        rel = np.asarray(centres, dtype=float).reshape(-1, 2) - (ox, oy)
         contact = radii + robot_radius
+        gap = np.hypot(rel[:, 0], rel[:, 1]) - contact
         reserve = np.zeros_like(radii) if reserve is None else np.asarray(reserve, dtype=float).reshape(-1)
-        near = np.hypot(rel[:, 0], rel[:, 1]) - contact - reserve - margin < reach
-        order = np.argsort(~near, kind="stable")  # guarded bodies first
-        rel, contact, heights, reserve = rel[order], contact[order], heights[order], reserve[order]
-        guards = int(near.sum())
-        leaning = near if keeps_right is None else near & np.asarray(keeps_right, dtype=bool).reshape(-1)
-        gradient, hessian = np.zeros(2), np.zeros((2, 2))
-        if np.isfinite(smooth_beyond) and len(rel):
-            far = ~near[order] & (np.hypot(rel[:, 0], rel[:, 1]) - contact > smooth_beyond)
-            if far.any():
-                gradient, hessian = _hill_taylor(-rel[far], contact[far], heights[far], b)
-                keep = ~far
-                rel, contact, heights = rel[keep], contact[keep], heights[keep]
+        near = gap - reserve - margin < reach
+        guards = int(np.count_nonzero(near))
+        # guarded bodies first, then the others evaluated exactly; the far ones go into one Taylor term
+        smooth = ~near & (gap > smooth_beyond) if np.isfinite(smooth_beyond) else np.zeros_like(near)
+        order = np.concatenate([np.flatnonzero(near), np.flatnonzero(~near & ~smooth)])
+        gradient, curvature, twist = 0j, 0.0, 0j
+        if smooth.any():
+            far = rel[smooth]
+            gradient, curvature, twist = _hill_taylor(-(far[:, 0] + 1j * far[:, 1]), contact[smooth], heights[smooth], b)
+        leaning = guards > 0 and (keeps_right is None or bool(np.any(near & np.asarray(keeps_right, dtype=bool).reshape(-1))))
         walls = None
         if bounds is not None:
             xmin, ymin, xmax, ymax = bounds
-            rel_walls = (
-                xmin + robot_radius - origin[0],
-                ymin + robot_radius - origin[1],
-                xmax - robot_radius - origin[0],
-                ymax - robot_radius - origin[1],
-            )
+            rel_walls = (xmin + robot_radius - ox, ymin + robot_radius - oy, xmax - robot_radius - ox, ymax - robot_radius - oy)
             if -rel_walls[0] < reach or -rel_walls[1] < reach or rel_walls[2] < reach or rel_walls[3] < reach:
                 walls = rel_walls
-        target_rel = np.asarray(target, dtype=float) - origin
+        to_target = complex(float(target[0]) - ox, float(target[1]) - oy)
         side_bias = 0j
-        distance = float(np.hypot(*target_rel))
-        lean = lean_right + (keep_right if leaning.any() else 0.0)
+        distance = abs(to_target)
+        lean = lean_right + (keep_right if leaning else 0.0)
         if lean and distance > 0:
             # Re(z * conj(i*u)) is the leftward part of the move z, u the unit vector toward the target
-            side_bias = lean * np.conj(1j * complex(target_rel[0], target_rel[1]) / distance)
-        side_bias += complex(gradient[0], -gradient[1])  # Re(z * conj(G)) = G · z
-        hxx, hxy, hyy = hessian[0, 0], hessian[0, 1], hessian[1, 1]
+            side_bias = lean * (1j * to_target / distance).conjugate()
+        side_bias += gradient.conjugate()  # Re(z * conj(G)) = G · z
+        kept = rel[order]
         return cls(
-            target=COMPLEX(complex(target_rel[0], target_rel[1])),
-            centres=(rel[:, 0] + 1j * rel[:, 1]).astype(COMPLEX)[:, None],
-            reach=contact.astype(REAL)[:, None],
-            heights=heights.astype(REAL)[:, None],
-            reserve=reserve[:guards].astype(REAL)[:, None],
+            target=COMPLEX(to_target),
+            centres=(kept[:, 0] + 1j * kept[:, 1]).astype(COMPLEX)[:, None],
+            reach=contact[order].astype(REAL)[:, None],
+            heights=heights[order].astype(REAL)[:, None],
+            guard_limit=(contact + reserve + margin)[order[:guards]].astype(REAL)[:, None],
             guards=guards,
             alpha=REAL(alpha),
             b=REAL(b),
@@ -133,25 +127,27 @@ class MapTerms:
             inertia=REAL(inertia if last_move is not None else 0.0),
             last_move=COMPLEX(0.0 if last_move is None else complex(last_move[0], last_move[1])),
             side_bias=COMPLEX(side_bias),
-            curvature=REAL(0.25 * (hxx + hyy)),
-            twist=COMPLEX(complex(0.25 * (hxx - hyy), -0.5 * hxy)),  # stored conjugated
+            curvature=REAL(curvature),
+            twist=COMPLEX(twist.conjugate()),
             walls=walls,
         )
 
 
-def _hill_taylor(u: np.ndarray, contact: np.ndarray, heights: np.ndarray, b: float) -> tuple[np.ndarray, np.ndarray]:
-    """Summed gradient and Hessian at the origin of h_j = H_j / (b + g_j²), g_j = |u_j| − R_j, u_j = origin − o_j."""
-    rho = np.hypot(u[:, 0], u[:, 1])
-    unit = u / rho[:, None]
+def _hill_taylor(w: np.ndarray, contact: np.ndarray, heights: np.ndarray, b: float) -> tuple[complex, float, complex]:
+    """The far hills h_j = H_j / (b + g_j²), g_j = |w_j| − R_j, to second order at the origin, summed.
+
+    ``w_j`` = origin − o_j as complex numbers. Returns the gradient G (as gx + i·gy), and the Hessian as
+    A = (hxx + hyy)/4 and B = (hxx − hyy)/4 + i·hxy/2, so that ½ zᵀHz = A|z|² + Re(conj(B)·z²). For a radial
+    function the Hessian is h'' ûûᵀ + (h'/ρ)(I − ûûᵀ), which in complex form is the sums below (û = w/ρ).
+    """
+    rho = np.abs(w)
     g = rho - contact
-    d = b + g * g
-    radial = -2.0 * heights * g / d**2  # dh/drho
-    along = heights * (8.0 * g * g / d**3 - 2.0 / d**2)  # d2h/drho2
+    inv = 1.0 / (b + g * g)
+    radial = -2.0 * heights * g * inv * inv  # dh/drho
+    along = heights * inv * inv * (8.0 * g * g * inv - 2.0)  # d2h/drho2
     across = radial / rho  # curvature across the radius
-    gradient = (radial[:, None] * unit).sum(axis=0)
-    outer = unit[:, :, None] * unit[:, None, :]
-    hessian = (along[:, None, None] * outer + across[:, None, None] * (np.eye(2) - outer)).sum(axis=0)
-    return gradient, hessian
+    unit = w / rho
+    return complex((radial * unit).sum()), 0.25 * float((along + across).sum()), 0.25 * complex(((along - across) * unit * unit).sum())
 
 
 def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
@@ -161,28 +157,34 @@ def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
     and there the clearance penalty (``penalty`` per metre, 1000 by default) outweighs the hill by far, so the
     clip would change no decision and costs a pass over the (n, K) array.
     """
-    # the scalars in ``terms`` are already float32/complex64: no per-call conversions, no upcasts
+    # the scalars in ``terms`` are already float32/complex64: no per-call conversions, no upcasts. At ~1000
+    # candidates numpy's per-call cost is about what the arithmetic costs, so fewer, in-place calls win.
     cost = np.abs(z - terms.target)
     if terms.alpha != 1:
         cost *= terms.alpha
     if terms.inertia:
         cost += terms.inertia * np.abs(z - terms.last_move)
-    if terms.side_bias:
-        cost += (z * terms.side_bias).real
     if terms.curvature or terms.twist:
-        # A|z|² + Re(conj(B) z²) = Re(z (A conj(z) + conj(B) z)): complex ops only, no strided real/imag passes
-        cost += (z * (z * terms.twist + terms.curvature * z.conj())).real
+        # Re(z·S) + A|z|² + Re(conj(B)·z²) = Re(z·(S + conj(B)·z + A·conj(z))): complex ops, no strided passes
+        shape = z * terms.twist
+        shape += terms.side_bias
+        shape += terms.curvature * z.conj()
+        shape *= z
+        cost += shape.real
+    elif terms.side_bias:
+        cost += (z * terms.side_bias).real
     if terms.centres.size:
-        gap = np.abs(z - terms.centres)  # (n, K)
-        gap -= terms.reach
+        gap = np.abs(z - terms.centres)  # (n, K) centre distances
         if terms.guards and terms.penalty:
-            shortfall = terms.margin - (gap[: terms.guards] - terms.reserve).min(axis=0)
-            np.maximum(shortfall, 0.0, out=shortfall)
+            # max(0, max_j(reach_j + reserve_j + margin - distance_j)): the worst clearance shortfall
+            shortfall = (terms.guard_limit - gap[: terms.guards]).max(axis=0, initial=0.0)
             shortfall *= terms.penalty
             cost += shortfall
+        gap -= terms.reach
         gap *= gap
         gap += terms.b
-        cost += (terms.heights / gap).sum(axis=0)
+        np.divide(terms.heights, gap, out=gap)
+        cost += gap.sum(axis=0)
     if terms.walls is not None and terms.penalty:
         xmin, ymin, xmax, ymax = terms.walls
         x, y = z.real, z.imag

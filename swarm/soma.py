@@ -76,27 +76,28 @@ def soma_minimize(
     # Every random number of this plan in two calls: cheaper than many small draws, and the stream stays
     # the same whatever the cost function does.
     init = rng.uniform(-1.0, 1.0, size=(pop_size, 2))
-    u = rng.random((migrations, pop_size, n_jumps))
-    mask_x, mask_y = _prt_masks(u, settings.prt)
-    step_x = (mask_x * t).astype(dtype)  # t_k * PRTVector_x, (M, P, J)
-    step_y = (mask_y * t).astype(dtype)
+    mask_x, mask_y = _prt_masks(rng.random((migrations, pop_size, n_jumps)), settings.prt)
+    step_x = np.multiply(mask_x, t, dtype=dtype)  # t_k * PRTVector_x, (M, P, J)
+    step_y = np.multiply(mask_y, t, dtype=dtype)
 
     population = _project((radius * (init[:, 0] + 1j * init[:, 1])).astype(complex_type), radius)
     fitness = np.array(cost(population))  # a copy: a cost function may reuse its output buffer
     evaluations = pop_size
     flat_rows = np.arange(pop_size) * n_jumps
     candidates = np.empty((pop_size, n_jumps), dtype=complex_type)
+    flat = candidates.reshape(-1)
+    magnitude = np.empty(flat.shape, dtype=dtype)
     for m in range(migrations):
         delta = population[int(fitness.argmin())] - population  # toward the leader, (P,)
         np.add(population.real[:, None], delta.real[:, None] * step_x[m], out=candidates.real)
         np.add(population.imag[:, None], delta.imag[:, None] * step_y[m], out=candidates.imag)
-        flat = _project(candidates.reshape(-1), radius)
+        _project_in_place(flat, radius, magnitude)
         values = cost(flat)
         evaluations += values.size
         best = flat_rows + values.reshape(pop_size, n_jumps).argmin(axis=1)  # flat index of each path's best
         best_values = values[best]
         population = np.where(best_values < fitness, flat[best], population)
-        fitness = np.minimum(best_values, fitness)
+        np.minimum(best_values, fitness, out=fitness)
     best = int(fitness.argmin())
     return SomaResult(complex(population[best]), float(fitness[best]), population, evaluations)
 
@@ -104,3 +105,11 @@ def soma_minimize(
 def _project(z: np.ndarray, radius: float) -> np.ndarray:
     """Radially project points onto the disk |z| <= radius (a new array)."""
     return z * (radius / np.maximum(np.abs(z), radius))
+
+
+def _project_in_place(z: np.ndarray, radius: float, scratch: np.ndarray) -> None:
+    """:func:`_project` into ``z`` itself, with ``scratch`` (real, same shape) for the magnitudes."""
+    np.abs(z, out=scratch)
+    np.maximum(scratch, radius, out=scratch)
+    np.divide(radius, scratch, out=scratch)
+    z *= scratch
