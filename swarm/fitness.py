@@ -30,10 +30,14 @@ class MapTerms:
     """
 
     target: np.complex64
-    centres: np.ndarray  # (n, 1) complex, relative to the robot
+    # (1 + moving + n, 1) complex: the target, the previous move if inertia applies, then the n bodies' centres,
+    # so that one pass gives every distance a candidate needs
+    anchors: np.ndarray
+    bodies_from: int  # the row of the first body in ``anchors``
     reach: np.ndarray  # (n, 1) r_j + r_robot
     heights: np.ndarray  # (n, 1) c_j + r_j
     guard_limit: np.ndarray  # (guards, 1) centre distance below which a guarded body's clearance falls short
+    guard_weight: np.ndarray | None  # (guards, 1) factor on the penalty per guarded body, None: all 1
     guards: int
     alpha: np.float32
     b: np.float32
@@ -70,9 +74,11 @@ class MapTerms:
         reserve: np.ndarray | None = None,
         keeps_right: np.ndarray | None = None,
         smooth_beyond: float = np.inf,
+        guard_weights: np.ndarray | None = None,
     ) -> "MapTerms":
         """Terms for candidates within ``reach`` of ``origin`` (absolute coordinates in, relative out).
 
+        ``guard_weights`` (per body, default 1) scale the clearance penalty of each guarded body.
         The side bias is ``keep_right`` while a guarded body flagged in ``keeps_right`` (default: any) is near,
         plus ``lean_right`` always.
 
@@ -87,17 +93,25 @@ class MapTerms:
         rel = np.asarray(centres, dtype=float).reshape(-1, 2) - (ox, oy)
         contact = radii + robot_radius
         gap = np.hypot(rel[:, 0], rel[:, 1]) - contact
-        reserve = np.zeros_like(radii) if reserve is None else np.asarray(reserve, dtype=float).reshape(-1)
-        near = gap - reserve - margin < reach
-        guards = int(np.count_nonzero(near))
-        # guarded bodies first, then the others evaluated exactly; the far ones go into one Taylor term
-        smooth = ~near & (gap > smooth_beyond) if np.isfinite(smooth_beyond) else np.zeros_like(near)
-        order = np.concatenate([np.flatnonzero(near), np.flatnonzero(~near & ~smooth)])
+        limit = contact + margin  # centre distance below which the margin is not kept
+        if reserve is not None:
+            limit = limit + np.asarray(reserve, dtype=float).reshape(-1)
+        # A handful of bodies: sorting them in Python lists is cheaper than numpy's per-call cost.
+        near = (gap - (limit - contact) < reach).tolist()
+        smooth = (gap > smooth_beyond).tolist() if np.isfinite(smooth_beyond) else [False] * len(near)
+        guarded = [i for i, n in enumerate(near) if n]
+        exact = guarded + [i for i, (n, f) in enumerate(zip(near, smooth)) if not n and not f]
+        far = [i for i, (n, f) in enumerate(zip(near, smooth)) if not n and f]
+        guards = len(guarded)
         gradient, curvature, twist = 0j, 0.0, 0j
-        if smooth.any():
-            far = rel[smooth]
-            gradient, curvature, twist = _hill_taylor(-(far[:, 0] + 1j * far[:, 1]), contact[smooth], heights[smooth], b)
-        leaning = guards > 0 and (keeps_right is None or bool(np.any(near & np.asarray(keeps_right, dtype=bool).reshape(-1))))
+        if far:
+            w = -rel[far]  # origin minus centre
+            gradient, curvature, twist = _hill_taylor(w[:, 0] + 1j * w[:, 1], contact[far], heights[far], b)
+        if keeps_right is None:
+            leaning = guards > 0
+        else:
+            flags = np.asarray(keeps_right, dtype=bool).reshape(-1).tolist()
+            leaning = any(flags[i] for i in guarded)
         walls = None
         if bounds is not None:
             xmin, ymin, xmax, ymax = bounds
@@ -112,19 +126,27 @@ class MapTerms:
             # Re(z * conj(i*u)) is the leftward part of the move z, u the unit vector toward the target
             side_bias = lean * (1j * to_target / distance).conjugate()
         side_bias += gradient.conjugate()  # Re(z * conj(G)) = G · z
-        kept = rel[order]
+        kept = rel[exact]
+        moving = last_move is not None and inertia > 0
+        anchors = np.empty((1 + moving + len(exact), 1), dtype=COMPLEX)
+        anchors[0] = to_target
+        if moving:
+            anchors[1] = complex(last_move[0], last_move[1])
+        anchors[1 + moving :, 0] = kept[:, 0] + 1j * kept[:, 1]
         return cls(
             target=COMPLEX(to_target),
-            centres=(kept[:, 0] + 1j * kept[:, 1]).astype(COMPLEX)[:, None],
-            reach=contact[order].astype(REAL)[:, None],
-            heights=heights[order].astype(REAL)[:, None],
-            guard_limit=(contact + reserve + margin)[order[:guards]].astype(REAL)[:, None],
+            anchors=anchors,
+            bodies_from=1 + moving,
+            reach=contact[exact].astype(REAL)[:, None],
+            heights=heights[exact].astype(REAL)[:, None],
+            guard_limit=limit[guarded].astype(REAL)[:, None],
+            guard_weight=None if guard_weights is None else np.asarray(guard_weights, dtype=REAL).reshape(-1)[guarded][:, None],
             guards=guards,
             alpha=REAL(alpha),
             b=REAL(b),
             margin=REAL(margin),
             penalty=REAL(penalty),
-            inertia=REAL(inertia if last_move is not None else 0.0),
+            inertia=REAL(inertia if moving else 0.0),
             last_move=COMPLEX(0.0 if last_move is None else complex(last_move[0], last_move[1])),
             side_bias=COMPLEX(side_bias),
             curvature=REAL(curvature),
@@ -159,11 +181,11 @@ def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
     """
     # the scalars in ``terms`` are already float32/complex64: no per-call conversions, no upcasts. At ~1000
     # candidates numpy's per-call cost is about what the arithmetic costs, so fewer, in-place calls win.
-    cost = np.abs(z - terms.target)
-    if terms.alpha != 1:
-        cost *= terms.alpha
+    distances = np.abs(z - terms.anchors)  # (anchors, K): to the target, the previous move, the bodies
+    cost = distances[0] * terms.alpha if terms.alpha != 1 else distances[0].copy()
     if terms.inertia:
-        cost += terms.inertia * np.abs(z - terms.last_move)
+        distances[1] *= terms.inertia
+        cost += distances[1]
     if terms.curvature or terms.twist:
         # Re(z·S) + A|z|² + Re(conj(B)·z²) = Re(z·(S + conj(B)·z + A·conj(z))): complex ops, no strided passes
         shape = z * terms.twist
@@ -173,11 +195,14 @@ def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
         cost += shape.real
     elif terms.side_bias:
         cost += (z * terms.side_bias).real
-    if terms.centres.size:
-        gap = np.abs(z - terms.centres)  # (n, K) centre distances
+    if len(terms.anchors) > terms.bodies_from:
+        gap = distances[terms.bodies_from :]  # (n, K) centre distances
         if terms.guards and terms.penalty:
             # max(0, max_j(reach_j + reserve_j + margin - distance_j)): the worst clearance shortfall
-            shortfall = (terms.guard_limit - gap[: terms.guards]).max(axis=0, initial=0.0)
+            short = terms.guard_limit - gap[: terms.guards]
+            if terms.guard_weight is not None:
+                short *= terms.guard_weight
+            shortfall = short.max(axis=0, initial=0.0)
             shortfall *= terms.penalty
             cost += shortfall
         gap -= terms.reach

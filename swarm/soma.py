@@ -9,7 +9,7 @@ Rules (documented in docs/method.md):
 - Every migration, the leader is the best individual and stays fixed during that migration (AllToOne).
 - Each individual jumps toward the leader at ``t = Step, 2*Step, ... <= PathLength`` (eq. 4). The PRT vector
   (eq. 3) is redrawn at every jump; when it comes out all zeros, one dimension chosen at random is set to 1,
-  so no jump is wasted in place. The joint law of that rule is drawn with one uniform number per jump.
+  so no jump is wasted in place. The joint law of that rule is drawn with one 16-bit uniform per jump.
 - A jump that lands outside the disk (the moving step) is projected radially back onto its boundary, so every
   evaluated candidate is a reachable waypoint.
 - Each individual moves to the best point of its path (or stays where it is if none is better).
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -50,13 +51,33 @@ def jump_lengths(settings: SomaSettings) -> np.ndarray:
     return settings.step * np.arange(1, count + 1, dtype=float)
 
 
+UNIFORM_LEVELS = 1 << 16  # a PRT draw is a 16-bit uniform: four per 64-bit output of the generator
+
+
+def uniform16(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    """Uniform integers in [0, 65536): a quarter of the generator's work of as many doubles (measured 6 µs
+    against 26 µs for one plan's 9600 jumps)."""
+    count = int(np.prod(shape))
+    return rng.bit_generator.random_raw((count + 3) // 4).view(np.uint16)[:count].reshape(shape)
+
+
 def _prt_masks(u: np.ndarray, prt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per-axis PRT masks from one uniform per jump, with the all-zero case mapped to one random axis."""
+    """Per-axis PRT masks from one 16-bit uniform per jump, with the all-zero case mapped to one random axis.
+
+    The law is exact to 1/65536 (both axes 655/65536 = 0.009995 at PRT 0.1, instead of 0.01).
+    """
     p_both = prt * prt
     p_x_only = prt * (1.0 - prt) + 0.5 * (1.0 - prt) ** 2  # x alone, or all-zero resolved to x
-    mask_x = u < p_both + p_x_only
-    mask_y = (u < p_both) | ~mask_x
+    mask_x = u < round((p_both + p_x_only) * UNIFORM_LEVELS)
+    mask_y = (u < round(p_both * UNIFORM_LEVELS)) | ~mask_x
     return mask_x, mask_y
+
+
+@lru_cache(maxsize=16)
+def _layout(settings: SomaSettings, dtype: type) -> tuple[np.ndarray, np.ndarray]:
+    """Per-settings constants of a plan: the jump lengths, and the flat index of each path's first jump."""
+    t = jump_lengths(settings).astype(dtype)
+    return t, np.arange(settings.pop_size) * t.size
 
 
 def soma_minimize(
@@ -69,21 +90,20 @@ def soma_minimize(
     micrometre resolution while halving memory traffic in the hot loop.
     """
     pop_size, migrations = settings.pop_size, settings.migrations
-    t = jump_lengths(settings).astype(dtype)
+    t, flat_rows = _layout(settings, dtype)
     n_jumps = t.size
-    complex_type = np.result_type(dtype, np.complex64)
+    complex_type = np.complex64 if dtype == np.float32 else np.complex128
 
     # Every random number of this plan in two calls: cheaper than many small draws, and the stream stays
     # the same whatever the cost function does.
     init = rng.uniform(-1.0, 1.0, size=(pop_size, 2))
-    mask_x, mask_y = _prt_masks(rng.random((migrations, pop_size, n_jumps)), settings.prt)
+    mask_x, mask_y = _prt_masks(uniform16(rng, (migrations, pop_size, n_jumps)), settings.prt)
     step_x = np.multiply(mask_x, t, dtype=dtype)  # t_k * PRTVector_x, (M, P, J)
     step_y = np.multiply(mask_y, t, dtype=dtype)
 
     population = _project((radius * (init[:, 0] + 1j * init[:, 1])).astype(complex_type), radius)
     fitness = np.array(cost(population))  # a copy: a cost function may reuse its output buffer
     evaluations = pop_size
-    flat_rows = np.arange(pop_size) * n_jumps
     candidates = np.empty((pop_size, n_jumps), dtype=complex_type)
     flat = candidates.reshape(-1)
     magnitude = np.empty(flat.shape, dtype=dtype)

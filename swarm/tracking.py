@@ -12,7 +12,7 @@ import numpy as np
 
 from .observation import Sensed
 
-__all__ = ["BodyMemory", "Recalled", "Surroundings", "SurroundingsMemory"]
+__all__ = ["BodyMemory", "PointTracker", "Recalled", "Surroundings", "SurroundingsMemory"]
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ class BodyMemory:
             for body_id in [i for i, entry in bodies.items() if tick - entry[0] > horizon]:
                 del bodies[body_id]
 
-        ids, pos, vel, rad, view, still = [], [], [], [], [], []
+        ids, rows, flags = [], [], []
         for body_id, (last, (x, y), (vx, vy), radius, measured) in bodies.items():
             age = tick - last
             standing = measured and math.hypot(vx, vy) * self.dt <= self.STILL
@@ -73,19 +73,31 @@ class BodyMemory:
                 continue
             ahead = min(age, self.extrapolate) * self.dt
             ids.append(body_id)
-            pos.append((x + vx * ahead, y + vy * ahead))
-            vel.append((vx, vy))
-            rad.append(radius)
-            view.append(age == 0)
-            still.append(standing)
-        return Recalled(
-            tuple(ids),
-            np.array(pos, dtype=float).reshape(-1, 2),
-            np.array(vel, dtype=float).reshape(-1, 2),
-            np.array(rad, dtype=float),
-            np.array(view, dtype=bool),
-            np.array(still, dtype=bool),
-        )
+            rows.append((x + vx * ahead, y + vy * ahead, vx, vy, radius))
+            flags.append((age == 0, standing))
+        # one array per kind, sliced: numpy's per-call cost, not the data, is what this costs
+        table = np.array(rows, dtype=float).reshape(-1, 5)
+        flag_table = np.array(flags, dtype=bool).reshape(-1, 2)
+        return Recalled(tuple(ids), table[:, 0:2], table[:, 2:4], table[:, 4], flag_table[:, 0], flag_table[:, 1])
+
+
+class PointTracker:
+    """One body's velocity by finite difference of its two latest sightings (the rule of :class:`BodyMemory`:
+    zero at the first sighting and after more than ``max_gap`` ticks unseen), for a single point: the target."""
+
+    def __init__(self, dt: float, *, max_gap: int = 3):
+        self.dt = dt
+        self.max_gap = max_gap
+        self._last: tuple[int, float, float] | None = None
+
+    def update(self, tick: int, x: float, y: float) -> tuple[float, float]:
+        """Record a sighting; the velocity estimate (m/s)."""
+        velocity = (0.0, 0.0)
+        if self._last is not None and 0 < tick - self._last[0] <= self.max_gap:
+            elapsed = (tick - self._last[0]) * self.dt
+            velocity = ((x - self._last[1]) / elapsed, (y - self._last[2]) / elapsed)
+        self._last = (tick, x, y)
+        return velocity
 
 
 @dataclass(frozen=True)
@@ -111,6 +123,8 @@ class SurroundingsMemory:
     def update(self, tick: int, obstacles: Sensed, peers: Sensed) -> Surroundings:
         o = self.obstacles.update(tick, obstacles)
         p = self.peers.update(tick, peers, prefix="robot:")
+        if not p.ids:
+            return Surroundings(o.ids, o.positions, o.velocities, o.radii, o.still, np.zeros(len(o.ids), dtype=bool))
         return Surroundings(
             ids=o.ids + p.ids,
             positions=np.concatenate([o.positions, p.positions]),

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from swarm.fitness import MapTerms, hills, imaginary_map, map_cost
-from swarm.soma import SomaSettings, _prt_masks, jump_lengths, soma_minimize
+from swarm.soma import SomaSettings, _prt_masks, uniform16, jump_lengths, soma_minimize
 
 TABLE3 = SomaSettings(pop_size=40, migrations=10, path_length=2.7, prt=0.1, step=0.11)
 
@@ -60,7 +60,7 @@ def test_jump_lengths_table3():
 
 
 def test_prt_vector_law():
-    u = np.random.default_rng(0).random(200_000)
+    u = uniform16(np.random.default_rng(0), (200_000,))
     mx, my = _prt_masks(u, 0.1)
     assert not (~mx & ~my).any()  # never all zeros
     both = (mx & my).mean()
@@ -119,7 +119,7 @@ def test_far_hills_to_second_order_match_the_exact_map():
     kwargs = dict(target=np.array([20.0, 5.0]), centres=centres, radii=radii, c=1.0, robot_radius=0.5, alpha=1.0, b=2.0, reach=0.3)
     exact = MapTerms.relative_to(np.zeros(2), **kwargs)
     smooth = MapTerms.relative_to(np.zeros(2), smooth_beyond=1.0, **kwargs)
-    assert smooth.centres.size == 0 and exact.centres.size == 4  # all four are far: folded into one quadratic
+    assert len(smooth.anchors) == smooth.bodies_from and len(exact.anchors) - exact.bodies_from == 4  # all four are far: folded into one quadratic
     z = (rng.uniform(-0.3, 0.3, 500) + 1j * rng.uniform(-0.3, 0.3, 500)).astype(np.complex64)
     difference = map_cost(z, smooth) - map_cost(z, exact)
     difference -= difference.mean()  # the constant part of the expansion does not matter to SOMA

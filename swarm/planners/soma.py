@@ -10,6 +10,7 @@ Beyond the paper, for safety (documented in docs/method.md):
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -17,9 +18,9 @@ import numpy as np
 
 from ..config import spec
 from ..fitness import MapTerms, imaginary_map, map_cost
-from ..observation import Observation, Sensed
+from ..observation import Observation
 from ..soma import SomaSettings, soma_minimize
-from ..tracking import BodyMemory, SurroundingsMemory
+from ..tracking import PointTracker, SurroundingsMemory
 from .base import Plan, Planner, RobotBody, register_planner
 
 __all__ = ["SomaParams", "SomaPlanner"]
@@ -46,6 +47,9 @@ class SomaParams:
     memory: int = spec(200, min=0, doc="ticks a detected obstacle stays on the map after it left sensor range")
     keep_right: float = spec(0.3, min=0.0, doc="lean to the right (cost per metre of leftward move) while a peer robot is close: the head-on tie-break")
     peer_reserve: float = spec(1.0, min=0.0, doc="a peer may move this many of its observed or our own moving steps this tick; the guard keeps the margin beyond")
+    yield_weight: float = spec(0.1, exclusive_min=0.0, max=1.0, doc="with right_of_way: factor on the penalty for coming within reach of a peer we yield to (below 1: squeezed, give way to the peer rather than an obstacle)")
+    right_of_way: bool = spec(True, doc="peers yield by id when held up: a robot held up guards only the current bodies of peers with a greater id (they keep clear of its reach); off: every robot always keeps clear of every peer's reach")
+    held_progress: float = spec(0.8, min=0.0, max=1.0, doc="held up (for right_of_way) while the mean progress per tick toward the target over the trap window is below this fraction of the moving step")
     # Trap escape (Fig. 3)
     trap_window: int = spec(10, min=2, doc="ticks over which progress toward the target is judged")
     trap_progress: float = spec(0.05, min=0.0, max=1.0, doc="trapped when the mean progress per tick is below this fraction of the moving step")
@@ -69,7 +73,7 @@ class SomaPlanner(Planner):
         super().__init__(body, params, rng)
         self._settings = params.soma
         self._memory = SurroundingsMemory(body.dt, recall=params.memory)
-        self._target = BodyMemory(body.dt)
+        self._target = PointTracker(body.dt)
         self._trap = TrapMonitor(params, body.moving_step)
         self._last: tuple[int, np.ndarray] | None = None  # (tick, position) of the previous plan
         self._map_inputs: dict | None = None  # what the last plan's map was built from, for map_values()
@@ -80,27 +84,28 @@ class SomaPlanner(Planner):
         if observation.target is None:
             return Plan(waypoint=here.copy())
         target = np.asarray(observation.target, dtype=float)
-        seen_target = self._target.update(observation.tick, Sensed(("target",), target[None, :], np.zeros(1)))
-        predicted_target = target + seen_target.velocities[0] * body.dt
+        tx, ty = float(target[0]), float(target[1])
+        vx, vy = self._target.update(observation.tick, tx, ty)
+        predicted_target = (tx + vx * body.dt, ty + vy * body.dt)
 
         known = self._memory.update(observation.tick, observation.obstacles, observation.peers)
         ids, positions, radii, still, is_peer = known.ids, known.positions, known.radii, known.still, known.is_peer
-        velocities = known.velocities.copy() if params.predict else np.zeros_like(known.velocities)
-        # Peers are planning too, at the same moment: instead of guessing their move, guard their current
-        # position plus all the room they can move into this tick. If every robot does this, no two can touch.
-        peer_speed = np.hypot(known.velocities[is_peer, 0], known.velocities[is_peer, 1]) * body.dt
-        reserve = np.zeros(len(ids))
-        reserve[is_peer] = params.peer_reserve * np.maximum(peer_speed, body.moving_step)
-        velocities[is_peer] = 0.0
-        trapped = self._trap.update(observation.tick, float(np.hypot(*(target - here))), tuple(i for i, s in zip(ids, still) if s))
-        gains = self._trap.gains(ids)
+        predicted = positions + known.velocities * body.dt if params.predict else positions
+        distance = math.hypot(tx - float(here[0]), ty - float(here[1]))
+        trapped = self._trap.update(observation.tick, distance, tuple(i for i, s in zip(ids, still) if s))
+        reserve = weights = None
+        if is_peer.any():
+            reserve, weights = np.zeros(len(ids)), np.ones(len(ids))
+            reserve[is_peer], weights[is_peer] = self._peer_guards(observation.robot_id, known, predicted, self._trap.held)
+            predicted = np.where(is_peer[:, None], positions, predicted)
+        c = params.c * self._trap.gains(ids)
 
         terms = MapTerms.relative_to(
             here,
             target=predicted_target,
-            centres=positions + velocities * body.dt,
+            centres=predicted,
             radii=radii,
-            c=params.c * gains,
+            c=c,
             robot_radius=body.radius,
             alpha=params.alpha,
             b=params.b,
@@ -111,19 +116,59 @@ class SomaPlanner(Planner):
             inertia=params.inertia,
             keep_right=params.keep_right,
             reserve=reserve,
+            guard_weights=weights,
             keeps_right=is_peer,
             smooth_beyond=params.smooth_beyond,
             lean_right=params.trap_lean if self._trap.escaping else 0.0,
             last_move=self._last_move(observation.tick, here),
         )
-        self._map_inputs = {"target": predicted_target, "centres": positions + velocities * body.dt, "radii": radii,
-                            "c": params.c * gains}
+        self._map_inputs = {"target": predicted_target, "centres": predicted, "radii": radii, "c": c}
         result = soma_minimize(lambda z: map_cost(z, terms), body.moving_step, self._settings, self.rng)
         waypoint = here + np.array([result.best.real, result.best.imag])
         self._last = (observation.tick, here)
-        population = here + np.stack([result.population.real, result.population.imag], axis=1).astype(float)
+        population = here + result.population.view(result.population.real.dtype).reshape(-1, 2)
         return Plan(waypoint=waypoint, fitness=result.best_cost, population=population, trapped=trapped)
 
+
+    def _peer_guards(self, robot_id: str, known, predicted: np.ndarray, held: bool) -> tuple[np.ndarray, np.ndarray]:
+        """For each sensed peer: how far beyond its current body our waypoint keeps the margin, and the weight
+        of that clearance's penalty.
+
+        Peers are planning too, at the same moment: instead of guessing their move, guard their current position
+        plus all the room they can move into this tick; if every robot does this, no two can touch. One side of
+        each pair is enough for that, so with ``right_of_way`` a robot that is held up (less than ``held_progress``
+        of a step per tick toward its target over the trap window: e.g. a knot of robots around one target) stops reserving the reach of peers with
+        a greater id — they still reserve its reach, whatever it does — and guards only their current bodies,
+        unless one is boxed in (an obstacle or wall, as we know them, closer to it than two moving steps plus the
+        margin) and could not yield. A robot's guard of the reach of a peer with a smaller id is soft
+        (``yield_weight``): squeezed between the two, it gives up room to the peer, who keeps the margin to its
+        current body, rather than to an obstacle, which keeps nothing.
+        """
+        body, params = self.body, self.params
+        peers = known.is_peer
+        speed = np.hypot(known.velocities[peers, 0], known.velocities[peers, 1]) * body.dt
+        reach = params.peer_reserve * np.maximum(speed, body.moving_step)
+        weights = np.ones(len(reach))
+        if not params.right_of_way:
+            return reach, weights
+        prefix = len("robot:")
+        yields = np.array([pid[prefix:] > robot_id for pid in np.asarray(known.ids, dtype=object)[peers]], dtype=bool)
+        weights[~yields] = params.yield_weight
+        if not (held and yields.any()):
+            return reach, weights
+        where, size = known.positions[peers], known.radii[peers]
+        room = np.full(len(where), np.inf)
+        obstacles = ~peers
+        if obstacles.any():
+            offsets = where[:, None, :] - predicted[None, obstacles, :]
+            gaps = np.hypot(offsets[..., 0], offsets[..., 1]) - size[:, None] - known.radii[obstacles][None, :]
+            room = gaps.min(axis=1)
+        if body.bounds is not None:
+            xmin, ymin, xmax, ymax = body.bounds
+            walls = np.minimum.reduce([where[:, 0] - xmin, where[:, 1] - ymin, xmax - where[:, 0], ymax - where[:, 1]]) - size
+            room = np.minimum(room, walls)
+        free = yields & (room > 2 * body.moving_step + params.margin)
+        return np.where(free, 0.0, reach), weights
 
     def map_values(self, points: np.ndarray) -> np.ndarray | None:
         if self._map_inputs is None:
@@ -158,12 +203,14 @@ class TrapMonitor:
         self.window = params.trap_window
         self.min_progress = params.trap_progress * moving_step * params.trap_window
         self.gain, self.max_gain, self.decay = params.trap_gain, params.trap_max_gain, params.trap_decay
+        self.held_progress = params.held_progress * moving_step * params.trap_window
         self.hold = params.trap_hold
         self.history: deque[float] = deque(maxlen=self.window + 1)
         self.factors: dict[str, float] = {}
         self.release_distance = np.inf  # below this distance to the target the hills may come down
         self.trapped_at = -1  # tick of the latest escape
         self.escapes = 0
+        self.held = False  # little progress over the last window, whatever holds the robot
 
     def update(self, tick: int, distance: float, still_ids: tuple[str, ...]) -> bool:
         """Feed one tick; True when a trap was detected now and hills were raised."""
@@ -172,7 +219,9 @@ class TrapMonitor:
             self.release_distance = np.inf
             self.factors = {k: 1.0 + (f - 1.0) * self.decay for k, f in self.factors.items() if f > 1.0 + 1e-3}
         full = len(self.history) == self.history.maxlen
-        if not (full and still_ids and self.history[0] - distance < self.min_progress):
+        progress = self.history[0] - distance if full else np.inf
+        self.held = progress < self.held_progress
+        if not (progress < self.min_progress and still_ids):
             return False
         for body_id in still_ids:
             self.factors[body_id] = min(self.factors.get(body_id, 1.0) * self.gain, self.max_gain)
@@ -187,5 +236,8 @@ class TrapMonitor:
         """Hills are raised: the robot is leaving a trap."""
         return bool(self.factors)
 
-    def gains(self, ids: tuple[str, ...]) -> np.ndarray:
+    def gains(self, ids: tuple[str, ...]) -> np.ndarray | float:
+        """The c-factor of each body (1.0 for all when no hill is raised)."""
+        if not self.factors:
+            return 1.0
         return np.array([self.factors.get(i, 1.0) for i in ids])
