@@ -149,3 +149,32 @@ start = [-8, 0]
     middle = int(np.argmin(np.hypot(*(west - east).T)))
     # heading east, keeping right means passing south (y < 0); the other robot passes north
     assert west[middle][1] < 0 < east[middle][1]
+
+
+def test_every_soma_parameter_is_documented():
+    from dataclasses import fields
+
+    from swarm.planners.soma import SomaParams
+
+    reference = (SCENARIOS.parent / "docs" / "scenarios.md").read_text()
+    missing = [f.name for f in fields(SomaParams) if f"| `{f.name}` |" not in reference]
+    assert not missing, f"docs/scenarios.md has no row for {missing}"
+
+
+def test_a_held_robot_takes_the_right_of_way_only_over_greater_ids_that_are_free_to_yield():
+    from swarm.tracking import Surroundings
+
+    body = RobotBody("b", radius=0.5, moving_step=0.3, dt=1.0, bounds=(-50.0, -50.0, 50.0, 50.0))
+    planner = make_planner(body, "soma", SomaParams(), robot_rng(0, "b"))
+    positions = np.array([[1.5, 0.0], [-1.5, 0.0], [0.0, 5.0], [0.0, 6.6]])  # peers a, c, d; then a rock by d
+    known = Surroundings(ids=("robot:a", "robot:c", "robot:d", "rock"), positions=positions, velocities=np.zeros((4, 2)),
+                         radii=np.array([0.5, 0.5, 0.5, 1.0]), still=np.ones(4, dtype=bool),
+                         is_peer=np.array([True, True, True, False]))
+    reserve, weights = planner._peer_guards("b", known, positions, held=False)
+    assert reserve.tolist() == [0.3, 0.3, 0.3]  # moving freely: keep clear of every peer's whole reach
+    assert weights.tolist() == pytest.approx([0.1, 1.0, 1.0])  # a has the right of way over us: soft guard
+    reserve, weights = planner._peer_guards("b", known, positions, held=True)
+    # held up: c yields (guard its body only); a does not yield to us; d is boxed in by the rock, cannot yield
+    assert reserve.tolist() == [0.3, 0.0, 0.3]
+    symmetric = make_planner(body, "soma", dataclasses.replace(SomaParams(), right_of_way=False), robot_rng(0, "b"))
+    assert symmetric._peer_guards("b", known, positions, held=True)[0].tolist() == [0.3, 0.3, 0.3]
