@@ -332,6 +332,89 @@ def debug_message(observation: Observation, plan: Any, plan_ms: float, surface: 
     }
 
 
+MAX_POPULATION = 1000  # points a debug message may carry
+MAX_MAP_CELLS = 120  # per side: 120² values fit the payload limit
+
+
+def _number(value: Any, name: str, *, minimum: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ProtocolError(f"field {name!r} must be a finite number")
+    if minimum is not None and value < minimum:
+        raise ProtocolError(f"field {name!r} must be at least {minimum:g}")
+    return float(value)
+
+
+def parse_debug(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
+    """A ``debug`` message checked field by field (it may come from any agent): the normalised message."""
+    message = decode(payload, "debug")
+    robot = _string(message, "robot", 64)
+    if robot != robot_from_key:
+        raise ProtocolError(f"field 'robot' is {robot[:64]!r} but the key is for {robot_from_key!r}")
+    tick = _int(message, "tick")
+    if tick < 0:
+        raise ProtocolError("field 'tick' must not be negative")
+    out: dict[str, Any] = {
+        "type": "debug", "robot": robot, "tick": tick,
+        "position": _point(_field(message, "position"), "position"),
+        "waypoint": _point(_field(message, "waypoint"), "waypoint"),
+        "plan_ms": _number(_field(message, "plan_ms"), "plan_ms", minimum=0.0),
+        "trapped": message.get("trapped", False) is True,
+        "fitness": None if message.get("fitness") is None else _number(message["fitness"], "fitness"),
+    }
+    population = message.get("population") or []
+    if not isinstance(population, list) or len(population) > MAX_POPULATION:
+        raise ProtocolError(f"field 'population' must be a list of at most {MAX_POPULATION} points")
+    out["population"] = [_point(p, "population") for p in population]
+    surface = message.get("map")
+    if surface is not None:
+        if not isinstance(surface, dict):
+            raise ProtocolError("field 'map' must be an object")
+        cells = _int(surface, "cells")
+        if not 2 <= cells <= MAX_MAP_CELLS:
+            raise ProtocolError(f"field 'map.cells' must be between 2 and {MAX_MAP_CELLS}")
+        values = _field(surface, "values")
+        if not isinstance(values, list) or len(values) != cells * cells:
+            raise ProtocolError(f"field 'map.values' must hold cells² = {cells * cells} numbers")
+        out["map"] = {"origin": _point(_field(surface, "origin"), "map.origin"), "cells": cells,
+                      "cell": _number(_field(surface, "cell"), "map.cell", minimum=1e-6),
+                      "values": [_number(v, "map.values") for v in values]}
+    return out
+
+
+def _items(message: Mapping[str, Any], name: str, limit: int = 10_000) -> list[dict[str, Any]]:
+    value = _field(message, name)
+    if not isinstance(value, list) or len(value) > limit or not all(isinstance(v, dict) for v in value):
+        raise ProtocolError(f"field {name!r} must be a list of objects")
+    return value
+
+
+def _optional_number(entry: Mapping[str, Any], name: str) -> float | None:
+    return None if entry.get(name) is None else _number(entry[name], name)
+
+
+def parse_state(payload: bytes | None) -> dict[str, Any]:
+    """A ``state`` message checked field by field (what a recorder draws must be numbers): the normalised message."""
+    message = decode(payload, "state")
+    tick = _int(message, "tick")
+    robots = [{"id": _string(r, "id", 64), "position": _point(_field(r, "position"), "robots.position"),
+               "radius": _number(_field(r, "radius"), "robots.radius", minimum=0.0), "status": _string(r, "status", 16),
+               "clearance": _optional_number(r, "clearance"), "target_distance": _optional_number(r, "target_distance")}
+              for r in _items(message, "robots")]
+    obstacles = []
+    for o in _items(message, "obstacles"):
+        detected_by = o.get("detected_by", [])
+        if not isinstance(detected_by, list) or not all(isinstance(d, str) for d in detected_by):
+            raise ProtocolError("field 'obstacles.detected_by' must be a list of robot ids")
+        obstacles.append({"id": _string(o, "id", 64), "position": _point(_field(o, "position"), "obstacles.position"),
+                          "radius": _number(_field(o, "radius"), "obstacles.radius", minimum=0.0), "detected_by": detected_by})
+    targets = [{"id": _string(t, "id", 64), "position": _point(_field(t, "position"), "targets.position"),
+                "caught": t.get("caught") is True} for t in _items(message, "targets")]
+    events = [{"kind": _string(e, "kind", 32), "robot": _string(e, "robot", 64), "other": str(e.get("other", ""))[:128],
+               "detail": str(e.get("detail", ""))[:256]} for e in _items(message, "events")]
+    return {"type": "state", "tick": tick, "time": message.get("time"), "robots": robots, "obstacles": obstacles,
+            "targets": targets, "events": events}
+
+
 # -- JSON Schemas (draft 2020-12) of every message; docs/schemas/*.schema.json are generated from these ----------
 
 _POINT = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[x, y] in metres"}

@@ -220,6 +220,9 @@ class RunRecorder:
         level = "WARN" if error.get("severity") == "warning" else "ERROR"
         self._text(f"rejected input from {error.get('robot')}: {error.get('reason')}", level)
 
+    def log_rejected(self, key: str, reason: str) -> None:
+        self._text(f"recorder skipped a bad message on {key}: {reason}", "WARN")
+
     def log_end(self, status: dict[str, Any]) -> None:
         self._time(int(status.get("tick", 0)))
         self._text(f"run ended: {status.get('outcome')} at tick {status.get('tick')}", "INFO")

@@ -82,3 +82,46 @@ def test_viewer_without_a_display_still_writes_the_whole_file(tmp_path):
     assert "--viewer: no display here" in log.read_text()
     result = subprocess.run(["rerun", "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60, env={**env, "HOME": str(tmp_path)})
     assert result.returncode == 0, result.stderr[-1000:]
+
+
+def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp_path, capsys):
+    import random
+
+    from swarm.protocol import encode
+    from swarm.recording import RunRecorder
+    from world.recorder import _dispatch
+
+    info = {"run_id": "fuzz", "dt": 1.0, "bounds": [0, 0, 10, 10], "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
+            "obstacles": [{"id": "o", "radius": 1.0}], "targets": [{"id": "t"}]}
+    good_state = {"v": 1, "type": "state", "tick": 0, "time": 0.0, "events": [],
+                  "robots": [{"id": "a", "position": [1.0, 1.0], "radius": 0.5, "status": "active", "clearance": 2.0, "target_distance": 5.0}],
+                  "obstacles": [{"id": "o", "position": [5.0, 5.0], "radius": 1.0, "detected_by": []}],
+                  "targets": [{"id": "t", "position": [8.0, 8.0], "caught": False}]}
+    good_debug = {"v": 1, "type": "debug", "tick": 0, "robot": "a", "position": [1.0, 1.0], "waypoint": [1.2, 1.1], "plan_ms": 0.5,
+                  "population": [[1.0, 1.1]], "trapped": False, "fitness": 3.0,
+                  "map": {"origin": [0.0, 0.0], "cell": 0.5, "cells": 2, "values": [1.0, 2.0, 3.0, 4.0]}}
+    hostile = [b"", b"\xff\xfe", b"[]", b"{}", encode({**good_debug, "robot": "b"}), encode({**good_debug, "waypoint": "x"}),
+               encode({**good_debug, "population": [[1, None]]}), encode({**good_debug, "map": {"cells": 3, "values": [1]}}),
+               encode({**good_debug, "map": {"origin": [0, 0], "cell": 0.5, "cells": 2, "values": [1, 2, 3, "x"]}}),
+               encode({**good_debug, "plan_ms": -1}), encode({**good_state, "robots": [{"id": "a", "position": [1]}]}),
+               encode({**good_state, "obstacles": [{"id": "o", "position": [1, 2], "radius": "big", "detected_by": []}]}),
+               encode({**good_state, "targets": "none"}), encode({**good_state, "tick": 1.5})]
+    rng = random.Random(0)
+    for _ in range(300):  # random mutations of a good message: a field set to a random junk value
+        base = dict(rng.choice([good_state, good_debug]))
+        base[rng.choice(sorted(base))] = rng.choice([None, "x", -1, 1e308, [], {}, [1], [[1, 2]], True])
+        hostile.append(encode(base))
+    recorder = RunRecorder(str(tmp_path / "fuzz.rrd"), info)
+    rejected = {}
+    for k, payload in enumerate(hostile):
+        kind = "state" if b'"state"' in payload else "debug"
+        _dispatch(recorder, kind, payload, f"swarm/fuzz/{kind}/a" if kind == "debug" else "swarm/fuzz/state", rejected)
+    for tick in range(3):  # the recording goes on
+        assert _dispatch(recorder, "state", encode({**good_state, "tick": tick}), "swarm/fuzz/state", rejected) is not None
+        assert _dispatch(recorder, "debug", encode({**good_debug, "tick": tick}), "swarm/fuzz/debug/a", rejected) is not None
+    recorder.close()
+    assert sum(rejected.values()) >= 14
+    assert capsys.readouterr().err.count("skipped a bad message") == len(rejected)  # one line per source
+    frame = read(tmp_path / "fuzz.rrd")
+    assert frame["/world/robots/a/trail:LineStrips2D:strips"].notna().sum() >= 3
+    assert frame["/world/robots/a/waypoint:Points2D:positions"].notna().sum() >= 3

@@ -76,6 +76,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
     session = None
     entities: list[Any] = []
     recorder = None
+    rejected: dict[str, int] = {}
     try:
         try:
             session = open_session(lambda: agent_config(options.connect, options.zenoh_config),
@@ -84,7 +85,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             _log(f"cannot reach {options.connect}: {exc}")
             return 3
         for key, kind in ((keys.state, "state"), (keys.all_debug, "debug"), (keys.status, "status"), (keys.all_errors, "error")):
-            entities.append(session.declare_subscriber(key, lambda s, kind=kind: inbox.put((kind, s.payload.to_bytes()))))
+            entities.append(session.declare_subscriber(key, lambda s, kind=kind: inbox.put((kind, (str(s.key_expr), s.payload.to_bytes())))))
         entities.append(session.liveliness().declare_subscriber(
             keys.world_alive, lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True))
         info = _fetch_info(session, keys, options.join_timeout)
@@ -115,9 +116,9 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             if kind == "world":
                 world_gone_at = None if payload else time.monotonic()
             elif kind != "idle":
-                message = _dispatch(recorder, kind, payload)
+                message = _dispatch(recorder, kind, payload[1], payload[0], rejected)
                 if message is not None and kind == "status" and message.get("phase") == "ended":
-                    _drain(inbox, recorder)
+                    _drain(inbox, recorder, rejected)
                     recorder.log_end(message)
                     return 0
             if world_gone_at is not None and time.monotonic() - world_gone_at > 1.0:
@@ -130,24 +131,38 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
     finally:
         if recorder is not None:
             recorder.close()
+            if rejected:
+                _log(f"skipped {sum(rejected.values())} bad message(s) from {len(rejected)} key(s): {', '.join(sorted(rejected))[:300]}")
             if recorder.rec.viewer_error:
                 _log(f"the live viewer was lost ({recorder.rec.viewer_error}); {options.out} is complete")
         close_session(session, entities)
 
 
-def _dispatch(recorder, kind: str, payload: bytes) -> dict[str, Any] | None:
-    """Decode one message and log it; None if it was unreadable."""
+def _dispatch(recorder, kind: str, payload: bytes, key: str = "", rejected: dict[str, int] | None = None) -> dict[str, Any] | None:
+    """Decode one message and log it; None if it was unreadable. A bad message is skipped and said once per
+    source in a line (and in the recording's event log): it never stops the recording."""
     try:
-        message = protocol.decode(payload, kind)
-    except ProtocolError:
+        if kind == "debug":
+            message = protocol.parse_debug(payload, key.rsplit("/", 1)[-1])
+        elif kind == "state":
+            message = protocol.parse_state(payload)
+        else:
+            message = protocol.decode(payload, kind)
+        log = {"state": recorder.log_state, "debug": recorder.log_debug, "error": recorder.log_error}.get(kind)
+        if log is not None:
+            log(message)
+        return message
+    except (ProtocolError, KeyError, TypeError, ValueError, IndexError) as exc:
+        reason = exc.args[0] if isinstance(exc, ProtocolError) else f"malformed {kind} message ({type(exc).__name__}: {exc})"
+        if rejected is not None:
+            rejected[key] = rejected.get(key, 0) + 1
+            if rejected[key] == 1:
+                _log(f"skipped a bad message on {key}: {reason} (further ones from there are counted, not shown)")
+                recorder.log_rejected(key, reason)
         return None
-    log = {"state": recorder.log_state, "debug": recorder.log_debug, "error": recorder.log_error}.get(kind)
-    if log is not None:
-        log(message)
-    return message
 
 
-def _drain(inbox: queue.SimpleQueue, recorder) -> None:
+def _drain(inbox: queue.SimpleQueue, recorder, rejected: dict[str, int]) -> None:
     """Log what arrived before the end message (the last state and debug messages)."""
     while True:
         try:
@@ -155,4 +170,4 @@ def _drain(inbox: queue.SimpleQueue, recorder) -> None:
         except queue.Empty:
             return
         if kind in ("state", "debug"):
-            _dispatch(recorder, kind, payload)
+            _dispatch(recorder, kind, payload[1], payload[0], rejected)
