@@ -344,8 +344,33 @@ def _number(value: Any, name: str, *, minimum: float | None = None) -> float:
     return float(value)
 
 
+_NUMBER_TYPES = (int, float)  # by exact type: bool is not a number here
+
+
+def _points(value: Any, name: str, limit: int) -> np.ndarray:
+    """A list of at most ``limit`` [x, y] points as an (n, 2) array; type-checked item by item, bounds at once."""
+    if not isinstance(value, list) or len(value) > limit:
+        raise ProtocolError(f"field {name!r} must be a list of at most {limit} points")
+    if not all(type(p) is list and len(p) == 2 and type(p[0]) in _NUMBER_TYPES and type(p[1]) in _NUMBER_TYPES for p in value):
+        raise ProtocolError(f"field {name!r} must hold [x, y] pairs of numbers")
+    points = np.array(value, dtype=float).reshape(-1, 2)
+    if not np.isfinite(points).all() or (np.abs(points) > MAX_COORDINATE).any():
+        raise ProtocolError(f"field {name!r} must hold finite numbers below {MAX_COORDINATE:g} in size")
+    return points
+
+
+def _numbers(value: Any, name: str, count: int) -> np.ndarray:
+    if not isinstance(value, list) or len(value) != count or not all(type(v) in _NUMBER_TYPES for v in value):
+        raise ProtocolError(f"field {name!r} must hold {count} numbers")
+    numbers = np.array(value, dtype=float)
+    if not np.isfinite(numbers).all():
+        raise ProtocolError(f"field {name!r} must hold finite numbers")
+    return numbers
+
+
 def parse_debug(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
-    """A ``debug`` message checked field by field (it may come from any agent): the normalised message."""
+    """A ``debug`` message checked field by field (it may come from any agent): the normalised message, with
+    ``population`` an (n, 2) array and ``map.values`` a flat array."""
     message = decode(payload, "debug")
     robot = _string(message, "robot", 64)
     if robot != robot_from_key:
@@ -361,10 +386,7 @@ def parse_debug(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
         "trapped": message.get("trapped", False) is True,
         "fitness": None if message.get("fitness") is None else _number(message["fitness"], "fitness"),
     }
-    population = message.get("population") or []
-    if not isinstance(population, list) or len(population) > MAX_POPULATION:
-        raise ProtocolError(f"field 'population' must be a list of at most {MAX_POPULATION} points")
-    out["population"] = [_point(p, "population") for p in population]
+    out["population"] = _points(message.get("population") or [], "population", MAX_POPULATION)
     surface = message.get("map")
     if surface is not None:
         if not isinstance(surface, dict):
@@ -372,12 +394,9 @@ def parse_debug(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
         cells = _int(surface, "cells")
         if not 2 <= cells <= MAX_MAP_CELLS:
             raise ProtocolError(f"field 'map.cells' must be between 2 and {MAX_MAP_CELLS}")
-        values = _field(surface, "values")
-        if not isinstance(values, list) or len(values) != cells * cells:
-            raise ProtocolError(f"field 'map.values' must hold cells² = {cells * cells} numbers")
         out["map"] = {"origin": _point(_field(surface, "origin"), "map.origin"), "cells": cells,
                       "cell": _number(_field(surface, "cell"), "map.cell", minimum=1e-6),
-                      "values": [_number(v, "map.values") for v in values]}
+                      "values": _numbers(_field(surface, "values"), "map.values", cells * cells)}
     return out
 
 

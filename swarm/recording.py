@@ -185,9 +185,9 @@ class RunRecorder:
         add = self.buffer.add
         rid = debug["robot"]
         tick = int(debug["tick"])
-        population = debug.get("population") or []
-        if population:
-            add(f"world/robots/{rid}/population", "Points2D", tick, len(population), positions=population)
+        population = debug.get("population")
+        if population is not None and len(population):
+            add(f"world/robots/{rid}/population", "Points2D", tick, len(population), positions=population.tolist())
         add(f"world/robots/{rid}/waypoint", "Points2D", tick, 1, positions=[debug["waypoint"]])
         add(f"metrics/{rid}/plan_ms", "Scalars", tick, 1, scalars=[debug["plan_ms"]])
         if debug.get("trapped"):
@@ -240,16 +240,25 @@ class _Trail:
     """A path as float32 points, thinned to at most TRAIL_POINTS so that a row per tick stays cheap."""
 
     def __init__(self):
-        self.points = np.zeros((0, 2), dtype=np.float32)
+        self._buffer = np.zeros((TRAIL_POINTS + 1, 2), dtype=np.float32)
         self.count = 0
 
+    @property
+    def points(self) -> np.ndarray:
+        return self._buffer[: self.count]
+
     def append(self, point) -> None:
-        self.points = np.vstack([self.points, np.asarray(point, dtype=np.float32)[None, :]])
-        if len(self.points) > TRAIL_POINTS:
-            self.points = np.vstack([self.points[:-1:2], self.points[-1:]])
+        self._buffer[self.count] = point
+        self.count += 1
+        if self.count > TRAIL_POINTS:
+            kept = self._buffer[: self.count - 1 : 2]
+            newest = self._buffer[self.count - 1].copy()
+            self._buffer[: len(kept)] = kept.copy()
+            self._buffer[len(kept)] = newest
+            self.count = len(kept) + 1
 
     def snapshot(self) -> np.ndarray:
-        return self.points.copy()
+        return self._buffer[: self.count].copy()
 
 
 _TRIANGLES: dict[int, np.ndarray] = {}
