@@ -316,7 +316,8 @@ def debug_message(observation: Observation, plan: Any, plan_ms: float, surface: 
     """Planning data of one tick, for recorders: the final SOMA population, the waypoint, its fitness, and (every
     few ticks) the robot's own imaginary map on a grid: ``{"origin": [x0, y0], "cell": m, "cells": n,
     "values": n*n numbers, row-major from the lower-left, x fastest}``."""
-    population = [] if plan.population is None else [[float(x), float(y)] for x, y in plan.population]
+    # 0.1 mm is far below anything a viewer shows, and short numbers keep the JSON (and its parsing) small
+    population = [] if plan.population is None else np.round(np.asarray(plan.population, dtype=float), 4).tolist()
     extra = {} if surface is None else {"map": surface}
     return {**extra,
         "v": PROTOCOL_VERSION,
