@@ -20,7 +20,7 @@ from ..config import spec
 from ..fitness import MapTerms, imaginary_map, map_cost
 from ..observation import Observation
 from ..soma import SomaSettings, soma_minimize
-from ..tracking import PointTracker, SurroundingsMemory
+from ..tracking import PointTracker, Surroundings, SurroundingsMemory
 from .base import Plan, Planner, RobotBody, register_planner
 
 __all__ = ["SomaParams", "SomaPlanner"]
@@ -130,7 +130,7 @@ class SomaPlanner(Planner):
         return Plan(waypoint=waypoint, fitness=result.best_cost, population=population, trapped=trapped)
 
 
-    def _peer_guards(self, robot_id: str, known, predicted: np.ndarray, held: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _peer_guards(self, robot_id: str, known: Surroundings, predicted: np.ndarray, held: bool) -> tuple[np.ndarray, np.ndarray]:
         """For each sensed peer: how far beyond its current body our waypoint keeps the margin, and the weight
         of that clearance's penalty.
 
