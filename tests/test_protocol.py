@@ -45,7 +45,7 @@ def test_every_message_of_a_real_run_validates(tmp_path):
     try:
         with Tap(where, "tap") as tap:
             token = tap.declare_token("recorder/alive")  # the world waits for a recorder: be it, so we miss nothing
-            info = tap.get("info")
+            info = tap.ask("info")  # asked again until the world's queryable has propagated
             assert world.wait(timeout=120) == 0
             for a in agents:
                 a.wait(timeout=10)
@@ -59,7 +59,7 @@ def test_every_message_of_a_real_run_validates(tmp_path):
     assert any("map" in m for _, m in messages if m["type"] == "debug")
     for key, message in messages:
         validate(message)
-    validate(json.loads(info[0]))
+    validate(info)
     ended = [m for _, m in messages if m["type"] == "status" and m["phase"] == "ended"]
     assert ended and ended[-1]["outcome"] == "caught"
 
