@@ -125,9 +125,11 @@ class RunRecorder:
             self.rec.log(f"world/robots/{rid}/trail", "LineStrips2D", static=True, colors=[colour], radii=[0.05])
             self.rec.log(f"world/robots/{rid}/population", "Points2D", static=True, radii=[0.03], colors=[POPULATION])
             self.rec.log(f"world/robots/{rid}/waypoint", "Points2D", static=True, radii=[0.08], colors=[WAYPOINT])
-        self.rec.log("events", "TextLog", static=True, level=["INFO"],
-                     text=[f"run {self.info.get('run_id')}: scenario {self.info.get('scenario')}, "
-                           f"{len(self.colours)} robot(s), seed {self.info.get('seed')}"])
+        # At tick 0, not static: static data of an entity shadows all of its timed data in rerun, and would
+        # hide every later event.
+        self._time(0)
+        self._text(f"run {self.info.get('run_id')}: scenario {self.info.get('scenario')}, "
+                   f"{len(self.colours)} robot(s), seed {self.info.get('seed')}", "INFO")
 
     def log_state(self, state: dict[str, Any]) -> None:
         add = self.buffer.add

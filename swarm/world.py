@@ -71,7 +71,8 @@ class World:
         self.active = np.ones(len(self.robot_ids), dtype=bool)
         self.target_caught = np.zeros(len(self.target_ids), dtype=bool)
         self.stats = {rid: RobotStats() for rid in self.robot_ids}
-        self.events: list[Event] = []
+        self.events: list[Event] = []  # the last step's
+        self._interim: list[Event] = []  # robots lost, absent or rejoined since the last step
         self._chunk_start = -1
         self._obstacle_chunk = np.zeros((0, len(self.obstacle_ids), 2))
         self._target_chunk = np.zeros((0, len(self.target_ids), 2))
@@ -168,7 +169,7 @@ class World:
         """Advance one tick. ``commands`` maps robot id → waypoint (2,) or None (hold). Returns this tick's events."""
         if self.done:
             raise RuntimeError(f"the run is over ({self.outcome}); reset() to start again")
-        self.events = []
+        self.events, self._interim = self._interim, []
         previous = self.robot_positions.copy()
         xmin, ymin, xmax, ymax = self.scenario.bounds
         for i, robot_id in enumerate(self.robot_ids):
@@ -208,7 +209,7 @@ class World:
         if self.active[i]:
             self.active[i] = False
             self.stats[robot_id].status = status
-            self.events.append(Event(self.tick, status, robot_id))
+            self._interim.append(Event(self.tick, status, robot_id))
 
     def rejoin_robot(self, robot_id: str) -> None:
         """A lost robot's agent came back: the robot continues from where its body is now."""
@@ -217,7 +218,13 @@ class World:
         if not self.active[i] and stats.status in ("lost", "absent") and not self.done:
             self.active[i] = True
             stats.status = "active"
-            self.events.append(Event(self.tick, "rejoin", robot_id))
+            self._interim.append(Event(self.tick, "rejoin", robot_id))
+
+    def take_interim_events(self) -> list[Event]:
+        """Events since the last step (lost, absent, rejoined robots), for a state published before the next step;
+        they are then not repeated in the next step's events."""
+        events, self._interim = self._interim, []
+        return events
 
     def detected_obstacle_mask(self) -> np.ndarray:
         """(robots, obstacles) bool: which active robot senses which obstacle now."""

@@ -2,11 +2,14 @@
 
 import json
 import os
+import re
+import signal
 import subprocess
+import time
 
 import pytest
 
-from .procs import ROOT, SWARM, spawn, stop
+from .procs import ROOT, SWARM, endpoint, spawn, stop, wait_for_text
 
 rr = pytest.importorskip("rerun")
 pytest.importorskip("datafusion", reason="reading .rrd back needs rerun-sdk[catalog] (the test extra)")
@@ -44,7 +47,9 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
         assert frame[f"/map/{robot}:Mesh3D:vertex_positions"].notna().sum() >= 1
         for metric in ("distance_to_target", "clearance", "plan_ms"):
             assert frame[f"/metrics/{robot}/{metric}:Scalars:scalars"].notna().sum() > 0
-    assert frame["/events:TextLog:text"].notna().sum() > 0
+    texts = frame["/events:TextLog:text"].dropna().astype(str)
+    # timed events, not shadowed by a static one: the run's start, detections and catches
+    assert texts.str.contains("run ").any() and texts.str.contains("caught target").any() and texts.str.contains("detected").any()
 
 
 def test_recording_is_readable_by_the_rerun_cli(tmp_path):
@@ -125,3 +130,28 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
     frame = read(tmp_path / "fuzz.rrd")
     assert frame["/world/robots/a/trail:LineStrips2D:strips"].notna().sum() >= 3
     assert frame["/world/robots/a/waypoint:Points2D:positions"].notna().sum() >= 3
+
+
+def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
+    where, rrd, log = endpoint(), tmp_path / "kill.rrd", tmp_path / "world.log"
+    world = spawn(["world", THREE, "--listen", where, "--run-id", "kill", "--wait-for-recorder", "--moving-step", "0.02",
+                   "--max-ticks", "20000"], log=log)
+    recorder = spawn(["record", "--connect", where, "--run-id", "kill", "--out", str(rrd)])
+    agents = {r: spawn(["agent", "--connect", where, "--run-id", "kill", "--robot", r, "--debug", "--map-every", "0"]) for r in "abc"}
+    try:
+        assert wait_for_text(log, "running:", 60)
+        time.sleep(0.5)
+        agents["b"].send_signal(signal.SIGKILL)
+        assert world.wait(timeout=180) == 0
+        assert recorder.wait(timeout=60) == 0
+    finally:
+        stop(world, recorder, *agents.values())
+    # the world noticed at tick T (b's last command moved it to T): b planned ticks 0 … T-1
+    lost_at = int(re.search(r"b lost \(its agent's session ended\) at tick (\d+)", log.read_text()).group(1))
+    frame = read(rrd)
+    planned = frame[["tick", "/world/robots/b/waypoint:Points2D:positions"]].dropna()["tick"]
+    assert lost_at > 10 and len(planned) == planned.max() + 1  # no gap before the end
+    assert planned.max() >= lost_at - 2  # at most the last tick's planning data is missing
+    events = frame[["tick", "/events:TextLog:text"]].dropna()
+    assert events["/events:TextLog:text"].astype(str).str.contains("b lost").any()  # and the loss is in the event log
+    assert frame[["tick", "/world/robots/a/waypoint:Points2D:positions"]].dropna()["tick"].max() > lost_at  # the others went on

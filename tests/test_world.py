@@ -123,10 +123,13 @@ def test_obstacles_move_with_time_and_observations_are_copies():
 
 def test_lost_robot_stops_but_stays_an_obstacle():
     w = world()
-    w.remove_robot("b")
-    w.step({"a": np.array([5.0, 6.0]), "b": np.array([5.0, 0.0])})
+    w.step({})
+    w.remove_robot("b")  # between two steps, as the world process does when an agent dies
+    events = w.step({"a": np.array([5.0, 6.0]), "b": np.array([5.0, 0.0])})
     np.testing.assert_allclose(w.robot_positions[1], [5.0, 9.0])
     assert w.stats["b"].status == "lost"
+    assert [(e.kind, e.robot) for e in events if e.kind == "lost"] == [("lost", "b")]  # reported once, with that step
+    assert not [e for e in w.step({}) if e.kind == "lost"]
 
 
 def test_fleeing_target_runs_from_the_nearest_robot_and_stays_inside():

@@ -150,7 +150,7 @@ class WorldServer:
         self.phase = "running"
         self._log(f"running: {sum(1 for d in self.drivers.values() if d.token)} of {len(self.drivers)} robot(s) joined")
         self._publish(self.keys.status, self._status_message(None))
-        self._publish(self.keys.state, self._state_message(self.world.events))  # tick 0, before any move
+        self._publish(self.keys.state, self._state_message(self.world.events + self.world.take_interim_events()))  # tick 0
         idle_since = None
         next_progress = time.monotonic() + PROGRESS_EVERY
         while not self.world.done:
