@@ -178,6 +178,8 @@ def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, rep
         out[f"{key}_recorded"] = median(recorded, key)
     out["wall_overhead"] = out["wall_s_recorded"] / out["wall_s_plain"] - 1.0
     out["ticking_overhead"] = out["ticking_s_recorded"] / out["ticking_s_plain"] - 1.0
+    # each pair ran back to back, so its ratio cancels the drift of a shared machine between pairs
+    out["wall_overhead_paired"] = float(np.median([r["wall_s"] / p["wall_s"] for p, r in zip(plain, recorded)])) - 1.0
     out["wall_s_each"] = {"plain": [round(r["wall_s"], 3) for r in plain], "recorded": [round(r["wall_s"], 3) for r in recorded]}
     out["rrd_mb"] = None if sizes[-1] is None else sizes[-1] / 2**20
     return out

@@ -32,6 +32,15 @@ def test_perf_planner_json():
     assert data["obstacles"] == 10 and data["plan_ms"]["p50"] > 0 and data["plan_ms"]["p99"] >= data["plan_ms"]["p50"]
 
 
+def test_perf_record_json():
+    result = run("perf", "record", "--robots", "2", "--ticks", "20", "--repeat", "1", "--json", timeout=300)
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["repeat"] == 1 and len(data["wall_s_each"]["plain"]) == len(data["wall_s_each"]["recorded"]) == 1
+    assert data["wall_s_recorded"] > 0 and data["rrd_mb"] > 0
+    assert abs(data["wall_overhead_paired"] - data["wall_overhead"]) < 1e-9  # one pair: both are that pair's ratio
+
+
 def test_unwritable_report_is_one_line(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
