@@ -104,7 +104,11 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         viewer = options.viewer and _display_available()
         if options.viewer and not viewer:
             _log(f"--viewer: no display here (DISPLAY and WAYLAND_DISPLAY unset); writing {options.out} only")
-        recorder = RunRecorder(options.out, info, viewer_port=VIEWER_PORT if viewer else None)
+        try:
+            recorder = RunRecorder(options.out, info, viewer_port=VIEWER_PORT if viewer else None)
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            _log(f"the world's info message is unusable ({type(exc).__name__}: {exc}); nothing recorded")
+            return 3
         _log(f"recording run {options.run_id} to {options.out}")
         world_gone_at = None
         last_flush = time.monotonic()
