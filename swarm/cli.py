@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 
 import numpy as np
 import sys
@@ -76,6 +77,21 @@ def _scenario(args: argparse.Namespace) -> Scenario:
     return scenario
 
 
+def _check_writable(path: str | None, what: str) -> None:
+    """Fail before any work if ``path`` cannot be written (its folder is created, as for reports)."""
+    if path is None:
+        return
+    target = Path(path)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot write {what} {path}: {exc.strerror}") from None
+    if target.is_dir():
+        raise UsageError(f"cannot write {what} {path}: it is a directory")
+    if not os.access(target.parent, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
+        raise UsageError(f"cannot write {what} {path}: permission denied")
+
+
 def _write_json(path: str | None, payload: dict[str, Any]) -> None:
     if path is None:
         return
@@ -95,6 +111,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     scenario = _scenario(args)
     planners = _planner_list(args.planner)
+    _check_writable(args.record, "recording")
     if len(planners) > 1:
         if args.record:
             raise UsageError("--record takes one planner; run each planner on its own to record it")
@@ -128,7 +145,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         times = np.arange(longest + 1) * scenario.dt
         bodies = {f"obstacle {o.id}": o.motion.positions(times) for o in scenario.obstacles}
         bodies.update({f"target {t.id}": t.motion.positions(times) for t in scenario.targets})
-        record_bench(args.record, summary, paths, bodies)
+        try:
+            record_bench(args.record, summary, paths, bodies)
+        except (OSError, RuntimeError) as exc:  # rerun reports a file it cannot create as a RuntimeError
+            raise UsageError(f"cannot write recording {args.record}: {exc}") from None
         print(f"recording: {args.record} (open it with: rerun {args.record})")
     return 0
 
@@ -234,6 +254,7 @@ def cmd_world(args: argparse.Namespace) -> int:
     from world.server import WorldOptions, serve_world
 
     scenario = _scenario(args)
+    _check_writable(args.report, "report")
     options = WorldOptions(
         listen=args.listen, run_id=args.run_id, mode=args.mode, tick_period=args.tick_period,
         step_timeout=args.step_timeout, join_timeout=args.join_timeout, report=args.report,
@@ -257,6 +278,7 @@ def cmd_agent(args: argparse.Namespace) -> int:
 def cmd_record(args: argparse.Namespace) -> int:
     from world.recorder import RecorderOptions, run_recorder
 
+    _check_writable(args.out, "recording")
     return run_recorder(RecorderOptions(connect=args.connect, run_id=args.run_id, out=args.out,
                                         join_timeout=args.join_timeout, viewer=args.viewer, zenoh_config=args.zenoh_config))
 
@@ -265,6 +287,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .launch import RunOptions, launch
 
     scenario = _scenario(args)
+    _check_writable(args.record, "recording")
+    _check_writable(args.report, "report")
     unknown = [r for r in args.external if r not in {x.id for x in scenario.robots}]
     if unknown:
         raise UsageError(f"--external {unknown[0]}: no such robot (robots: {', '.join(r.id for r in scenario.robots)})")

@@ -177,10 +177,14 @@ def launch(options: RunOptions) -> int:
         print(format_report(report))
         if not own_report:
             print(f"report: {report_path}")
-        if options.record:
+        recorded = recorder is None or recorder.returncode == 0
+        if options.record and recorded:
             print(f"recording: {options.record} (open it with: rerun {options.record})")
         if code not in (0, None):
             print(f"[run] the world exited with code {code}: outcome {report.get('outcome')}", file=sys.stderr)
+        if not recorded:
+            print(f"[run] the recorder exited with code {recorder.returncode}: {options.record} is not complete (its reason is above)", file=sys.stderr)
+            return code or 1
         return code if code is not None else 1
     finally:
         _stop_all(processes, grace=2.0)

@@ -47,3 +47,11 @@ def test_unwritable_report_is_one_line(tmp_path):
     result = run("bench", str(SCENARIOS / "paper.toml"), "--runs", "1", "--max-ticks", "5", "--report", str(blocker / "r.json"), "--quiet")
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and "cannot write report" in result.stderr
+
+
+def test_a_recording_that_cannot_be_written_is_one_line_before_anything_runs(tmp_path):
+    for verb in (["run", str(SCENARIOS / "paper.toml")], ["bench", str(SCENARIOS / "paper.toml"), "--runs", "1"],
+                 ["record", "--connect", "tcp/127.0.0.1:9", "--run-id", "x", "--out"]):
+        result = run(*verb, *([] if verb[0] == "record" else ["--record"]), str(tmp_path))  # a directory
+        assert result.returncode == 2, (verb, result.stderr)
+        assert result.stderr.strip().splitlines() == [f"swarm {verb[0]}: error: cannot write recording {tmp_path}: it is a directory"]

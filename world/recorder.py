@@ -109,6 +109,9 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             _log(f"the world's info message is unusable ({type(exc).__name__}: {exc}); nothing recorded")
             return 3
+        except (OSError, RuntimeError) as exc:  # rerun reports a file it cannot create as a RuntimeError
+            _log(f"cannot write recording {options.out}: {exc}")
+            return 3
         _log(f"recording run {options.run_id} to {options.out}")
         world_gone_at = None
         last_flush = time.monotonic()

@@ -508,10 +508,13 @@ class WorldServer:
         self._log(f"run ended: {outcome} after {report['ticks']} ticks ({summary}); collisions {report['collisions']}")
         if self.options.report:
             path = Path(self.options.report)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(path.suffix + ".tmp")
-            tmp.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
-            tmp.replace(path)
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp = path.with_suffix(path.suffix + ".tmp")
+                tmp.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+                tmp.replace(path)
+            except OSError as exc:
+                self._log(f"cannot write report {path}: {exc.strerror or exc}")
 
     @staticmethod
     def _log(text: str) -> None:
