@@ -287,6 +287,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .launch import RunOptions, launch
 
     scenario = _scenario(args)
+    if args.record is None and (args.viewer or args.map_every is not None):
+        raise UsageError(f"{'--viewer' if args.viewer else '--map-every'} applies to a recording: add --record PATH")
     _check_writable(args.record, "recording")
     _check_writable(args.report, "report")
     unknown = [r for r in args.external if r not in {x.id for x in scenario.robots}]
@@ -298,7 +300,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         report=args.report,
         listen=args.listen, tick_period=args.tick_period, step_timeout=args.step_timeout, join_timeout=args.join_timeout,
         trajectories=args.trajectories, external=tuple(args.external),
-        record=args.record, viewer=args.viewer, map_every=args.map_every, run_id=args.run_id,
+        record=args.record, viewer=args.viewer, map_every=20 if args.map_every is None else args.map_every, run_id=args.run_id,
     )  # fmt: skip
     return launch(options)
 
@@ -376,7 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="do not start an agent for this robot: an outside process joins it (repeatable)")
     run.add_argument("--record", metavar="PATH", default=None, help="write the whole run to one Rerun .rrd file")
     run.add_argument("--viewer", action="store_true", help="with --record: also stream live to a spawned Rerun viewer")
-    run.add_argument("--map-every", type=_non_negative_int, default=20,
+    run.add_argument("--map-every", type=_non_negative_int, default=None,
                      help="with --record: log each robot's imaginary map every K ticks (0: never; default 20)")
     _add_timing_flags(run)
     run.set_defaults(func=cmd_run)

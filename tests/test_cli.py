@@ -55,3 +55,9 @@ def test_a_recording_that_cannot_be_written_is_one_line_before_anything_runs(tmp
         result = run(*verb, *([] if verb[0] == "record" else ["--record"]), str(tmp_path))  # a directory
         assert result.returncode == 2, (verb, result.stderr)
         assert result.stderr.strip().splitlines() == [f"swarm {verb[0]}: error: cannot write recording {tmp_path}: it is a directory"]
+
+
+def test_recording_flags_without_a_recording_are_refused():
+    for flags, name in ((["--viewer"], "--viewer"), (["--map-every", "5"], "--map-every")):
+        result = run("run", str(SCENARIOS / "paper.toml"), *flags)
+        assert result.returncode == 2 and result.stderr.strip() == f"swarm run: error: {name} applies to a recording: add --record PATH"
