@@ -270,9 +270,11 @@ def cmd_world(args: argparse.Namespace) -> int:
 def cmd_agent(args: argparse.Namespace) -> int:
     from agents.robot import AgentOptions, run_agent
 
+    if args.map_every is not None and not args.debug:
+        raise UsageError("--map-every applies to the planning data: add --debug")
     return run_agent(AgentOptions(connect=args.connect, run_id=args.run_id, robot=args.robot,
                                   join_timeout=args.join_timeout, zenoh_config=args.zenoh_config, debug=args.debug,
-                                  map_every=args.map_every))
+                                  map_every=20 if args.map_every is None else args.map_every))
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -422,7 +424,7 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--join-timeout", type=_positive_float, default=30.0, help="seconds to find the world (default 30)")
     agent.add_argument("--zenoh-config", metavar="FILE", default=None)
     agent.add_argument("--debug", action="store_true", help="publish planning data on swarm/<run>/debug/<robot>")
-    agent.add_argument("--map-every", type=_non_negative_int, default=20,
+    agent.add_argument("--map-every", type=_non_negative_int, default=None,
                        help="with --debug: send the imaginary map every K ticks (0: never; default 20)")
     agent.set_defaults(func=cmd_agent)
 

@@ -61,3 +61,5 @@ def test_recording_flags_without_a_recording_are_refused():
     for flags, name in ((["--viewer"], "--viewer"), (["--map-every", "5"], "--map-every")):
         result = run("run", str(SCENARIOS / "paper.toml"), *flags)
         assert result.returncode == 2 and result.stderr.strip() == f"swarm run: error: {name} applies to a recording: add --record PATH"
+    result = run("agent", "--robot", "r0", "--map-every", "5")
+    assert result.returncode == 2 and result.stderr.strip() == "swarm agent: error: --map-every applies to the planning data: add --debug"
