@@ -129,17 +129,16 @@ class SomaPlanner(Planner):
         population = here + result.population.view(result.population.real.dtype).reshape(-1, 2)
         return Plan(waypoint=waypoint, fitness=result.best_cost, population=population, trapped=trapped)
 
-
     def _peer_guards(self, robot_id: str, known: Surroundings, predicted: np.ndarray, held: bool) -> tuple[np.ndarray, np.ndarray]:
         """For each sensed peer: how far beyond its current body our waypoint keeps the margin, and the weight
         of that clearance's penalty.
 
         Peers are planning too, at the same moment: instead of guessing their move, guard their current position
         plus all the room they can move into this tick; if every robot does this, no two can touch. One side of
-        each pair is enough for that, so with ``right_of_way`` a robot that is held up (less than ``held_progress``
-        of a step per tick toward its target over the trap window: e.g. a knot of robots around one target) stops reserving the reach of peers with
-        a greater id — they still reserve its reach, whatever it does — and guards only their current bodies,
-        unless one is boxed in (an obstacle or wall, as we know them, closer to it than two moving steps plus the
+        each pair is enough for that, so with ``right_of_way`` a robot that is held up (less than
+        ``held_progress`` of a step per tick toward its target over the trap window: e.g. a knot of robots around
+        one target) stops reserving the reach of peers with a greater id — they still reserve its reach, whatever
+        it does — and guards only their current bodies, unless one is boxed in (an obstacle or wall, as we know them, closer to it than two moving steps plus the
         margin) and could not yield. A robot's guard of the reach of a peer with a smaller id is soft
         (``yield_weight``): squeezed between the two, it gives up room to the peer, who keeps the margin to its
         current body, rather than to an obstacle, which keeps nothing.
