@@ -97,6 +97,7 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: 
         endpoint = f"tcp/127.0.0.1:{free_port()}"
         python = [sys.executable, "-m", "swarm.cli"]
         launched = time.time()
+        children_before = _children_cpu_s()
         world = _spawn(python + ["world", str(scenario), "--listen", endpoint, "--run-id", "perf", "--report", str(report),
                                  "--step-timeout", repr(step_timeout), "--join-timeout", "120"]
                        + (["--wait-for-recorder"] if record else []))
@@ -126,6 +127,7 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: 
         finally:
             _stop_all([world], grace=5.0)
             _stop_all(agents + ([recorder] if recorder else []), grace=5.0)
+        cpu_s = _children_cpu_s() - children_before  # every process of the run, reaped
         try:
             data = json.loads(report.read_text())
         except (OSError, ValueError):
@@ -144,6 +146,7 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: 
         "rss_mb_per_robot_mean": float(np.mean(rss)) if rss else None,
         "world_rss_mb": world_peak or None,
         "wall_s": finished - launched,
+        "cpu_s": cpu_s,
         "run_s": data["wall_s"],
         "ticking_s": (data["ticks"] / timing["ticks_per_s"]) if timing["ticks_per_s"] else None,
         "breakdown_ms": {
@@ -153,6 +156,13 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: 
             "agent_plan": timing["agent_plan_ms"],
         },
     }
+
+
+def _children_cpu_s() -> float:
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, repeat: int = 3) -> dict[str, Any]:
@@ -173,12 +183,13 @@ def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, rep
         return float(np.median(values)) if values else None
 
     out = {"robots": robots, "ticks": ticks, "map_every": map_every, "repeat": repeat}
-    for key in ("wall_s", "ticking_s", "ticks_per_s"):
+    for key in ("wall_s", "ticking_s", "ticks_per_s", "cpu_s"):
         out[f"{key}_plain"] = median(plain, key)
         out[f"{key}_recorded"] = median(recorded, key)
     out["wall_overhead"] = out["wall_s_recorded"] / out["wall_s_plain"] - 1.0
     out["ticking_overhead"] = out["ticking_s_recorded"] / out["ticking_s_plain"] - 1.0
     # each pair ran back to back, so its ratio cancels the drift of a shared machine between pairs
+    out["cpu_overhead"] = out["cpu_s_recorded"] / out["cpu_s_plain"] - 1.0  # CPU-seconds of all the run's processes
     out["wall_overhead_paired"] = float(np.median([r["wall_s"] / p["wall_s"] for p, r in zip(plain, recorded)])) - 1.0
     out["wall_s_each"] = {"plain": [round(r["wall_s"], 3) for r in plain], "recorded": [round(r["wall_s"], 3) for r in recorded]}
     out["rrd_mb"] = None if sizes[-1] is None else sizes[-1] / 2**20

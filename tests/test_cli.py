@@ -37,7 +37,7 @@ def test_perf_record_json():
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
     assert data["repeat"] == 1 and len(data["wall_s_each"]["plain"]) == len(data["wall_s_each"]["recorded"]) == 1
-    assert data["wall_s_recorded"] > 0 and data["rrd_mb"] > 0
+    assert data["wall_s_recorded"] > 0 and data["rrd_mb"] > 0 and data["cpu_s_plain"] > 0 and data["cpu_s_recorded"] > 0
     assert abs(data["wall_overhead_paired"] - data["wall_overhead"]) < 1e-9  # one pair: both are that pair's ratio
 
 
