@@ -11,7 +11,7 @@ Entity tree (mirrors the scene):
     /world/robots/<id>/body            disc of the robot's radius; /sensor its sensor range; /trail its path
     /world/robots/<id>/population      the final SOMA population of its plan; /waypoint the chosen point
     /map/<id>                          the robot's own imaginary map (Mesh3D, every k ticks) and /robot on it
-    /metrics/<id>/{distance_to_target,clearance,plan_ms}   time series
+    /metrics/{distance_to_target,clearance,plan_ms}/<id>   time series, one plot per quantity
     /events                            text log: detection, collision, trap escape, catch, robot lost
     /bench/trajectories, /bench/steps  a bench: every run's path overlaid (Fig. 7) and steps per run (Fig. 8)
 
@@ -43,10 +43,15 @@ def _colour(k: int) -> tuple[int, int, int, int]:
 
 
 def layout(robots: Sequence[str]):
-    """The viewer's layout: the 2-D world on the left; the first robot's imaginary map, time series and events right."""
+    """The viewer's layout: the 2-D world on the left; on the right the first robot's imaginary map, one tab per
+    time series (their scales differ: metres to the target, centimetres of clearance, milliseconds of planning),
+    and the events."""
     from .rerun_arrow import Container, View
 
-    right = [View("TimeSeries", "/metrics", "Distance, clearance, plan time"), View("TextLog", "/events", "Events")]
+    series = Container("tabs", [View("TimeSeries", "/metrics/distance_to_target", "Distance to target (m)"),
+                                View("TimeSeries", "/metrics/clearance", "Clearance (m)"),
+                                View("TimeSeries", "/metrics/plan_ms", "Plan time (ms)")])
+    right = [series, View("TextLog", "/events", "Events")]
     if robots:
         right.insert(0, View("3D", f"/map/{robots[0]}", f"Imaginary map of {robots[0]}"))
     return Container("horizontal", [View("2D", "/world", "World (top view)"), Container("vertical", right)], column_shares=[3, 2])
@@ -119,7 +124,7 @@ class RunRecorder:
             self.rec.log("world/obstacles", "Ellipses2D", static=True, labels=[o["id"] for o in obstacles], line_radii=[0.05])
         for rid, colour in self.colours.items():
             for metric, name in (("distance_to_target", "distance to target (m)"), ("clearance", "clearance (m)"), ("plan_ms", "plan time (ms)")):
-                self.rec.log(f"metrics/{rid}/{metric}", "SeriesLines", static=True, colors=[colour], names=[f"{rid} {name}"])
+                self.rec.log(f"metrics/{metric}/{rid}", "SeriesLines", static=True, colors=[colour], names=[f"{rid} {name}"])
             self.rec.log(f"world/robots/{rid}/body", "Ellipses2D", static=True, colors=[colour], labels=[rid], line_radii=[0.06])
             self.rec.log(f"world/robots/{rid}/sensor", "Ellipses2D", static=True, colors=[SENSOR], line_radii=[0.02])
             self.rec.log(f"world/robots/{rid}/trail", "LineStrips2D", static=True, colors=[colour], radii=[0.05])
@@ -158,9 +163,9 @@ class RunRecorder:
             add(f"world/robots/{rid}/sensor", "Ellipses2D", tick, 1, centers=here, half_sizes=[(reach, reach)])
             add(f"world/robots/{rid}/trail", "LineStrips2D", tick, 1, strips=[trail.snapshot()])
             if r.get("target_distance") is not None:
-                add(f"metrics/{rid}/distance_to_target", "Scalars", tick, 1, scalars=[r["target_distance"]])
+                add(f"metrics/distance_to_target/{rid}", "Scalars", tick, 1, scalars=[r["target_distance"]])
             if r.get("clearance") is not None:
-                add(f"metrics/{rid}/clearance", "Scalars", tick, 1, scalars=[r["clearance"]])
+                add(f"metrics/clearance/{rid}", "Scalars", tick, 1, scalars=[r["clearance"]])
         events = [e for e in state.get("events", []) if e["kind"] != "hold"]
         if events:
             self._time(tick)
@@ -191,7 +196,7 @@ class RunRecorder:
         if population is not None and len(population):
             add(f"world/robots/{rid}/population", "Points2D", tick, len(population), positions=population.tolist())
         add(f"world/robots/{rid}/waypoint", "Points2D", tick, 1, positions=[debug["waypoint"]])
-        add(f"metrics/{rid}/plan_ms", "Scalars", tick, 1, scalars=[debug["plan_ms"]])
+        add(f"metrics/plan_ms/{rid}", "Scalars", tick, 1, scalars=[debug["plan_ms"]])
         if debug.get("trapped"):
             self._time(tick)
             self._text(f"{rid} trapped: hills raised (trap escape)", "WARN")

@@ -46,7 +46,7 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
         assert f"/map/{robot}:Mesh3D:vertex_positions" in columns
         assert frame[f"/map/{robot}:Mesh3D:vertex_positions"].notna().sum() >= 1
         for metric in ("distance_to_target", "clearance", "plan_ms"):
-            assert frame[f"/metrics/{robot}/{metric}:Scalars:scalars"].notna().sum() > 0
+            assert frame[f"/metrics/{metric}/{robot}:Scalars:scalars"].notna().sum() > 0
     texts = frame["/events:TextLog:text"].dropna().astype(str)
     # timed events, not shadowed by a static one: the run's start, detections and catches
     assert texts.str.contains("run ").any() and texts.str.contains("caught target").any() and texts.str.contains("detected").any()

@@ -126,7 +126,7 @@ def test_blueprint_is_the_one_rerun_blueprint_would_write():
         if isinstance(node, rerun_arrow.View):
             cls = {"2D": rrb.Spatial2DView, "3D": rrb.Spatial3DView, "TimeSeries": rrb.TimeSeriesView, "TextLog": rrb.TextLogView}[node.kind]
             return cls(origin=node.origin, name=node.name)
-        cls = {"horizontal": rrb.Horizontal, "vertical": rrb.Vertical}[node.kind]
+        cls = {"horizontal": rrb.Horizontal, "vertical": rrb.Vertical, "tabs": rrb.Tabs}[node.kind]
         shares = {k: v for k, v in (("column_shares", node.column_shares), ("row_shares", node.row_shares)) if v is not None}
         return cls(*[to_sdk(c) for c in node.contents], **shares)
 
