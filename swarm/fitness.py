@@ -29,7 +29,6 @@ class MapTerms:
     room it may still move into this tick (a peer robot's own step): the guard keeps ``margin`` beyond it.
     """
 
-    target: np.complex64
     # (1 + moving + n, 1) complex: the target, the previous move if inertia applies, then the n bodies' centres,
     # so that one pass gives every distance a candidate needs
     anchors: np.ndarray
@@ -41,10 +40,8 @@ class MapTerms:
     guards: int
     alpha: np.float32
     b: np.float32
-    margin: np.float32
     penalty: np.float32
     inertia: np.float32  # cost per metre between the candidate move and the previous move
-    last_move: np.complex64
     side_bias: np.complex64  # cost of a move z is Re(z * side_bias): a constant lean to one side, or 0
     # far hills, to second order around the robot: A·|z|² + Re(conj(B)·z²) (their gradient is in side_bias)
     curvature: np.float32  # A
@@ -93,11 +90,10 @@ class MapTerms:
         rel = np.asarray(centres, dtype=float).reshape(-1, 2) - (ox, oy)
         contact = radii + robot_radius
         gap = np.hypot(rel[:, 0], rel[:, 1]) - contact
-        limit = contact + margin  # centre distance below which the margin is not kept
-        if reserve is not None:
-            limit = limit + np.asarray(reserve, dtype=float).reshape(-1)
+        slack = margin if reserve is None else margin + np.asarray(reserve, dtype=float).reshape(-1)
+        limit = contact + slack  # centre distance below which the margin is not kept
         # A handful of bodies: sorting them in Python lists is cheaper than numpy's per-call cost.
-        near = (gap - (limit - contact) < reach).tolist()
+        near = (gap - slack < reach).tolist()
         smooth = (gap > smooth_beyond).tolist() if np.isfinite(smooth_beyond) else [False] * len(near)
         guarded = [i for i, n in enumerate(near) if n]
         exact = guarded + [i for i, (n, f) in enumerate(zip(near, smooth)) if not n and not f]
@@ -134,7 +130,6 @@ class MapTerms:
             anchors[1] = complex(last_move[0], last_move[1])
         anchors[1 + moving :, 0] = kept[:, 0] + 1j * kept[:, 1]
         return cls(
-            target=COMPLEX(to_target),
             anchors=anchors,
             bodies_from=1 + moving,
             reach=contact[exact].astype(REAL)[:, None],
@@ -144,10 +139,8 @@ class MapTerms:
             guards=guards,
             alpha=REAL(alpha),
             b=REAL(b),
-            margin=REAL(margin),
             penalty=REAL(penalty),
             inertia=REAL(inertia if moving else 0.0),
-            last_move=COMPLEX(0.0 if last_move is None else complex(last_move[0], last_move[1])),
             side_bias=COMPLEX(side_bias),
             curvature=REAL(curvature),
             twist=COMPLEX(twist.conjugate()),

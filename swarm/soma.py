@@ -101,7 +101,8 @@ def soma_minimize(
     step_x = np.multiply(mask_x, t, dtype=dtype)  # t_k * PRTVector_x, (M, P, J)
     step_y = np.multiply(mask_y, t, dtype=dtype)
 
-    population = _project((radius * (init[:, 0] + 1j * init[:, 1])).astype(complex_type), radius)
+    population = (radius * (init[:, 0] + 1j * init[:, 1])).astype(complex_type)
+    _project(population, radius, np.empty(pop_size, dtype=dtype))
     fitness = np.array(cost(population))  # a copy: a cost function may reuse its output buffer
     evaluations = pop_size
     candidates = np.empty((pop_size, n_jumps), dtype=complex_type)
@@ -111,7 +112,7 @@ def soma_minimize(
         delta = population[int(fitness.argmin())] - population  # toward the leader, (P,)
         np.add(population.real[:, None], delta.real[:, None] * step_x[m], out=candidates.real)
         np.add(population.imag[:, None], delta.imag[:, None] * step_y[m], out=candidates.imag)
-        _project_in_place(flat, radius, magnitude)
+        _project(flat, radius, magnitude)
         values = cost(flat)
         evaluations += values.size
         best = flat_rows + values.reshape(pop_size, n_jumps).argmin(axis=1)  # flat index of each path's best
@@ -122,13 +123,9 @@ def soma_minimize(
     return SomaResult(complex(population[best]), float(fitness[best]), population, evaluations)
 
 
-def _project(z: np.ndarray, radius: float) -> np.ndarray:
-    """Radially project points onto the disk |z| <= radius (a new array)."""
-    return z * (radius / np.maximum(np.abs(z), radius))
-
-
-def _project_in_place(z: np.ndarray, radius: float, scratch: np.ndarray) -> None:
-    """:func:`_project` into ``z`` itself, with ``scratch`` (real, same shape) for the magnitudes."""
+def _project(z: np.ndarray, radius: float, scratch: np.ndarray) -> None:
+    """Radially project points onto the disk |z| <= radius, in place; ``scratch`` (real, same shape) takes the
+    magnitudes."""
     np.abs(z, out=scratch)
     np.maximum(scratch, radius, out=scratch)
     np.divide(radius, scratch, out=scratch)
