@@ -25,6 +25,15 @@ class Recalled:
     still: np.ndarray  # (k,) bool: seen standing still over two sightings (one sighting proves nothing)
 
 
+def _finite_difference(then: int, was: tuple[float, float], tick: int, now: tuple[float, float], dt: float,
+                       max_gap: int) -> tuple[float, float] | None:
+    """Velocity between two sightings, or None when they are not 1 … ``max_gap`` ticks apart (no evidence)."""
+    if not 0 < tick - then <= max_gap:
+        return None
+    elapsed = (tick - then) * dt
+    return (now[0] - was[0]) / elapsed, (now[1] - was[1]) / elapsed
+
+
 class BodyMemory:
     """Velocity by finite difference of the two latest sightings; recall of bodies out of view.
 
@@ -54,12 +63,9 @@ class BodyMemory:
         for raw_id, (x, y), radius in zip(sensed.ids, positions, radii):
             body_id = prefix + raw_id
             seen.add(body_id)
-            velocity, measured = (0.0, 0.0), False
             previous = bodies.get(body_id)
-            if previous is not None and 0 < tick - previous[0] <= self.max_gap:
-                elapsed = (tick - previous[0]) * self.dt
-                velocity, measured = ((x - previous[1][0]) / elapsed, (y - previous[1][1]) / elapsed), True
-            bodies[body_id] = (tick, (x, y), velocity, radius, measured)
+            velocity = None if previous is None else _finite_difference(previous[0], previous[1], tick, (x, y), self.dt, self.max_gap)
+            bodies[body_id] = (tick, (x, y), velocity or (0.0, 0.0), radius, velocity is not None)
         horizon = max(self.recall, self.max_gap)
         if len(bodies) > len(seen):
             for body_id in [i for i, entry in bodies.items() if tick - entry[0] > horizon]:
@@ -88,16 +94,13 @@ class PointTracker:
     def __init__(self, dt: float, *, max_gap: int = 3):
         self.dt = dt
         self.max_gap = max_gap
-        self._last: tuple[int, float, float] | None = None
+        self._last: tuple[int, tuple[float, float]] | None = None
 
     def update(self, tick: int, x: float, y: float) -> tuple[float, float]:
         """Record a sighting; the velocity estimate (m/s)."""
-        velocity = (0.0, 0.0)
-        if self._last is not None and 0 < tick - self._last[0] <= self.max_gap:
-            elapsed = (tick - self._last[0]) * self.dt
-            velocity = ((x - self._last[1]) / elapsed, (y - self._last[2]) / elapsed)
-        self._last = (tick, x, y)
-        return velocity
+        velocity = None if self._last is None else _finite_difference(self._last[0], self._last[1], tick, (x, y), self.dt, self.max_gap)
+        self._last = (tick, (x, y))
+        return velocity or (0.0, 0.0)
 
 
 @dataclass(frozen=True)
