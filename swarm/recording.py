@@ -250,10 +250,6 @@ class _Trail:
         self._buffer = np.zeros((TRAIL_POINTS + 1, 2), dtype=np.float32)
         self.count = 0
 
-    @property
-    def points(self) -> np.ndarray:
-        return self._buffer[: self.count]
-
     def append(self, point) -> None:
         self._buffer[self.count] = point
         self.count += 1

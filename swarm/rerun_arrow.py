@@ -248,10 +248,7 @@ class Recording:
         ticks = np.asarray(ticks, dtype=np.int64)
         timelines = {"tick": _flat(ticks, pa.int64()),
                      "sim_time": _flat(np.round(ticks * dt * 1e9).astype(np.int64), pa.duration("ns"))}
-        columns = {}
-        for name, values in fields.items():
-            descriptor, encoding = _descriptor(archetype, name)
-            columns[descriptor] = _rows(_encode(encoding, values), lengths)
+        columns = {descriptor: _rows(batch, lengths) for descriptor, batch in component_batches(archetype, fields).items()}
         bindings.send_arrow_chunk(entity, timelines=timelines, components=columns, recording=self.native)
 
     def flush(self) -> None:

@@ -1,9 +1,10 @@
 """The recorder process (``swarm record``): subscribes to a run and writes one ``.rrd`` of all of it.
 
 Design, chosen by measurement: importing and starting rerun costs ~0.7 s and ~80 MB RSS per process here, so
-robots do not load it, and this process writes through ``rerun_bindings`` directly (swarm.rerun_arrow, ~0.1 s). Each agent publishes its own planning data (population, waypoint, its imaginary map every
-k ticks) on ``swarm/<run>/debug/<robot>``; this one process logs that with the world's ground truth. An outside
-agent that publishes the same messages is recorded the same way. A robot pays nothing when recording is off.
+robots do not load it, and this process writes through ``rerun_bindings`` directly (swarm.rerun_arrow, ~0.1 s).
+Each agent publishes its own planning data (population, waypoint, its imaginary map every k ticks) on
+``swarm/<run>/debug/<robot>``; this one process logs that with the world's ground truth. An outside agent that
+publishes the same messages is recorded the same way. A robot pays nothing when recording is off.
 """
 
 from __future__ import annotations
@@ -145,7 +146,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         close_session(session, entities)
 
 
-def _dispatch(recorder, kind: str, payload: bytes, key: str = "", rejected: dict[str, int] | None = None) -> dict[str, Any] | None:
+def _dispatch(recorder, kind: str, payload: bytes, key: str, rejected: dict[str, int]) -> dict[str, Any] | None:
     """Decode one message and log it; None if it was unreadable. A bad message is skipped and said once per
     source in a line (and in the recording's event log): it never stops the recording."""
     try:
@@ -161,11 +162,10 @@ def _dispatch(recorder, kind: str, payload: bytes, key: str = "", rejected: dict
         return message
     except (ProtocolError, KeyError, TypeError, ValueError, IndexError) as exc:
         reason = exc.args[0] if isinstance(exc, ProtocolError) else f"malformed {kind} message ({type(exc).__name__}: {exc})"
-        if rejected is not None:
-            rejected[key] = rejected.get(key, 0) + 1
-            if rejected[key] == 1:
-                _log(f"skipped a bad message on {key}: {reason} (further ones from there are counted, not shown)")
-                recorder.log_rejected(key, reason)
+        rejected[key] = rejected.get(key, 0) + 1
+        if rejected[key] == 1:
+            _log(f"skipped a bad message on {key}: {reason} (further ones from there are counted, not shown)")
+            recorder.log_rejected(key, reason)
         return None
 
 

@@ -138,8 +138,8 @@ class SomaPlanner(Planner):
         each pair is enough for that, so with ``right_of_way`` a robot that is held up (less than
         ``held_progress`` of a step per tick toward its target over the trap window: e.g. a knot of robots around
         one target) stops reserving the reach of peers with a greater id — they still reserve its reach, whatever
-        it does — and guards only their current bodies, unless one is boxed in (an obstacle or wall, as we know them, closer to it than two moving steps plus the
-        margin) and could not yield. A robot's guard of the reach of a peer with a smaller id is soft
+        it does — and guards only their current bodies, unless one is boxed in (an obstacle or wall, as we know
+        them, closer to it than two moving steps plus the margin) and could not yield. A robot's guard of the reach of a peer with a smaller id is soft
         (``yield_weight``): squeezed between the two, it gives up room to the peer, who keeps the margin to its
         current body, rather than to an obstacle, which keeps nothing.
         """
