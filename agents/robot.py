@@ -10,6 +10,7 @@ import os
 import queue
 import sys
 import time
+import zlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,7 +38,7 @@ class AgentOptions:
     join_timeout: float = 30.0  # seconds to find the world and join
     world_grace: float = 1.0  # seconds after the world's liveliness token vanished before giving up
     zenoh_config: str | None = None
-    debug: bool = False  # publish planning data on debug/<robot> (for recorders)
+    debug: bool = False  # attach planning data to each command (the world passes it on to recorders)
     map_every: int = 20  # with debug: include the imaginary map every this many ticks (0: never)
     map_half_width: float = 6.0  # metres around the robot
     map_cells: int = 25  # per side
@@ -119,10 +120,9 @@ def _run(options: AgentOptions, keys: Keys, inbox: queue.SimpleQueue, stop: dict
         entities.append(session.declare_subscriber(keys.sense(options.robot), lambda s: inbox.put(("sense", s.payload.to_bytes()))))
         entities.append(session.liveliness().declare_token(keys.alive(options.robot)))
         command_pub = session.declare_publisher(keys.cmd(options.robot), encoding=zenoh.Encoding.APPLICATION_JSON)
-        debug_pub = session.declare_publisher(keys.debug(options.robot), encoding=zenoh.Encoding.APPLICATION_JSON) if options.debug else None
-        entities.extend(p for p in (command_pub, debug_pub) if p is not None)
+        entities.append(command_pub)
         _log(options.robot, f"joined run {options.run_id} at tick {join['tick']} (pid {os.getpid()})")
-        return _loop(options, inbox, planner, token, command_pub, debug_pub)
+        return _loop(options, inbox, planner, token, command_pub)
     except _Stop as stopped:
         if stopped.code != EXIT_OK:
             _log(options.robot, stopped.message)
@@ -131,7 +131,8 @@ def _run(options: AgentOptions, keys: Keys, inbox: queue.SimpleQueue, stop: dict
         close_session(session, entities)
 
 
-def _loop(options: AgentOptions, inbox, planner, token: str, command_pub, debug_pub) -> int:
+def _loop(options: AgentOptions, inbox, planner, token: str, command_pub) -> int:
+    map_phase = zlib.crc32(options.robot.encode()) % options.map_every if options.map_every else 0
     world_gone_at: float | None = None
     last_tick = -1
     while True:
@@ -164,15 +165,20 @@ def _loop(options: AgentOptions, inbox, planner, token: str, command_pub, debug_
             started = time.perf_counter()
             plan = planner.plan(observation)
             plan_ms = (time.perf_counter() - started) * 1e3
-            command_pub.put(encode(protocol.command_message(observation.tick, plan.waypoint, token, plan_ms=plan_ms)))
-            if debug_pub is not None:
-                debug_pub.put(encode(protocol.debug_message(observation, plan, plan_ms, _surface(options, planner, observation))))
+            command = encode(protocol.command_message(observation.tick, plan.waypoint, token, plan_ms=plan_ms))
+            if options.debug:  # the planning data rides on the command: no extra message (docs/protocol.md)
+                surface = _surface(options, planner, observation, map_phase)
+                command_pub.put(command, attachment=encode(protocol.debug_message(observation, plan, plan_ms, surface)))
+            else:
+                command_pub.put(command)
         if world_gone_at is not None and time.monotonic() - world_gone_at > options.world_grace:
             raise _Stop(EXIT_WORLD_GONE, "the world disappeared (its session ended); exiting")
 
 
-def _surface(options: AgentOptions, planner, observation) -> dict[str, Any] | None:
-    if not options.map_every or observation.tick % options.map_every:
+def _surface(options: AgentOptions, planner, observation, phase: int) -> dict[str, Any] | None:
+    """The imaginary map every ``map_every`` ticks, at a phase of each robot's own so the maps of a swarm do not
+    all fall on the same tick (one burst of work for the recorder)."""
+    if not options.map_every or (observation.tick + phase) % options.map_every:
         return None
     points, origin, cell = protocol.map_grid(observation.position, options.map_half_width, options.map_cells)
     values = planner.map_values(points)

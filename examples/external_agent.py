@@ -70,23 +70,32 @@ def clearance(point: tuple[float, float], radius: float, bodies: list[dict]) -> 
     return min(gaps, default=math.inf)
 
 
-def greedy_waypoint(sense: dict, radius: float, step: float, margin: float) -> list[float]:
+def greedy_waypoint(sense: dict, radius: float, step: float, margin: float) -> tuple[list[float], list[list[float]]]:
+    """The waypoint, and the candidates tried on the way (sent as the 'population' of the debug data)."""
     x, y = sense["position"]
     if sense["target"] is None:
-        return [x, y]
+        return [x, y], []
     tx, ty = sense["target"]
     distance = math.hypot(tx - x, ty - y)
     if distance < 1e-9:
-        return [x, y]
+        return [x, y], []
     reach = min(step, distance)
     heading = math.atan2(ty - y, tx - x)
     bodies = sense["obstacles"] + sense["peers"]
+    tried = []
     for turn in [0] + [s * k for k in range(15, 181, 15) for s in (1, -1)]:
         angle = heading + math.radians(turn)
-        candidate = (x + reach * math.cos(angle), y + reach * math.sin(angle))
+        candidate = [x + reach * math.cos(angle), y + reach * math.sin(angle)]
+        tried.append(candidate)
         if clearance(candidate, radius, bodies) >= margin:
-            return list(candidate)
-    return [x, y]
+            return candidate, tried
+    return [x, y], tried
+
+
+def debug_message(sense: dict, robot: str, waypoint: list[float], tried: list[list[float]], plan_ms: float) -> bytes:
+    """Planning data for recorders (docs/protocol.md, `debug`)."""
+    return json.dumps({"v": PROTOCOL_VERSION, "type": "debug", "tick": sense["tick"], "robot": robot, "position": sense["position"],
+                       "waypoint": waypoint, "population": tried, "plan_ms": plan_ms}).encode()
 
 
 def main() -> int:
@@ -96,6 +105,8 @@ def main() -> int:
     parser.add_argument("--robot", required=True)
     parser.add_argument("--margin", type=float, default=0.3, help="clearance to keep from every sensed body (m)")
     parser.add_argument("--join-timeout", type=float, default=30.0)
+    parser.add_argument("--debug", choices=("attach", "key"), default=None,
+                        help="send planning data for recorders: attached to each cmd, or on swarm/<run>/debug/<robot>")
     args = parser.parse_args()
     prefix = f"swarm/{args.run_id}"
     inbox: queue.SimpleQueue = queue.SimpleQueue()
@@ -115,6 +126,7 @@ def main() -> int:
         keep.append(session.declare_subscriber(f"{prefix}/sense/{args.robot}", lambda s: inbox.put(("sense", s.payload.to_bytes()))))
         keep.append(session.liveliness().declare_token(f"{prefix}/alive/{args.robot}"))
         commands = session.declare_publisher(f"{prefix}/cmd/{args.robot}")
+        debug_key = f"{prefix}/debug/{args.robot}"
         log(args.robot, f"joined run {args.run_id} at tick {welcome['tick']}")
         world_gone_at = None
         while True:
@@ -133,8 +145,16 @@ def main() -> int:
                 log(args.robot, f"the world rejected a command: {json.loads(value).get('reason')}")
             elif kind == "sense":
                 sense = json.loads(value)
-                waypoint = greedy_waypoint(sense, me["radius"], me["moving_step"], args.margin)
-                commands.put(json.dumps({"v": PROTOCOL_VERSION, "type": "cmd", "tick": sense["tick"], "waypoint": waypoint, "token": token}))
+                started = time.perf_counter()
+                waypoint, tried = greedy_waypoint(sense, me["radius"], me["moving_step"], args.margin)
+                command = json.dumps({"v": PROTOCOL_VERSION, "type": "cmd", "tick": sense["tick"], "waypoint": waypoint, "token": token})
+                debug = None if args.debug is None else debug_message(sense, args.robot, waypoint, tried, (time.perf_counter() - started) * 1e3)
+                if args.debug == "attach":
+                    commands.put(command, attachment=debug)
+                else:
+                    commands.put(command)
+                    if args.debug == "key":
+                        session.put(debug_key, debug)
             if world_gone_at is not None and time.monotonic() - world_gone_at > 1.0:
                 log(args.robot, "the world disappeared; exiting")
                 return 3

@@ -5,14 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
-
-import numpy as np
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
-from .scenario import Scenario, ScenarioError, load_scenario, scenario_warnings
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+# Imports of the core happen in the verbs that need them: every agent, world and recorder process starts through
+# here, and the scenario module with numpy and the planners costs ~50 ms of CPU at each start (measured).
 
 __all__ = ["main"]
 
@@ -56,6 +58,8 @@ def _positive_float(text: str) -> float:
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
+    from .scenario import load_scenario, scenario_warnings
+
     scenario = load_scenario(args.scenario)
     if getattr(args, "planner", None) is not None and getattr(args, "verb", "") != "bench":
         names = _planner_list(args.planner)
@@ -139,6 +143,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.report:
         print(f"report: {args.report}")
     if args.record:
+        import numpy as np
+
         from .recording import record_bench
 
         longest = max((r["steps"] for r in summary["per_run"]), default=0)
@@ -169,6 +175,8 @@ def _planner_list(text: str | None) -> list[str]:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    from .scenario import load_scenario, scenario_warnings
+
     for path in args.scenarios:
         scenario = load_scenario(path)
         for warning in scenario_warnings(scenario):
@@ -424,7 +432,7 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--robot", required=True, help="robot id to drive")
     agent.add_argument("--join-timeout", type=_positive_float, default=30.0, help="seconds to find the world (default 30)")
     agent.add_argument("--zenoh-config", metavar="FILE", default=None)
-    agent.add_argument("--debug", action="store_true", help="publish planning data on swarm/<run>/debug/<robot>")
+    agent.add_argument("--debug", action="store_true", help="attach planning data (population, waypoint, imaginary map) to each command, for recorders")
     agent.add_argument("--map-every", type=_non_negative_int, default=None,
                        help="with --debug: send the imaginary map every K ticks (0: never; default 20)")
     agent.set_defaults(func=cmd_agent)
@@ -471,13 +479,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _is_scenario_error(exc: Exception) -> bool:
+    scenario = sys.modules.get(f"{__package__}.scenario")  # only a verb that imported it can raise one
+    return scenario is not None and isinstance(exc, scenario.ScenarioError)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)
-    except (ScenarioError, UsageError) as exc:
+    except Exception as exc:
+        if not (isinstance(exc, UsageError) or _is_scenario_error(exc)):
+            raise
         print(f"swarm {args.verb}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -20,8 +20,10 @@ metres, times in seconds, ticks are integers counted from 0.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
+import struct
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -33,7 +35,7 @@ from .observation import Observation, Sensed
 __all__ = [
     "PROTOCOL_VERSION", "MAX_PAYLOAD", "ProtocolError", "Keys", "encode", "decode",
     "sense_message", "observation_from_message", "command_message", "parse_command",
-    "join_request", "parse_join_request", "error_message",
+    "join_request", "parse_join_request", "error_message", "pack_debug_frames", "unpack_debug_frames",
 ]  # fmt: skip
 
 PROTOCOL_VERSION = 1
@@ -136,6 +138,13 @@ def _reject_constant(name: str) -> float:
     raise ProtocolError(f"{name} is not a number")
 
 
+def _bounded_int(text: str) -> int:
+    # an integer beyond float range would raise OverflowError wherever it is used as a number
+    if len(text) > 19:
+        raise ProtocolError(f"an integer of {len(text)} digits is out of range")
+    return int(text)
+
+
 def decode(payload: bytes | bytearray | memoryview | None, expected_type: str | None = None) -> dict[str, Any]:
     """Parse an inbound payload: size, UTF-8, JSON object, protocol version, and message type."""
     if payload is None:
@@ -148,7 +157,7 @@ def decode(payload: bytes | bytearray | memoryview | None, expected_type: str | 
     except UnicodeDecodeError as exc:
         raise ProtocolError(f"payload is not UTF-8 (byte {exc.start})") from None
     try:
-        message = json.loads(text, parse_constant=_reject_constant)
+        message = json.loads(text, parse_constant=_reject_constant, parse_int=_bounded_int)
     except ProtocolError:
         raise
     except (json.JSONDecodeError, RecursionError) as exc:
@@ -333,6 +342,47 @@ def debug_message(observation: Observation, plan: Any, plan_ms: float, surface: 
     }
 
 
+# -- debug data riding on cmd and state (no extra message per robot and tick) -----------------------------------
+#
+# An agent attaches its ``debug`` message (the JSON bytes) to its ``cmd`` as the Zenoh attachment. The world does not
+# read it: it keeps the attachment of each accepted command and puts them all, framed, as the attachment of the
+# next ``state``. A frame is ``<u16 LE: length of the robot id><u32 LE: length of the payload><robot id, UTF-8>
+# <payload>``; frames follow each other with nothing in between. Measured here: a separate debug message per robot
+# and tick, routed through the world, cost ~+15 % of a 5-robot run's wall time; riding on cmd it costs ~0.
+
+_FRAME = struct.Struct("<HI")
+
+
+def pack_debug_frames(frames: Mapping[str, bytes]) -> bytes:
+    """The attachment of a ``state``: each robot's debug payload, framed (robot ids are the world's, from the keys)."""
+    parts = []
+    for robot, payload in frames.items():
+        name = robot.encode("utf-8")
+        parts += [_FRAME.pack(len(name), len(payload)), name, payload]
+    return b"".join(parts)
+
+
+def unpack_debug_frames(data: bytes) -> list[tuple[str, bytes]]:
+    """The frames of a ``state``'s attachment as (robot id, debug payload); ProtocolError if the framing is broken."""
+    frames, offset, end = [], 0, len(data)
+    while offset < end:
+        if end - offset < _FRAME.size:
+            raise ProtocolError(f"debug attachment: truncated frame header at byte {offset}")
+        name_length, payload_length = _FRAME.unpack_from(data, offset)
+        start = offset + _FRAME.size
+        offset = start + name_length + payload_length
+        if offset > end:
+            raise ProtocolError(f"debug attachment: the frame at byte {start - _FRAME.size} runs past the end")
+        try:
+            robot = data[start:start + name_length].decode("utf-8")
+        except UnicodeDecodeError:
+            robot = ""
+        if not valid_id(robot):
+            raise ProtocolError(f"debug attachment: the frame at byte {start - _FRAME.size} has no valid robot id")
+        frames.append((robot, data[start + name_length:offset]))
+    return frames
+
+
 MAX_POPULATION = 1000  # points a debug message may carry
 MAX_MAP_CELLS = 120  # per side: 120² values fit the payload limit
 
@@ -345,23 +395,29 @@ def _number(value: Any, name: str, *, minimum: float | None = None) -> float:
     return float(value)
 
 
-_NUMBER_TYPES = (int, float)  # by exact type: bool is not a number here
+_NUMBER_TYPES = frozenset((int, float))  # by exact type: bool is not a number here
 
 
 def _points(value: Any, name: str, limit: int) -> np.ndarray:
-    """A list of at most ``limit`` [x, y] points as an (n, 2) array; type-checked item by item, bounds at once."""
+    """A list of at most ``limit`` [x, y] points as an (n, 2) array. The checks run in C (the set of item types,
+    numpy's shape): a recorder checks a whole SOMA population per robot and tick."""
     if not isinstance(value, list) or len(value) > limit:
         raise ProtocolError(f"field {name!r} must be a list of at most {limit} points")
-    if not all(type(p) is list and len(p) == 2 and type(p[0]) in _NUMBER_TYPES and type(p[1]) in _NUMBER_TYPES for p in value):
+    try:
+        # a string or an object as a point iterates to str items; a number as a point raises TypeError
+        types = set(map(type, itertools.chain.from_iterable(value)))
+        points = np.array(value, dtype=float).reshape(len(value), 2) if types <= _NUMBER_TYPES else None
+    except (TypeError, ValueError):  # ragged, or not (n, 2)
+        points = None
+    if points is None:
         raise ProtocolError(f"field {name!r} must hold [x, y] pairs of numbers")
-    points = np.array(value, dtype=float).reshape(-1, 2)
     if not np.isfinite(points).all() or (np.abs(points) > MAX_COORDINATE).any():
         raise ProtocolError(f"field {name!r} must hold finite numbers below {MAX_COORDINATE:g} in size")
     return points
 
 
 def _numbers(value: Any, name: str, count: int) -> np.ndarray:
-    if not isinstance(value, list) or len(value) != count or not all(type(v) in _NUMBER_TYPES for v in value):
+    if not isinstance(value, list) or len(value) != count or not set(map(type, value)) <= _NUMBER_TYPES:
         raise ProtocolError(f"field {name!r} must hold {count} numbers")
     numbers = np.array(value, dtype=float)
     if not np.isfinite(numbers).all():

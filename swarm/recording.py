@@ -64,21 +64,29 @@ class _ColumnBuffer:
         self.rows: dict[str, dict[str, Any]] = {}
 
     def add(self, entity: str, archetype, tick: int, count: int, **fields) -> None:
-        """One row of ``count`` instances; each field a list of ``count`` items (plain Python values)."""
+        """One row of ``count`` instances; each field ``count`` items: a list of plain values, or an array whose
+        first axis is the instances (kept whole and joined once at send: a SOMA population is 40 points a row)."""
         entry = self.rows.get(entity)
         if entry is None:
             entry = self.rows[entity] = {"archetype": archetype, "ticks": [], "lengths": [], "fields": {k: [] for k in fields}}
         entry["ticks"].append(tick)
         entry["lengths"].append(count)
         for name, value in fields.items():
-            entry["fields"][name].extend(value)
+            entry["fields"][name].append(value)
 
     def send(self, rec, dt: float) -> None:
         for entity, entry in self.rows.items():
             if entry["ticks"]:
-                rec.send_columns(entity, entry["archetype"], entry["ticks"], dt, entry["lengths"], **entry["fields"])
+                fields = {name: _joined(chunks) for name, chunks in entry["fields"].items()}
+                rec.send_columns(entity, entry["archetype"], entry["ticks"], dt, entry["lengths"], **fields)
                 entry["ticks"], entry["lengths"] = [], []
                 entry["fields"] = {k: [] for k in entry["fields"]}
+
+
+def _joined(chunks: list) -> np.ndarray | list:
+    if all(isinstance(chunk, np.ndarray) for chunk in chunks):
+        return np.concatenate(chunks)
+    return [item for chunk in chunks for item in chunk]
 
 
 class RunRecorder:
@@ -125,8 +133,12 @@ class RunRecorder:
         for rid, colour in self.colours.items():
             for metric, name in (("distance_to_target", "distance to target (m)"), ("clearance", "clearance (m)"), ("plan_ms", "plan time (ms)")):
                 self.rec.log(f"metrics/{metric}/{rid}", "SeriesLines", static=True, colors=[colour], names=[f"{rid} {name}"])
-            self.rec.log(f"world/robots/{rid}/body", "Ellipses2D", static=True, colors=[colour], labels=[rid], line_radii=[0.06])
-            self.rec.log(f"world/robots/{rid}/sensor", "Ellipses2D", static=True, colors=[SENSOR], line_radii=[0.02])
+            # a robot's size and sensor range never change: static, so each tick's row is its centre alone
+            radius, reach = self.radius[rid], self.sensor[rid]
+            self.rec.log(f"world/robots/{rid}/body", "Ellipses2D", static=True, colors=[colour], labels=[rid], line_radii=[0.06],
+                         half_sizes=[(radius, radius)])
+            self.rec.log(f"world/robots/{rid}/sensor", "Ellipses2D", static=True, colors=[SENSOR], line_radii=[0.02],
+                         half_sizes=[(reach, reach)])
             self.rec.log(f"world/robots/{rid}/trail", "LineStrips2D", static=True, colors=[colour], radii=[0.05])
             self.rec.log(f"world/robots/{rid}/population", "Points2D", static=True, radii=[0.03], colors=[POPULATION])
             self.rec.log(f"world/robots/{rid}/waypoint", "Points2D", static=True, radii=[0.08], colors=[WAYPOINT])
@@ -157,10 +169,11 @@ class RunRecorder:
             trail = self.trails.setdefault(rid, _Trail())
             trail.append(r["position"])
             here = [r["position"]]
-            radius = self.radius.get(rid, float(r["radius"]))
-            reach = self.sensor.get(rid, 0.0)
-            add(f"world/robots/{rid}/body", "Ellipses2D", tick, 1, centers=here, half_sizes=[(radius, radius)])
-            add(f"world/robots/{rid}/sensor", "Ellipses2D", tick, 1, centers=here, half_sizes=[(reach, reach)])
+            if rid not in self.radius:  # a robot the world's info did not list: sized from the state, once
+                self.radius[rid] = float(r["radius"])
+                self._style(f"world/robots/{rid}/body", lambda: ("Ellipses2D", dict(half_sizes=[(self.radius[rid],) * 2], line_radii=[0.06], labels=[rid])))
+            add(f"world/robots/{rid}/body", "Ellipses2D", tick, 1, centers=here)
+            add(f"world/robots/{rid}/sensor", "Ellipses2D", tick, 1, centers=here)
             add(f"world/robots/{rid}/trail", "LineStrips2D", tick, 1, strips=[trail.snapshot()])
             if r.get("target_distance") is not None:
                 add(f"metrics/distance_to_target/{rid}", "Scalars", tick, 1, scalars=[r["target_distance"]])
@@ -194,7 +207,7 @@ class RunRecorder:
         tick = int(debug["tick"])
         population = debug.get("population")
         if population is not None and len(population):
-            add(f"world/robots/{rid}/population", "Points2D", tick, len(population), positions=population.tolist())
+            add(f"world/robots/{rid}/population", "Points2D", tick, len(population), positions=population)
         add(f"world/robots/{rid}/waypoint", "Points2D", tick, 1, positions=[debug["waypoint"]])
         add(f"metrics/plan_ms/{rid}", "Scalars", tick, 1, scalars=[debug["plan_ms"]])
         if debug.get("trapped"):
@@ -226,6 +239,11 @@ class RunRecorder:
             self._time(int(error["tick"]))
         level = "WARN" if error.get("severity") == "warning" else "ERROR"
         self._text(f"rejected input from {error.get('robot')}: {error.get('reason')}", level)
+
+    def log_gap(self, first: int, last: int) -> None:
+        self._time(first)
+        ticks = f"tick {first}" if first == last else f"ticks {first}-{last}"
+        self._text(f"recorder missed the state of {ticks} (dropped on the way under load)", "WARN")
 
     def log_rejected(self, key: str, reason: str) -> None:
         self._text(f"recorder skipped a bad message on {key}: {reason}", "WARN")

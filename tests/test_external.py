@@ -5,6 +5,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from swarm import protocol
 
 from .procs import ROOT, endpoint, spawn, stop
@@ -36,6 +38,31 @@ def test_two_soma_agents_and_one_external_agent_finish_a_run(tmp_path):
     assert by_id["c"]["pid"] == outside.pid and by_id["c"]["agent"] == "examples/external_agent.py"
     assert all(r["caught"] for r in data["robots"]) and data["outcome"] == "caught"
     assert data["collisions"] == {"obstacle": 0, "robot": 0}
+
+
+@pytest.mark.parametrize("how", ["attach", "key"])
+def test_an_outside_agents_planning_data_is_recorded(tmp_path, how, monkeypatch):
+    """Both ways of docs/protocol.md: debug attached to each cmd, or put on swarm/<run>/debug/<robot>."""
+    rr = pytest.importorskip("rerun")
+    pytest.importorskip("datafusion", reason="reading .rrd back needs rerun-sdk[catalog] (the test extra)")
+    monkeypatch.setenv("HOME", str(tmp_path))
+    where, rrd, report = endpoint(), tmp_path / "mixed.rrd", tmp_path / "run.json"
+    run = spawn(["run", THREE, "--external", "c", "--listen", where, "--run-id", "rec", "--record", str(rrd), "--report", str(report)],
+                log=tmp_path / "run.log")
+    outside = subprocess.Popen([sys.executable, EXAMPLE, "--connect", where, "--run-id", "rec", "--robot", "c", "--debug", how],
+                               stdout=subprocess.DEVNULL, stderr=open(tmp_path / "outside.log", "w"), cwd=tmp_path)
+    try:
+        assert run.wait(timeout=180) == 0, (tmp_path / "run.log").read_text()[-2000:]
+        assert outside.wait(timeout=15) == 0
+    finally:
+        stop(run, outside)
+    assert "skipped a bad message" not in (tmp_path / "run.log").read_text()
+    catch_tick = {r["id"]: r for r in json.loads(report.read_text())["robots"]}["c"]["catch_tick"]
+    frame = rr.chunk.RrdReader(str(rrd)).stream().collect().reader(index="tick", contents="/**").to_pandas()
+    waypoints = frame[["tick", "/world/robots/c/waypoint:Points2D:positions"]].dropna()
+    assert len(waypoints) >= catch_tick - 1  # one row per tick it planned (the last may ride on no state)
+    assert frame["/world/robots/c/population:Points2D:positions"].notna().sum() >= catch_tick - 1
+    assert frame["/metrics/plan_ms/c:Scalars:scalars"].notna().sum() >= catch_tick - 1
 
 
 def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
@@ -110,8 +137,6 @@ def _rust_agent() -> str | None:
 
 
 def test_rust_agent_in_a_mixed_run(tmp_path):
-    import pytest
-
     binary = _rust_agent()
     if binary is None:
         pytest.skip("examples/rust_agent is not built (cargo build --release there, or set SWARM_BUILD_RUST=1)")

@@ -52,12 +52,20 @@ def test_every_message_of_a_real_run_validates(tmp_path):
             time.sleep(0.3)
             token.undeclare()
             messages = tap.decoded()
+            attachments = list(tap.attachments)
     finally:
         stop(world, *agents)
     kinds = {m["type"] for _, m in messages}
-    assert {"sense", "cmd", "state", "status", "debug"} <= kinds
-    assert any("map" in m for _, m in messages if m["type"] == "debug")
+    assert {"sense", "cmd", "state", "status"} <= kinds
     for key, message in messages:
+        validate(message)
+    # the planning data rides on each cmd and comes back, unchanged, framed in the attachment of the next state
+    sent = [(key.rsplit("/", 1)[-1], data) for key, _, data in attachments if "/cmd/" in key]
+    passed_on = [frame for key, _, data in attachments if key.endswith("/state") for frame in protocol.unpack_debug_frames(data)]
+    assert sent and sorted(passed_on) == sorted(sent)
+    debug = [json.loads(data) for _, data in sent]
+    assert {m["robot"] for m in debug} == set("abc") and any("map" in m for m in debug)
+    for message in debug:
         validate(message)
     validate(info)
     ended = [m for _, m in messages if m["type"] == "status" and m["phase"] == "ended"]
@@ -85,6 +93,8 @@ def test_every_message_of_a_real_run_validates(tmp_path):
         (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": ["a", 0], "token": "t"}', "two numbers"),
         (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [0, 0]}', "'token' is missing"),
         (b'{"v": 1, "type": "cmd", "tick": 99999999999999999999, "waypoint": [0, 0], "token": "t"}', "out of range"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [1%s, 0], "token": "t"}' % (b"0" * 400), "401 digits is out of range"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [0, 0], "token": "t", "plan_ms": -1%s}' % (b"0" * 30), "out of range"),
         (b"[" * 100000, "exceeds"),
         (b"[" * 5000 + b"]" * 5000, "not JSON"),  # nesting deeper than the parser allows
     ],
@@ -99,3 +109,54 @@ def test_floats_round_trip_bit_for_bit():
     values = [0.1, 1 / 3, 2.0**-1074, 12345.678901234567]
     assert json.loads(encode({"x": values}))["x"] == values
     assert decode(encode({"v": 1, "type": "cmd"}), "cmd")["type"] == "cmd"
+
+
+def test_debug_frames_round_trip_and_broken_framing_is_refused():
+    frames = {"a": b'{"x":1}', "robot.2": b"", "c": bytes(range(256))}
+    assert protocol.unpack_debug_frames(protocol.pack_debug_frames(frames)) == list(frames.items())
+    assert protocol.unpack_debug_frames(b"") == []
+    packed = protocol.pack_debug_frames({"a": b"12345"})
+    for broken, reason in [(packed[:3], "truncated frame header"), (packed[:-1], "runs past the end"),
+                           (protocol.pack_debug_frames({"a b": b"1"}), "no valid robot id"),
+                           (b"\x02\x00\x01\x00\x00\x00\xff\xfe1", "no valid robot id")]:
+        with pytest.raises(ProtocolError, match=reason):
+            protocol.unpack_debug_frames(broken)
+
+
+def test_world_passes_debug_attachments_on_only_with_accepted_commands(tmp_path):
+    """An attachment rides with the state after the tick its command was accepted at; one on a refused command
+    (wrong token) or over the size limit is never passed on, and the run goes on."""
+    where = endpoint()
+    world = spawn(["world", str(ROOT / "tests" / "scenarios" / "three.toml"), "--listen", where, "--run-id", "att",
+                   "--step-timeout", "0.5"], log=tmp_path / "w.log")
+    agents = [spawn(["agent", "--connect", where, "--run-id", "att", "--robot", r, "--debug"]) for r in "ab"]
+    try:
+        with Tap(where, "att") as tap:
+            token = tap.join("c", "attacher")["token"]
+            presence = tap.declare_token("alive/c")
+            deadline, answered = time.monotonic() + 60, []
+            while world.poll() is None and time.monotonic() < deadline and len(answered) < 3:
+                senses = [m for k, m in tap.decoded("sense") if k.endswith("/sense/c")]
+                if not senses or senses[-1]["tick"] in answered:
+                    time.sleep(0.005)
+                    continue
+                tick = senses[-1]["tick"]
+                x, y = senses[-1]["position"]
+                good = protocol.encode(protocol.command_message(tick, [x + 0.3, y], token))
+                forged = protocol.encode(protocol.command_message(tick, [x + 0.3, y], "not-the-token"))
+                tap.session.put("swarm/att/cmd/c", forged, attachment=b"forged")
+                tap.session.put("swarm/att/cmd/c", good, attachment=[b"big " * 20_000, b"ours %d" % tick, b"ours %d" % tick][len(answered)])
+                answered.append(tick)
+            while time.monotonic() < deadline and not any(m["tick"] > answered[-1] for _, m in tap.decoded("state")):
+                time.sleep(0.005)  # our last command is applied before c leaves
+            presence.undeclare()
+            assert world.wait(timeout=60) == 0, (tmp_path / "w.log").read_text()[-2000:]
+            frames = [(json.loads(state)["tick"], robot, data) for key, state, attachment in tap.attachments if key.endswith("/state")
+                      for robot, data in protocol.unpack_debug_frames(attachment)]
+            warnings = [m["reason"] for _, m in tap.decoded("error") if m["robot"] == "c" and m["severity"] == "warning"]
+    finally:
+        stop(world, *agents)
+    ours = [(tick, data) for tick, robot, data in frames if robot == "c"]
+    assert ours == [(t + 1, b"ours %d" % t) for t in answered[1:]]  # with the state after the tick it was planned for
+    assert any("debug attachment of 80000 bytes exceeds" in w for w in warnings)
+    assert {robot for _, robot, _ in frames} == {"a", "b", "c"}  # the agents' own data went on as usual

@@ -90,11 +90,13 @@ def test_viewer_without_a_display_still_writes_the_whole_file(tmp_path):
 
 
 def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp_path, capsys):
+    """Hostile debug data, on its own key or framed in a state's attachment, and broken framing: each skipped and
+    named once per source; the recording goes on; a state that never arrived is a gap in the event log."""
     import random
 
-    from swarm.protocol import encode
+    from swarm.protocol import Keys, encode, pack_debug_frames
     from swarm.recording import RunRecorder
-    from world.recorder import _dispatch
+    from world.recorder import _handle, _TickGaps
 
     info = {"run_id": "fuzz", "dt": 1.0, "bounds": [0, 0, 10, 10], "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
             "obstacles": [{"id": "o", "radius": 1.0}], "targets": [{"id": "t"}]}
@@ -110,26 +112,43 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
                encode({**good_debug, "map": {"origin": [0, 0], "cell": 0.5, "cells": 2, "values": [1, 2, 3, "x"]}}),
                encode({**good_debug, "plan_ms": -1}), encode({**good_state, "robots": [{"id": "a", "position": [1]}]}),
                encode({**good_state, "obstacles": [{"id": "o", "position": [1, 2], "radius": "big", "detected_by": []}]}),
-               encode({**good_state, "targets": "none"}), encode({**good_state, "tick": 1.5})]
+               encode({**good_state, "targets": "none"}), encode({**good_state, "tick": 1.5}),
+               encode(good_debug).replace(b'"plan_ms":0.5', b'"plan_ms":1' + b"0" * 400),  # beyond float range
+               encode(good_state).replace(b'"radius":0.5', b'"radius":' + b"9" * 400)]
     rng = random.Random(0)
     for _ in range(300):  # random mutations of a good message: a field set to a random junk value
         base = dict(rng.choice([good_state, good_debug]))
         base[rng.choice(sorted(base))] = rng.choice([None, "x", -1, 1e308, [], {}, [1], [[1, 2]], True])
         hostile.append(encode(base))
     recorder = RunRecorder(str(tmp_path / "fuzz.rrd"), info)
-    rejected = {}
+    keys, rejected, ticks = Keys("fuzz"), {}, _TickGaps()
+
+    def handle(kind, payload, attachment=None):
+        key = keys.debug("a") if kind == "debug" else keys.state
+        return _handle(recorder, kind, (key, payload, attachment), keys, rejected, ticks)
+
+    state_0 = encode(good_state)
     for k, payload in enumerate(hostile):
-        kind = "state" if b'"state"' in payload else "debug"
-        _dispatch(recorder, kind, payload, f"swarm/fuzz/{kind}/a" if kind == "debug" else "swarm/fuzz/state", rejected)
-    for tick in range(3):  # the recording goes on
-        assert _dispatch(recorder, "state", encode({**good_state, "tick": tick}), "swarm/fuzz/state", rejected) is not None
-        assert _dispatch(recorder, "debug", encode({**good_debug, "tick": tick}), "swarm/fuzz/debug/a", rejected) is not None
+        if b'"state"' in payload:
+            handle("state", payload)
+        elif k % 2:
+            handle("debug", payload)
+        else:  # the same junk framed in the attachment of a good state
+            handle("state", state_0, pack_debug_frames({"a": payload}))
+    for _ in range(30):  # broken framing
+        handle("state", state_0, rng.randbytes(rng.randrange(1, 40)))
+    for tick in (0, 1, 2, 5):  # the recording goes on; ticks 3 and 4 never arrive
+        frames = pack_debug_frames({"a": encode({**good_debug, "tick": tick})})
+        assert handle("state", encode({**good_state, "tick": tick}), frames) is not None
     recorder.close()
-    assert sum(rejected.values()) >= 14
+    assert sum(rejected.values()) >= 14 and "swarm/fuzz/state (attachment)" in rejected
     assert capsys.readouterr().err.count("skipped a bad message") == len(rejected)  # one line per source
+    assert ticks.missed == 2
     frame = read(tmp_path / "fuzz.rrd")
-    assert frame["/world/robots/a/trail:LineStrips2D:strips"].notna().sum() >= 3
-    assert frame["/world/robots/a/waypoint:Points2D:positions"].notna().sum() >= 3
+    assert frame["/world/robots/a/trail:LineStrips2D:strips"].notna().sum() >= 4
+    assert frame["/world/robots/a/waypoint:Points2D:positions"].notna().sum() >= 4  # from the attachments alone
+    events = frame["/events:TextLog:text"].dropna().astype(str)
+    assert events.str.contains("recorder missed the state of ticks 3-4").any()
 
 
 def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):

@@ -14,6 +14,7 @@ class Tap:
     def __init__(self, endpoint: str, run_id: str):
         self.endpoint, self.prefix = endpoint, f"swarm/{run_id}"
         self.messages: list[tuple[str, bytes]] = []
+        self.attachments: list[tuple[str, bytes, bytes]] = []  # (key, payload, attachment) of the samples that had one
         self._lock = threading.Lock()
         self.session = None
 
@@ -25,8 +26,11 @@ class Tap:
         return self
 
     def _on(self, sample) -> None:
+        key, payload, attachment = str(sample.key_expr), sample.payload.to_bytes(), sample.attachment
         with self._lock:
-            self.messages.append((str(sample.key_expr), sample.payload.to_bytes()))
+            self.messages.append((key, payload))
+            if attachment is not None:
+                self.attachments.append((key, payload, attachment.to_bytes()))
 
     def get(self, key: str, payload: bytes | None = None, timeout: float = 2.0) -> list[bytes]:
         return [r.ok.payload.to_bytes() for r in self.session.get(f"{self.prefix}/{key}", payload=payload, timeout=timeout) if r.ok is not None]

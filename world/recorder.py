@@ -2,9 +2,10 @@
 
 Design, chosen by measurement: importing and starting rerun costs ~0.7 s and ~80 MB RSS per process here, so
 robots do not load it, and this process writes through ``rerun_bindings`` directly (swarm.rerun_arrow, ~0.1 s).
-Each agent publishes its own planning data (population, waypoint, its imaginary map every k ticks) on
-``swarm/<run>/debug/<robot>``; this one process logs that with the world's ground truth. An outside agent that
-publishes the same messages is recorded the same way. A robot pays nothing when recording is off.
+Each agent attaches its own planning data (population, waypoint, its imaginary map every k ticks) to its commands;
+the world passes it on, unread, attached to the next ``state`` (no extra message per robot and tick), and this one
+process logs that with the world's ground truth. Debug messages put on ``swarm/<run>/debug/<robot>`` (an outside
+agent's other option) are recorded the same way. A robot pays nothing when recording is off.
 """
 
 from __future__ import annotations
@@ -78,6 +79,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
     entities: list[Any] = []
     recorder = None
     rejected: dict[str, int] = {}
+    ticks = _TickGaps()
     try:
         try:
             session = open_session(lambda: agent_config(options.connect, options.zenoh_config),
@@ -85,21 +87,24 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         except ConnectionError as exc:
             _log(f"cannot reach {options.connect}: {exc}")
             return 3
+        def on_sample(sample, kind):
+            attachment = sample.attachment
+            inbox.put((kind, (str(sample.key_expr), sample.payload.to_bytes(), None if attachment is None else attachment.to_bytes())))
+
+        # state carries the agents' debug data as its attachment; debug/<robot> is for agents that publish it apart
         for key, kind in ((keys.state, "state"), (keys.all_debug, "debug"), (keys.status, "status"), (keys.all_errors, "error")):
-            entities.append(session.declare_subscriber(key, lambda s, kind=kind: inbox.put((kind, (str(s.key_expr), s.payload.to_bytes())))))
+            entities.append(session.declare_subscriber(key, lambda s, kind=kind: on_sample(s, kind)))
         entities.append(session.liveliness().declare_subscriber(
             keys.world_alive, lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True))
+        # Present ourselves as soon as we are subscribed (a waiting world may start), then do the rest at a lower
+        # CPU priority so the robots and the world it records are not slowed down by it: what arrives meanwhile
+        # waits in the inbox.
+        entities.append(session.liveliness().declare_token(keys.recorder_alive))
+        _lower_priority()
         info = _fetch_info(session, keys, options.join_timeout)
         if info is None:
             _log(f"no world answered for run {options.run_id!r} within {options.join_timeout:g} s")
             return 3
-        # Present ourselves first, then open the file: what arrives meanwhile waits in the inbox. At a lower
-        # CPU priority, so the robots and the world it records are not slowed down by it.
-        entities.append(session.liveliness().declare_token(keys.recorder_alive))
-        try:
-            os.nice(10)
-        except OSError:
-            pass
         from swarm.recording import RunRecorder
 
         viewer = options.viewer and _display_available()
@@ -124,9 +129,9 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             if kind == "world":
                 world_gone_at = None if payload else time.monotonic()
             elif kind != "idle":
-                message = _dispatch(recorder, kind, payload[1], payload[0], rejected)
+                message = _handle(recorder, kind, payload, keys, rejected, ticks)
                 if message is not None and kind == "status" and message.get("phase") == "ended":
-                    _drain(inbox, recorder, rejected)
+                    _drain(inbox, recorder, keys, rejected, ticks)
                     recorder.log_end(message)
                     return 0
             if world_gone_at is not None and time.monotonic() - world_gone_at > 1.0:
@@ -139,11 +144,63 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
     finally:
         if recorder is not None:
             recorder.close()
+            if ticks.missed:
+                _log(f"missed the state of {ticks.missed} tick(s) (dropped on the way under load); the recording has gaps there")
             if rejected:
                 _log(f"skipped {sum(rejected.values())} bad message(s) from {len(rejected)} key(s): {', '.join(sorted(rejected))[:300]}")
             if recorder.rec.viewer_error:
                 _log(f"the live viewer was lost ({recorder.rec.viewer_error}); {options.out} is complete")
         close_session(session, entities)
+
+
+def _lower_priority(niceness: int = 10) -> None:
+    """Nice every thread of this process, Zenoh's and rerun's included (on Linux niceness is per thread, and
+    ``os.nice`` alone would leave the network threads at full priority); threads started later inherit it."""
+    try:
+        threads = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        threads = [0]
+    for thread in threads:
+        try:
+            os.setpriority(os.PRIO_PROCESS, thread, niceness)
+        except OSError:
+            pass
+
+
+class _TickGaps:
+    """Notices state messages that never arrived (a subscriber that falls behind has them dropped)."""
+
+    def __init__(self):
+        self.last: int | None = None
+        self.missed = 0
+
+    def gap(self, tick: int) -> tuple[int, int] | None:
+        last, self.last = self.last, tick if self.last is None else max(self.last, tick)
+        if last is not None and tick > last + 1:
+            self.missed += tick - last - 1
+            return last + 1, tick - 1
+        return None
+
+
+def _handle(recorder, kind: str, payload: tuple, keys: Keys, rejected: dict[str, int], ticks: _TickGaps) -> dict[str, Any] | None:
+    """One received sample: a state is logged with the debug frames it carries."""
+    key, data, attachment = payload
+    message = _dispatch(recorder, kind, data, key, rejected)
+    if kind != "state":
+        return message
+    if message is not None:
+        gap = ticks.gap(message["tick"])
+        if gap is not None:
+            recorder.log_gap(*gap)
+    if attachment:
+        try:
+            frames = protocol.unpack_debug_frames(attachment)
+        except ProtocolError as exc:
+            _reject(recorder, f"{key} (attachment)", exc.args[0], rejected)
+            return message
+        for robot, frame in frames:
+            _dispatch(recorder, "debug", frame, keys.debug(robot), rejected)
+    return message
 
 
 def _dispatch(recorder, kind: str, payload: bytes, key: str, rejected: dict[str, int]) -> dict[str, Any] | None:
@@ -162,14 +219,18 @@ def _dispatch(recorder, kind: str, payload: bytes, key: str, rejected: dict[str,
         return message
     except (ProtocolError, KeyError, TypeError, ValueError, IndexError) as exc:
         reason = exc.args[0] if isinstance(exc, ProtocolError) else f"malformed {kind} message ({type(exc).__name__}: {exc})"
-        rejected[key] = rejected.get(key, 0) + 1
-        if rejected[key] == 1:
-            _log(f"skipped a bad message on {key}: {reason} (further ones from there are counted, not shown)")
-            recorder.log_rejected(key, reason)
+        _reject(recorder, key, reason, rejected)
         return None
 
 
-def _drain(inbox: queue.SimpleQueue, recorder, rejected: dict[str, int]) -> None:
+def _reject(recorder, key: str, reason: str, rejected: dict[str, int]) -> None:
+    rejected[key] = rejected.get(key, 0) + 1
+    if rejected[key] == 1:
+        _log(f"skipped a bad message on {key}: {reason} (further ones from there are counted, not shown)")
+        recorder.log_rejected(key, reason)
+
+
+def _drain(inbox: queue.SimpleQueue, recorder, keys: Keys, rejected: dict[str, int], ticks: _TickGaps) -> None:
     """Log what arrived before the end message (the last state and debug messages)."""
     while True:
         try:
@@ -177,4 +238,4 @@ def _drain(inbox: queue.SimpleQueue, recorder, rejected: dict[str, int]) -> None
         except queue.Empty:
             return
         if kind in ("state", "debug"):
-            _dispatch(recorder, kind, payload[1], payload[0], rejected)
+            _handle(recorder, kind, payload, keys, rejected, ticks)

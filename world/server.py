@@ -107,6 +107,7 @@ class WorldServer:
         self.session = None
         self._publishers: dict[str, Any] = {}
         self.recorder_present = False
+        self.debug_frames: dict[str, bytes] = {}  # robot -> debug attachment of its accepted command, until the next state
 
     # -- lifecycle -------------------------------------------------------------------------------------------------
 
@@ -150,7 +151,7 @@ class WorldServer:
         self.phase = "running"
         self._log(f"running: {sum(1 for d in self.drivers.values() if d.token)} of {len(self.drivers)} robot(s) joined")
         self._publish(self.keys.status, self._status_message(None))
-        self._publish(self.keys.state, self._state_message(self.world.events + self.world.take_interim_events()))  # tick 0
+        self._publish_state(self.world.events + self.world.take_interim_events())  # tick 0
         idle_since = None
         next_progress = time.monotonic() + PROGRESS_EVERY
         while not self.world.done:
@@ -275,9 +276,12 @@ class WorldServer:
     # -- commands --------------------------------------------------------------------------------------------------
 
     def _on_cmd(self, sample) -> None:
-        self.inbox.put(("cmd", str(sample.key_expr), sample.payload.to_bytes()))
+        attachment = sample.attachment
+        self.inbox.put(("cmd", str(sample.key_expr), sample.payload.to_bytes(), None if attachment is None else attachment.to_bytes()))
 
-    def _accept_command(self, key: str, payload: bytes) -> None:
+    def _accept_command(self, key: str, payload: bytes, debug: bytes | None = None) -> None:
+        """Apply a command if it is valid; its attachment (the agent's planning data, unread here) is passed on
+        with the next ``state`` only if the command itself was accepted."""
         robot = self.keys.robot_of(key)
         try:
             if robot not in self.drivers:
@@ -304,6 +308,12 @@ class WorldServer:
             self.commands[robot] = waypoint
             if "plan_ms" in command:
                 self.timing.plan_ms.append(command["plan_ms"])
+            if debug is not None:
+                if len(debug) > protocol.MAX_PAYLOAD:
+                    self._reject(f"debug attachment of {len(debug)} bytes exceeds the {protocol.MAX_PAYLOAD}-byte limit: not passed on",
+                                 robot=robot, key=key, severity="warning")
+                else:
+                    self.debug_frames[robot] = debug
         except ProtocolError as exc:
             self._reject(str(exc), robot=robot, key=key)
 
@@ -343,7 +353,7 @@ class WorldServer:
         stepped = time.monotonic()
         if self.options.trajectories:
             self.trails.append(self.world.robot_positions.copy())
-        self._publish(self.keys.state, self._state_message(events))
+        self._publish_state(events)
         self.timing.publish_s.append((published - started) + (time.monotonic() - stepped))
         self.timing.wait_s.append(waited - published)
         self.timing.step_s.append(stepped - waited)
@@ -363,7 +373,7 @@ class WorldServer:
             try:
                 kind = item[0]
                 if kind == "cmd":
-                    self._accept_command(item[1], item[2])
+                    self._accept_command(item[1], item[2], item[3])
                 elif kind == "join":
                     self._on_join(item[1])
                 elif kind == "alive":
@@ -378,7 +388,11 @@ class WorldServer:
 
     # -- output ----------------------------------------------------------------------------------------------------
 
-    def _publish(self, key: str, message: dict[str, Any]) -> None:
+    def _publish_state(self, events) -> None:
+        frames, self.debug_frames = self.debug_frames, {}
+        self._publish(self.keys.state, self._state_message(events), attachment=protocol.pack_debug_frames(frames) if frames else None)
+
+    def _publish(self, key: str, message: dict[str, Any], attachment: bytes | None = None) -> None:
         import zenoh
 
         publisher = self._publishers.get(key)
@@ -389,7 +403,7 @@ class WorldServer:
                 key, encoding=zenoh.Encoding.APPLICATION_JSON,
                 congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP)
             self._publishers[key] = publisher
-        publisher.put(encode(message))
+        publisher.put(encode(message), attachment=attachment)
 
     def _reject(self, reason: str, *, robot: str, key: str, severity: str = "error") -> dict[str, Any]:
         message = protocol.error_message(reason, robot=robot, key=key, tick=self.world.tick, severity=severity)
