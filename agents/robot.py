@@ -184,7 +184,7 @@ def _surface(options: AgentOptions, planner, observation, phase: int) -> dict[st
     values = planner.map_values(points)
     if values is None:
         return None
-    return {"origin": origin, "cell": cell, "cells": options.map_cells, "values": [round(float(v), 5) for v in values.ravel()]}
+    return protocol.map_surface(origin, cell, values.reshape(options.map_cells, options.map_cells))
 
 
 def _newest_sense(inbox: queue.SimpleQueue, payload: bytes) -> bytes:

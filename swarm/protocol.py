@@ -20,6 +20,7 @@ metres, times in seconds, ticks are integers counted from 0.
 
 from __future__ import annotations
 
+import base64
 import itertools
 import json
 import math
@@ -36,6 +37,7 @@ __all__ = [
     "PROTOCOL_VERSION", "MAX_PAYLOAD", "ProtocolError", "Keys", "encode", "decode",
     "sense_message", "observation_from_message", "command_message", "parse_command",
     "join_request", "parse_join_request", "error_message", "pack_debug_frames", "unpack_debug_frames",
+    "debug_message", "map_surface", "packed_f32", "parse_debug",
 ]  # fmt: skip
 
 PROTOCOL_VERSION = 1
@@ -323,12 +325,9 @@ def map_grid(centre: Sequence[float], half_width: float, cells: int) -> tuple[np
 
 def debug_message(observation: Observation, plan: Any, plan_ms: float, surface: dict[str, Any] | None = None) -> dict[str, Any]:
     """Planning data of one tick, for recorders: the final SOMA population, the waypoint, its fitness, and (every
-    few ticks) the robot's own imaginary map on a grid: ``{"origin": [x0, y0], "cell": m, "cells": n,
-    "values": n*n numbers, row-major from the lower-left, x fastest}``."""
-    # 0.1 mm is far below anything a viewer shows, and short numbers keep the JSON (and its parsing) small
-    population = [] if plan.population is None else np.round(np.asarray(plan.population, dtype=float), 4).tolist()
-    extra = {} if surface is None else {"map": surface}
-    return {**extra,
+    few ticks) the robot's own imaginary map (``map_surface``). Arrays go packed (``population_f32``): writing 80
+    floats as JSON text cost an agent ~45 µs a tick, more than a tenth of its plan (measured); packed, ~2 µs."""
+    message = {
         "v": PROTOCOL_VERSION,
         "type": "debug",
         "tick": observation.tick,
@@ -337,9 +336,45 @@ def debug_message(observation: Observation, plan: Any, plan_ms: float, surface: 
         "waypoint": [float(plan.waypoint[0]), float(plan.waypoint[1])],
         "fitness": float(plan.fitness) if math.isfinite(plan.fitness) else None,
         "trapped": bool(plan.trapped),
-        "population": population,
+        "population_f32": packed_f32(np.zeros((0, 2)) if plan.population is None else plan.population),
         "plan_ms": float(plan_ms),
     }
+    if surface is not None:
+        message["map"] = surface
+    return message
+
+
+def map_surface(origin: Sequence[float], cell: float, values: np.ndarray) -> dict[str, Any]:
+    """The ``map`` of a debug message: an n × n grid of fitness values (row-major from the lower-left, x fastest)."""
+    return {"origin": [float(origin[0]), float(origin[1])], "cell": float(cell), "cells": int(values.shape[0]),
+            "values_f32": packed_f32(values)}
+
+
+def packed_f32(values: Any) -> str:
+    """Numbers as base64 (RFC 4648, with padding) of little-endian float32, in C order."""
+    return base64.b64encode(np.ascontiguousarray(values, dtype="<f4").tobytes()).decode("ascii")
+
+
+def _unpacked_f32(value: Any, name: str, count: int | None = None, limit: int | None = None) -> np.ndarray:
+    if not isinstance(value, str) or len(value) > 4 * MAX_PAYLOAD:
+        raise ProtocolError(f"field {name!r} must be a base64 string")
+    try:
+        data = base64.b64decode(value, validate=True)
+    except ValueError:  # binascii.Error
+        raise ProtocolError(f"field {name!r} is not valid base64") from None
+    if len(data) % 4 or (count is not None and len(data) != 4 * count) or (limit is not None and len(data) > 4 * limit):
+        expected = f"{count} float32 values" if count is not None else f"at most {limit} float32 values"
+        raise ProtocolError(f"field {name!r} holds {len(data)} bytes: {expected} expected")
+    numbers = np.frombuffer(data, dtype="<f4").astype(float)
+    if not np.isfinite(numbers).all() or (np.abs(numbers) > MAX_COORDINATE).any():
+        raise ProtocolError(f"field {name!r} must hold finite numbers below {MAX_COORDINATE:g} in size")
+    return numbers
+
+
+def _one_of(message: Mapping[str, Any], plain: str, packed: str, name: str) -> tuple[Any, Any]:
+    if plain in message and packed in message:
+        raise ProtocolError(f"give {name}.{plain} or {name}.{packed}, not both" if name else f"give {plain} or {packed}, not both")
+    return message.get(plain), message.get(packed)
 
 
 # -- debug data riding on cmd and state (no extra message per robot and tick) -----------------------------------
@@ -443,7 +478,11 @@ def parse_debug(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
         "trapped": message.get("trapped", False) is True,
         "fitness": None if message.get("fitness") is None else _number(message["fitness"], "fitness"),
     }
-    out["population"] = _points(message.get("population") or [], "population", MAX_POPULATION)
+    plain, packed = _one_of(message, "population", "population_f32", "")
+    if packed is not None:
+        out["population"] = _unpacked_f32(packed, "population_f32", limit=2 * MAX_POPULATION).reshape(-1, 2)
+    else:
+        out["population"] = _points(plain or [], "population", MAX_POPULATION)
     surface = message.get("map")
     if surface is not None:
         if not isinstance(surface, dict):
@@ -451,9 +490,13 @@ def parse_debug(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
         cells = _int(surface, "cells")
         if not 2 <= cells <= MAX_MAP_CELLS:
             raise ProtocolError(f"field 'map.cells' must be between 2 and {MAX_MAP_CELLS}")
+        plain, packed = _one_of(surface, "values", "values_f32", "map")
+        if plain is None and packed is None:
+            raise ProtocolError("field 'map.values' (or 'map.values_f32') is missing")
+        values = (_unpacked_f32(packed, "map.values_f32", count=cells * cells) if packed is not None
+                  else _numbers(plain, "map.values", cells * cells))
         out["map"] = {"origin": _point(_field(surface, "origin"), "map.origin"), "cells": cells,
-                      "cell": _number(_field(surface, "cell"), "map.cell", minimum=1e-6),
-                      "values": _numbers(_field(surface, "values"), "map.values", cells * cells)}
+                      "cell": _number(_field(surface, "cell"), "map.cell", minimum=1e-6), "values": values}
     return out
 
 
@@ -495,11 +538,13 @@ def parse_state(payload: bytes | None) -> dict[str, Any]:
 
 _POINT = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[x, y] in metres"}
 _ID = {"type": "string", "pattern": r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$"}
+_PACKED = {"type": "string", "contentEncoding": "base64", "pattern": "^[A-Za-z0-9+/]*={0,2}$",
+           "title": "base64 (RFC 4648, padded) of little-endian float32 numbers"}
 _BODY = {"type": "object", "required": ["id", "position", "radius"],
          "properties": {"id": _ID, "position": _POINT, "radius": {"type": "number", "minimum": 0}}}
 
 
-def _message(kind: str, description: str, required: list[str], properties: dict[str, Any]) -> dict[str, Any]:
+def _message(kind: str, description: str, required: list[str], properties: dict[str, Any], **rules: Any) -> dict[str, Any]:
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "$id": f"swarm-protocol-v{PROTOCOL_VERSION}/{kind}",
@@ -508,6 +553,7 @@ def _message(kind: str, description: str, required: list[str], properties: dict[
         "type": "object",
         "required": ["v", "type", *required],
         "properties": {"v": {"const": PROTOCOL_VERSION}, "type": {"const": kind}, **properties},
+        **rules,
     }
 
 
@@ -566,14 +612,19 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "robots": {"type": "array", "items": {"type": "object", "required": ["id", "start", "radius", "sensor_range", "moving_step"]}},
         "obstacles": {"type": "array", "items": {"type": "object", "required": ["id", "radius"]}},
         "targets": {"type": "array", "items": {"type": "object", "required": ["id"]}}}),
-    "debug": _message("debug", "agent -> recorders on swarm/<run>/debug/<robot>: planning data of a tick", [
+    "debug": _message("debug", "agent -> recorders, attached to its cmd or on swarm/<run>/debug/<robot>: planning data of a tick", [
         "tick", "robot", "position", "waypoint", "plan_ms"], {
         "tick": {"type": "integer", "minimum": 0}, "robot": _ID, "position": _POINT, "waypoint": _POINT,
         "fitness": {"type": ["number", "null"]}, "trapped": {"type": "boolean"},
-        "population": {"type": "array", "items": _POINT}, "plan_ms": {"type": "number"},
-        "map": {"type": "object", "required": ["origin", "cell", "cells", "values"], "properties": {
+        "population": {"type": "array", "items": _POINT},
+        "population_f32": _PACKED | {"description": "instead of population: x0, y0, x1, y1, ... packed"},
+        "plan_ms": {"type": "number"},
+        "map": {"type": "object", "required": ["origin", "cell", "cells"], "properties": {
             "origin": _POINT, "cell": {"type": "number", "exclusiveMinimum": 0}, "cells": {"type": "integer", "minimum": 2},
-            "values": {"type": "array", "items": {"type": "number"}}}}}),
+            "values": {"type": "array", "items": {"type": "number"}},
+            "values_f32": _PACKED | {"description": "instead of values: the cells² values packed"}},
+            "oneOf": [{"required": ["values"]}, {"required": ["values_f32"]}]}},
+        **{"not": {"required": ["population", "population_f32"]}}),
 }
 
 

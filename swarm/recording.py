@@ -68,25 +68,25 @@ class _ColumnBuffer:
         first axis is the instances (kept whole and joined once at send: a SOMA population is 40 points a row)."""
         entry = self.rows.get(entity)
         if entry is None:
-            entry = self.rows[entity] = {"archetype": archetype, "ticks": [], "lengths": [], "fields": {k: [] for k in fields}}
+            entry = self.rows[entity] = {"archetype": archetype, "ticks": [], "lengths": [], "fields": {k: [] for k in fields},
+                                         "arrays": {k for k, v in fields.items() if isinstance(v, np.ndarray)}}
         entry["ticks"].append(tick)
         entry["lengths"].append(count)
+        arrays = entry["arrays"]
         for name, value in fields.items():
-            entry["fields"][name].append(value)
+            if name in arrays:
+                entry["fields"][name].append(value)
+            else:
+                entry["fields"][name].extend(value)
 
     def send(self, rec, dt: float) -> None:
         for entity, entry in self.rows.items():
             if entry["ticks"]:
-                fields = {name: _joined(chunks) for name, chunks in entry["fields"].items()}
+                fields = {name: np.concatenate(values) if name in entry["arrays"] else values
+                          for name, values in entry["fields"].items()}
                 rec.send_columns(entity, entry["archetype"], entry["ticks"], dt, entry["lengths"], **fields)
                 entry["ticks"], entry["lengths"] = [], []
                 entry["fields"] = {k: [] for k in entry["fields"]}
-
-
-def _joined(chunks: list) -> np.ndarray | list:
-    if all(isinstance(chunk, np.ndarray) for chunk in chunks):
-        return np.concatenate(chunks)
-    return [item for chunk in chunks for item in chunk]
 
 
 class RunRecorder:

@@ -160,3 +160,25 @@ def test_world_passes_debug_attachments_on_only_with_accepted_commands(tmp_path)
     assert ours == [(t + 1, b"ours %d" % t) for t in answered[1:]]  # with the state after the tick it was planned for
     assert any("debug attachment of 80000 bytes exceeds" in w for w in warnings)
     assert {robot for _, robot, _ in frames} == {"a", "b", "c"}  # the agents' own data went on as usual
+
+
+def test_debug_arrays_packed_or_plain_read_the_same_and_bad_packing_is_refused():
+    population = np.array([[1.25, -2.5], [3.0, 4.125]])
+    values = np.arange(9.0).reshape(3, 3)
+    base = {"v": 1, "type": "debug", "tick": 4, "robot": "r0", "position": [0.0, 0.0], "waypoint": [0.1, 0.0], "plan_ms": 0.4}
+    packed = {**base, "population_f32": protocol.packed_f32(population), "map": protocol.map_surface([0.0, 0.0], 0.5, values)}
+    plain = {**base, "population": population.tolist(), "map": {"origin": [0.0, 0.0], "cell": 0.5, "cells": 3, "values": values.ravel().tolist()}}
+    for message in (packed, plain):
+        validate(message)
+        parsed = protocol.parse_debug(encode(message), "r0")
+        assert np.array_equal(parsed["population"], population) and np.array_equal(parsed["map"]["values"], values.ravel())
+    nan = protocol.packed_f32(np.array([1.0, np.nan]))
+    for broken, reason in [({**packed, "population": [[1, 2]]}, "not both"),
+                           ({**base, "population_f32": "***"}, "not valid base64"),
+                           ({**base, "population_f32": 12}, "must be a base64 string"),
+                           ({**base, "population_f32": protocol.packed_f32(np.zeros(3))[:-4] + "AAA="}, "float32 values expected"),
+                           ({**base, "population_f32": nan}, "finite numbers"),
+                           ({**base, "map": {**packed["map"], "values_f32": protocol.packed_f32(np.zeros(8))}}, "9 float32 values expected"),
+                           ({**base, "map": {"origin": [0, 0], "cell": 0.5, "cells": 3}}, r"'map.values' \(or 'map.values_f32'\) is missing")]:
+        with pytest.raises(ProtocolError, match=reason):
+            protocol.parse_debug(encode(broken), "r0")

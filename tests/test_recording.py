@@ -7,6 +7,7 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import pytest
 
 from .procs import ROOT, SWARM, endpoint, spawn, stop, wait_for_text
@@ -43,6 +44,10 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
             assert f"/world/robots/{robot}/{entity}:{component}" in columns, (robot, entity)
         trail = frame[f"/world/robots/{robot}/trail:LineStrips2D:strips"].dropna()
         assert len(trail) == ticks + 1  # one row per tick, tick 0 included
+        bodies = frame[f"/world/robots/{robot}/body:Ellipses2D:centers"].dropna()
+        last_strip = trail.iloc[-1][0]
+        assert len(last_strip) == ticks + 1 and np.allclose(last_strip[-1], bodies.iloc[-1][0])  # the whole path, to here
+        assert {len(p) for p in frame[f"/world/robots/{robot}/population:Points2D:positions"].dropna()} == {40}  # PopSize
         assert f"/map/{robot}:Mesh3D:vertex_positions" in columns
         assert frame[f"/map/{robot}:Mesh3D:vertex_positions"].notna().sum() >= 1
         for metric in ("distance_to_target", "clearance", "plan_ms"):

@@ -131,7 +131,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             elif kind != "idle":
                 message = _handle(recorder, kind, payload, keys, rejected, ticks)
                 if message is not None and kind == "status" and message.get("phase") == "ended":
-                    _drain(inbox, recorder, keys, rejected, ticks)
+                    _drain(inbox, recorder, keys, rejected, ticks, message.get("tick"))
                     recorder.log_end(message)
                     return 0
             if world_gone_at is not None and time.monotonic() - world_gone_at > 1.0:
@@ -230,11 +230,16 @@ def _reject(recorder, key: str, reason: str, rejected: dict[str, int]) -> None:
         recorder.log_rejected(key, reason)
 
 
-def _drain(inbox: queue.SimpleQueue, recorder, keys: Keys, rejected: dict[str, int], ticks: _TickGaps) -> None:
-    """Log what arrived before the end message (the last state and debug messages)."""
+def _drain(inbox: queue.SimpleQueue, recorder, keys: Keys, rejected: dict[str, int], ticks: _TickGaps,
+           final_tick: Any, patience: float = 0.5) -> None:
+    """Log what is still on its way after the end message: samples of two subscriptions can reach the inbox in
+    either order, and the final tick's state was seen arriving after the end status (1 run in 5 of the 3-robot
+    test lost its last trail row), so wait for it a moment."""
+    deadline = time.monotonic() + patience
     while True:
+        waiting_for_state = isinstance(final_tick, int) and (ticks.last is None or ticks.last < final_tick)
         try:
-            kind, payload = inbox.get_nowait()
+            kind, payload = inbox.get(timeout=max(0.0, deadline - time.monotonic())) if waiting_for_state else inbox.get_nowait()
         except queue.Empty:
             return
         if kind in ("state", "debug"):
