@@ -234,7 +234,8 @@ def cmd_perf_record(args: argparse.Namespace) -> int:
         print(json.dumps(result))
     else:
         print(f"{result['robots']} robots, {result['ticks']} ticks, medians of {result['repeat']} interleaved pairs: ticking {result['ticking_s_plain']:.2f} s plain, "
-              f"{result['ticking_s_recorded']:.2f} s recorded ({100 * result['ticking_overhead']:+.0f} %); launch to end "
+              f"{result['ticking_s_recorded']:.2f} s recorded ({100 * result['ticking_overhead']:+.0f} %); launch to first tick "
+              f"{result['startup_s_plain']:.2f} s / {result['startup_s_recorded']:.2f} s; launch to end "
               f"{result['wall_s_plain']:.2f} s / {result['wall_s_recorded']:.2f} s ({100 * result['wall_overhead']:+.0f} %, "
               f"median of pair ratios {100 * result['wall_overhead_paired']:+.0f} %); CPU of all processes "
               f"{result['cpu_s_plain']:.2f} / {result['cpu_s_recorded']:.2f} s ({100 * result['cpu_overhead']:+.0f} %); "

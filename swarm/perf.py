@@ -117,7 +117,10 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: 
                     if rss is not None:
                         peaks[p.pid] = max(peaks.get(p.pid, 0.0), rss)
                 world_peak = max(world_peak, _peak_rss_mb(world.pid) or 0.0)
-                time.sleep(0.2)
+                try:  # the end is seen at once (a 0.2 s sleep here quantised every wall time to 0.2 s)
+                    world.wait(timeout=0.2)
+                except subprocess.TimeoutExpired:
+                    pass
             if recorder is not None:
                 try:
                     recorder.wait(timeout=60)
@@ -166,24 +169,28 @@ def _children_cpu_s() -> float:
 
 
 def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, repeat: int = 3) -> dict[str, Any]:
-    """The same run without and with a recording, ``repeat`` times interleaved: median wall times, their ratio, size."""
+    """The same run without and with a recording, ``repeat`` pairs back to back (which one goes first alternates,
+    so whatever the first run of a pair leaves behind weighs on both): median wall times, their ratio, size."""
     import os
     import tempfile
 
     plain, recorded, sizes = [], [], []
     with tempfile.TemporaryDirectory(prefix="swarm-rec-") as tmp:
         for k in range(repeat):
-            plain.append(tick_benchmark(robots, ticks))
             path = os.path.join(tmp, f"run{k}.rrd")
-            recorded.append(tick_benchmark(robots, ticks, record=path, map_every=map_every))
-            sizes.append(os.path.getsize(path) if os.path.exists(path) else None)
+            for with_recording in ((False, True) if k % 2 == 0 else (True, False)):
+                if with_recording:
+                    recorded.append(tick_benchmark(robots, ticks, record=path, map_every=map_every))
+                    sizes.append(os.path.getsize(path) if os.path.exists(path) else None)
+                else:
+                    plain.append(tick_benchmark(robots, ticks))
 
     def median(runs, key):
         values = [r[key] for r in runs if r[key] is not None]
         return float(np.median(values)) if values else None
 
     out = {"robots": robots, "ticks": ticks, "map_every": map_every, "repeat": repeat}
-    for key in ("wall_s", "ticking_s", "ticks_per_s", "cpu_s"):
+    for key in ("wall_s", "startup_s", "ticking_s", "ticks_per_s", "cpu_s"):
         out[f"{key}_plain"] = median(plain, key)
         out[f"{key}_recorded"] = median(recorded, key)
     out["wall_overhead"] = out["wall_s_recorded"] / out["wall_s_plain"] - 1.0
