@@ -470,7 +470,8 @@ def build_parser() -> argparse.ArgumentParser:
     tick.add_argument("--json", action="store_true", help="print JSON")
     tick.set_defaults(func=cmd_perf_tick)
     rec = perf_verbs.add_parser("record", help="cost of recording a run (time and file size)",
-                                description="The same lockstep run without and with --record, repeated: median run times and .rrd size.")
+                                description="swarm run of a circle-swap load (every robot plans every tick) without and with --record, "
+                                            "in pairs: median wall times from launch to exit, the ticking phase alone, CPU, .rrd size.")
     rec.add_argument("--robots", type=_positive_int, default=5)
     rec.add_argument("--ticks", type=_positive_int, default=200)
     rec.add_argument("--map-every", type=_non_negative_int, default=20)

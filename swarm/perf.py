@@ -168,22 +168,55 @@ def _children_cpu_s() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+def _timed_run(scenario: str, workdir: str, record: str | None, map_every: int) -> dict[str, Any]:
+    """One ``swarm run`` as a user types it, timed from launch to exit (CPU: the launcher and all its children)."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    report = Path(workdir) / "report.json"
+    command = [sys.executable, "-m", "swarm.cli", "run", scenario, "--report", str(report)]
+    if record:
+        command += ["--record", record, "--map-every", str(map_every)]
+    cpu_before, launched, started = _children_cpu_s(), time.time(), time.perf_counter()
+    try:
+        finished = subprocess.run(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                  text=True, timeout=600)
+    except subprocess.TimeoutExpired:
+        raise RuntimeError("a benchmark run did not finish within 600 s") from None
+    wall = time.perf_counter() - started
+    if finished.returncode != 0:
+        last = (finished.stderr.strip().splitlines() or ["no output"])[-1]
+        raise RuntimeError(f"swarm run exited with code {finished.returncode}: {last}")
+    data = json.loads(report.read_text())
+    timing = data["timing"]
+    return {"wall_s": wall, "cpu_s": _children_cpu_s() - cpu_before,
+            "startup_s": (data["first_tick_epoch"] - launched) if data.get("first_tick_epoch") else None,
+            "ticking_s": (data["ticks"] / timing["ticks_per_s"]) if timing["ticks_per_s"] else None,
+            "ticks_per_s": timing["ticks_per_s"]}
+
+
 def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, repeat: int = 3) -> dict[str, Any]:
-    """The same run without and with a recording, ``repeat`` pairs back to back (which one goes first alternates,
-    so whatever the first run of a pair leaves behind weighs on both): median wall times, their ratio, size."""
+    """``swarm run`` of a circle-swap load without and with ``--record``, ``repeat`` pairs back to back (which one
+    goes first alternates, so whatever the first run of a pair leaves behind weighs on both): median wall times
+    (launch to exit, what the user waits for), their ratio, the ticking phase alone, CPU, size."""
     import os
     import tempfile
 
     plain, recorded, sizes = [], [], []
     with tempfile.TemporaryDirectory(prefix="swarm-rec-") as tmp:
+        scenario = os.path.join(tmp, "circle.toml")
+        with open(scenario, "w", encoding="utf-8") as f:
+            f.write(circle_swap_toml(robots, ticks))
         for k in range(repeat):
             path = os.path.join(tmp, f"run{k}.rrd")
             for with_recording in ((False, True) if k % 2 == 0 else (True, False)):
                 if with_recording:
-                    recorded.append(tick_benchmark(robots, ticks, record=path, map_every=map_every))
-                    sizes.append(os.path.getsize(path) if os.path.exists(path) else None)
+                    recorded.append(_timed_run(scenario, tmp, path, map_every))
+                    sizes.append(os.path.getsize(path))
                 else:
-                    plain.append(tick_benchmark(robots, ticks))
+                    plain.append(_timed_run(scenario, tmp, None, map_every))
 
     def median(runs, key):
         values = [r[key] for r in runs if r[key] is not None]
@@ -195,9 +228,9 @@ def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, rep
         out[f"{key}_recorded"] = median(recorded, key)
     out["wall_overhead"] = out["wall_s_recorded"] / out["wall_s_plain"] - 1.0
     out["ticking_overhead"] = out["ticking_s_recorded"] / out["ticking_s_plain"] - 1.0
+    out["cpu_overhead"] = out["cpu_s_recorded"] / out["cpu_s_plain"] - 1.0
     # each pair ran back to back, so its ratio cancels the drift of a shared machine between pairs
-    out["cpu_overhead"] = out["cpu_s_recorded"] / out["cpu_s_plain"] - 1.0  # CPU-seconds of all the run's processes
     out["wall_overhead_paired"] = float(np.median([r["wall_s"] / p["wall_s"] for p, r in zip(plain, recorded)])) - 1.0
     out["wall_s_each"] = {"plain": [round(r["wall_s"], 3) for r in plain], "recorded": [round(r["wall_s"], 3) for r in recorded]}
-    out["rrd_mb"] = None if sizes[-1] is None else sizes[-1] / 2**20
+    out["rrd_mb"] = sizes[-1] / 2**20
     return out
