@@ -7,8 +7,8 @@ Entity tree (mirrors the scene):
 
     /world/bounds                      static box of the world's bounds
     /world/obstacles                   all obstacles; red while any robot detects one (as in the paper's Fig. 5)
-    /world/targets/<id>                target, with /trail
-    /world/robots/<id>/body            disc of the robot's radius; /sensor its sensor range; /trail its path
+    /world/targets/<id>                target, with /trail/<k>
+    /world/robots/<id>/body            disc of the robot's radius; /sensor its sensor range; /trail/<k> its path
     /world/robots/<id>/population      the final SOMA population of its plan; /waypoint the chosen point
     /map/<id>                          the robot's own imaginary map (Mesh3D, every k ticks) and /robot on it
     /metrics/{distance_to_target,clearance,plan_ms}/<id>   time series, one plot per quantity
@@ -25,9 +25,12 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RunRecorder", "record_bench", "TRAIL_POINTS"]
+__all__ = ["RunRecorder", "record_bench", "TRAIL_PIECE"]
 
-TRAIL_POINTS = 256  # a trail longer than this keeps every other point (the newest always kept)
+# A path is logged in pieces of this many ticks, /trail/0, /trail/1, …: each tick's row holds only the piece being
+# drawn, and the viewer shows every earlier piece at its last row. One row per tick holding the whole path made
+# the data grow with the square of the run (a 1000-tick, 5-robot file was 6.7 MB, mostly trails).
+TRAIL_PIECE = 64
 
 OBSTACLE = (110, 110, 120, 255)
 OBSTACLE_DETECTED = (220, 50, 47, 255)
@@ -139,7 +142,6 @@ class RunRecorder:
                          half_sizes=[(radius, radius)])
             self.rec.log(f"world/robots/{rid}/sensor", "Ellipses2D", static=True, colors=[SENSOR], line_radii=[0.02],
                          half_sizes=[(reach, reach)])
-            self.rec.log(f"world/robots/{rid}/trail", "LineStrips2D", static=True, colors=[colour], radii=[0.05])
             self.rec.log(f"world/robots/{rid}/population", "Points2D", static=True, radii=[0.03], colors=[POPULATION])
             self.rec.log(f"world/robots/{rid}/waypoint", "Points2D", static=True, radii=[0.08], colors=[WAYPOINT])
         # At tick 0, not static: static data of an entity shadows all of its timed data in rerun, and would
@@ -158,23 +160,19 @@ class RunRecorder:
                 half_sizes=[(o["radius"], o["radius"]) for o in obstacles],
                 colors=[OBSTACLE_DETECTED if o["detected_by"] else OBSTACLE for o in obstacles])
         for t in state["targets"]:
-            trail = self.target_trails.setdefault(t["id"], _Trail())
-            trail.append(t["position"])
             self._style(f"world/targets/{t['id']}", lambda: ("Points2D", dict(radii=[0.4], colors=[TARGET], labels=[t["id"]])))
-            self._style(f"world/targets/{t['id']}/trail", lambda: ("LineStrips2D", dict(colors=[TARGET], radii=[0.04])))
             add(f"world/targets/{t['id']}", "Points2D", tick, 1, positions=[t["position"]])
-            add(f"world/targets/{t['id']}/trail", "LineStrips2D", tick, 1, strips=[trail.snapshot()])
+            self._trail(f"world/targets/{t['id']}/trail", self.target_trails.setdefault(t["id"], _Trail()), tick, t["position"], TARGET, 0.04)
         for r in state["robots"]:
             rid = r["id"]
-            trail = self.trails.setdefault(rid, _Trail())
-            trail.append(r["position"])
             here = [r["position"]]
             if rid not in self.radius:  # a robot the world's info did not list: sized from the state, once
                 self.radius[rid] = float(r["radius"])
                 self._style(f"world/robots/{rid}/body", lambda: ("Ellipses2D", dict(half_sizes=[(self.radius[rid],) * 2], line_radii=[0.06], labels=[rid])))
             add(f"world/robots/{rid}/body", "Ellipses2D", tick, 1, centers=here)
             add(f"world/robots/{rid}/sensor", "Ellipses2D", tick, 1, centers=here)
-            add(f"world/robots/{rid}/trail", "LineStrips2D", tick, 1, strips=[trail.snapshot()])
+            self._trail(f"world/robots/{rid}/trail", self.trails.setdefault(rid, _Trail()), tick, r["position"],
+                        self.colours.get(rid, SENSOR), 0.05)
             if r.get("target_distance") is not None:
                 add(f"metrics/distance_to_target/{rid}", "Scalars", tick, 1, scalars=[r["target_distance"]])
             if r.get("clearance") is not None:
@@ -184,6 +182,12 @@ class RunRecorder:
             self._time(tick)
             for event in events:
                 self._event(event)
+
+    def _trail(self, entity: str, trail: _Trail, tick: int, point, colour, radius: float) -> None:
+        piece = trail.append(point)
+        path = f"{entity}/{trail.pieces - 1}"
+        self._style(path, lambda: ("LineStrips2D", dict(colors=[colour], radii=[radius])))
+        self.buffer.add(path, "LineStrips2D", tick, 1, strips=[piece])
 
     def _event(self, event: dict[str, Any]) -> None:
         kind, robot, other = event["kind"], event["robot"], event.get("other", "")
@@ -262,24 +266,23 @@ class RunRecorder:
 
 
 class _Trail:
-    """A path as float32 points, thinned to at most TRAIL_POINTS so that a row per tick stays cheap."""
+    """A path in pieces of TRAIL_PIECE moves; a piece starts where the previous one ends, so they join up."""
 
     def __init__(self):
-        self._buffer = np.zeros((TRAIL_POINTS + 1, 2), dtype=np.float32)
+        self._piece = np.zeros((TRAIL_PIECE + 1, 2), dtype=np.float32)
         self.count = 0
+        self.pieces = 0
 
-    def append(self, point) -> None:
-        self._buffer[self.count] = point
+    def append(self, point) -> np.ndarray:
+        """Add a point; the piece being drawn, with it (a copy)."""
+        if self.pieces == 0 or self.count == TRAIL_PIECE + 1:
+            if self.pieces:
+                self._piece[0] = self._piece[self.count - 1]
+            self.count = 1 if self.pieces else 0
+            self.pieces += 1
+        self._piece[self.count] = point
         self.count += 1
-        if self.count > TRAIL_POINTS:
-            kept = self._buffer[: self.count - 1 : 2]
-            newest = self._buffer[self.count - 1].copy()
-            self._buffer[: len(kept)] = kept.copy()
-            self._buffer[len(kept)] = newest
-            self.count = len(kept) + 1
-
-    def snapshot(self) -> np.ndarray:
-        return self._buffer[: self.count].copy()
+        return self._piece[: self.count].copy()
 
 
 _TRIANGLES: dict[int, np.ndarray] = {}

@@ -27,6 +27,26 @@ def read(path):
     return rr.chunk.RrdReader(str(path)).stream().collect().reader(index="tick", contents="/**").to_pandas()
 
 
+def trail_rows(frame, entity):
+    """The rows of a path logged in pieces (``entity``/0, /1, …): (tick, piece, strip) for every row, in tick order."""
+    pieces = sorted((c for c in frame.columns if c.startswith(f"{entity}/") and c.endswith(":LineStrips2D:strips")),
+                    key=lambda c: int(c[len(entity) + 1:].split(":")[0]))
+    rows = [(int(tick), k, np.array([tuple(p) for p in strips[0]], dtype=float)) for k, column in enumerate(pieces)
+            for tick, strips in frame[["tick", column]].dropna().itertuples(index=False)]
+    return sorted(rows, key=lambda row: row[0])
+
+
+def joined_path(rows):
+    """The whole path at the last row: every piece at its last row, each piece starting where the previous ends."""
+    last = {}
+    for _, piece, strip in rows:
+        last[piece] = strip
+    parts = [last[k] for k in sorted(last)]
+    for before, after in zip(parts, parts[1:]):
+        assert np.array_equal(before[-1], after[0])
+    return np.concatenate([parts[0]] + [p[1:] for p in parts[1:]])
+
+
 def test_three_robot_run_is_recorded_with_everything(tmp_path):
     rrd, report = tmp_path / "run.rrd", tmp_path / "run.json"
     run = spawn(["run", THREE, "--record", str(rrd), "--map-every", "5", "--report", str(report)])
@@ -39,14 +59,14 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
     columns = set(frame.columns)
     assert "/world/obstacles:Ellipses2D:centers" in columns
     for robot in ("a", "b", "c"):
-        for entity, component in (("body", "Ellipses2D:centers"), ("sensor", "Ellipses2D:half_sizes"), ("trail", "LineStrips2D:strips"),
+        for entity, component in (("body", "Ellipses2D:centers"), ("sensor", "Ellipses2D:half_sizes"), ("trail/0", "LineStrips2D:strips"),
                                   ("population", "Points2D:positions"), ("waypoint", "Points2D:positions")):
             assert f"/world/robots/{robot}/{entity}:{component}" in columns, (robot, entity)
-        trail = frame[f"/world/robots/{robot}/trail:LineStrips2D:strips"].dropna()
-        assert len(trail) == ticks + 1  # one row per tick, tick 0 included
+        trail = trail_rows(frame, f"/world/robots/{robot}/trail")
+        assert [tick for tick, _, _ in trail] == list(range(ticks + 1))  # one row per tick, tick 0 included
         bodies = frame[f"/world/robots/{robot}/body:Ellipses2D:centers"].dropna()
-        last_strip = trail.iloc[-1][0]
-        assert len(last_strip) == ticks + 1 and np.allclose(last_strip[-1], bodies.iloc[-1][0])  # the whole path, to here
+        path = joined_path(trail)
+        assert len(path) == ticks + 1 and np.allclose(path[-1], bodies.iloc[-1][0])  # the whole path, to here
         assert {len(p) for p in frame[f"/world/robots/{robot}/population:Points2D:positions"].dropna()} == {40}  # PopSize
         assert f"/map/{robot}:Mesh3D:vertex_positions" in columns
         assert frame[f"/map/{robot}:Mesh3D:vertex_positions"].notna().sum() >= 1
@@ -55,6 +75,27 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
     texts = frame["/events:TextLog:text"].dropna().astype(str)
     # timed events, not shadowed by a static one: the run's start, detections and catches
     assert texts.str.contains("run ").any() and texts.str.contains("caught target").any() and texts.str.contains("detected").any()
+
+
+def test_a_long_path_is_logged_in_pieces_that_join_up(tmp_path):
+    """Each tick's row holds only the piece being drawn (the data grows with the run, not its square); at any tick
+    the pieces shown (each at its latest row) are exactly the path so far."""
+    from swarm.recording import TRAIL_PIECE, RunRecorder
+
+    info = {"run_id": "long", "dt": 1.0, "bounds": [0, 0, 300, 10], "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
+            "obstacles": [], "targets": [{"id": "t"}]}
+    ticks = 2 * TRAIL_PIECE + 10
+    path = np.stack([np.arange(ticks + 1) * 0.3, np.sin(np.arange(ticks + 1))], axis=1)
+    recorder = RunRecorder(str(tmp_path / "long.rrd"), info)
+    for tick, (x, y) in enumerate(path):
+        recorder.log_state({"tick": tick, "obstacles": [], "events": [], "targets": [{"id": "t", "position": (0.0, 0.0)}],
+                            "robots": [{"id": "a", "position": (float(x), float(y)), "radius": 0.5}]})
+    recorder.close()
+    rows = trail_rows(read(tmp_path / "long.rrd"), "/world/robots/a/trail")
+    assert [tick for tick, _, _ in rows] == list(range(ticks + 1))
+    assert max(len(strip) for _, _, strip in rows) == TRAIL_PIECE + 1 and {piece for _, piece, _ in rows} == {0, 1, 2}
+    for upto in (TRAIL_PIECE - 1, TRAIL_PIECE, TRAIL_PIECE + 1, ticks):  # what the viewer shows at that tick
+        assert np.allclose(joined_path([row for row in rows if row[0] <= upto]), path[: upto + 1], atol=1e-5)
 
 
 def test_recording_is_readable_by_the_rerun_cli(tmp_path):
@@ -150,7 +191,7 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
     assert capsys.readouterr().err.count("skipped a bad message") == len(rejected)  # one line per source
     assert ticks.missed == 2
     frame = read(tmp_path / "fuzz.rrd")
-    assert frame["/world/robots/a/trail:LineStrips2D:strips"].notna().sum() >= 4
+    assert len(trail_rows(frame, "/world/robots/a/trail")) >= 4
     assert frame["/world/robots/a/waypoint:Points2D:positions"].notna().sum() >= 4  # from the attachments alone
     events = frame["/events:TextLog:text"].dropna().astype(str)
     assert events.str.contains("recorder missed the state of ticks 3-4").any()
