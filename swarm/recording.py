@@ -113,6 +113,8 @@ class RunRecorder:
         self.dt = float(info["dt"])
         self.buffer = _ColumnBuffer()
         self._styled: set[str] = set()
+        self._mesh_cells: dict[str, int] = {}  # robot -> the grid size its static triangles are for
+        self._mesh_warned: set[str] = set()
         self.rec.open(path, layout(robots), viewer_port=viewer_port)
         self._log_static()
 
@@ -232,7 +234,15 @@ class RunRecorder:
         low, high = float(values.min()), float(values.max())
         shade = (values.ravel() - low) / (high - low + 1e-9)
         colours = np.stack([60 + 195 * shade, 90 + 60 * (1 - shade), 200 * (1 - shade), np.full_like(shade, 255)], axis=1).astype(np.uint8)
-        self.rec.log(f"map/{rid}", "Mesh3D", vertex_positions=vertices, triangle_indices=_triangles(n), vertex_colors=colours)
+        if rid not in self._mesh_cells:  # the grid's triangles are the same every time: static, once per size
+            self._mesh_cells[rid] = n
+            self.rec.log(f"map/{rid}", "Mesh3D", static=True, triangle_indices=_triangles(n))
+        elif self._mesh_cells[rid] != n:  # static triangles of another size would tear the mesh: said once, skipped
+            if rid not in self._mesh_warned:
+                self._mesh_warned.add(rid)
+                self._text(f"{rid} changed its map grid from {self._mesh_cells[rid]} to {n} cells a side: maps of that size are not drawn", "WARN")
+            return
+        self.rec.log(f"map/{rid}", "Mesh3D", vertex_positions=vertices, vertex_colors=colours)
         here = np.array(position, dtype=np.float32)
         i = int(np.clip(round((here[1] - y0) / surface["cell"]), 0, n - 1))
         j = int(np.clip(round((here[0] - x0) / surface["cell"]), 0, n - 1))

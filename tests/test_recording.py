@@ -98,6 +98,24 @@ def test_a_long_path_is_logged_in_pieces_that_join_up(tmp_path):
         assert np.allclose(joined_path([row for row in rows if row[0] <= upto]), path[: upto + 1], atol=1e-5)
 
 
+def test_map_triangles_are_static_and_a_changed_grid_is_said_not_torn(tmp_path):
+    from swarm.recording import RunRecorder
+
+    info = {"run_id": "m", "dt": 1.0, "bounds": [0, 0, 10, 10], "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
+            "obstacles": [], "targets": []}
+    recorder = RunRecorder(str(tmp_path / "m.rrd"), info)
+    for tick, n in enumerate([3, 3, 4, 4, 3]):
+        recorder.log_debug({"robot": "a", "tick": tick, "position": (1.0, 1.0), "waypoint": (1.0, 1.0), "plan_ms": 0.1,
+                            "population": np.zeros((0, 2)),
+                            "map": {"origin": (0.0, 0.0), "cell": 0.5, "cells": n, "values": np.arange(n * n, dtype=float)}})
+    recorder.close()
+    frame = read(tmp_path / "m.rrd")
+    assert frame["/map/a:Mesh3D:vertex_positions"].notna().tolist() == [True, True, False, False, True]
+    assert len(frame["/map/a:Mesh3D:triangle_indices"].dropna().iloc[0]) == 2 * 2 * 2  # 3 x 3 grid: 8 triangles
+    events = frame["/events:TextLog:text"].dropna().astype(str)
+    assert events.str.contains("changed its map grid from 3 to 4").sum() == 1
+
+
 def test_recording_is_readable_by_the_rerun_cli(tmp_path):
     rrd = tmp_path / "paper.rrd"
     run = spawn(["run", str(ROOT / "scenarios" / "paper.toml"), "--moving-step", "0.4", "--max-ticks", "30", "--record", str(rrd)])
