@@ -503,4 +503,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    if sys.argv[1:2] == ["record"]:
+        # The recording and the Zenoh session are closed by now: skip the interpreter's teardown (numpy, pyarrow,
+        # rerun; 30-40 ms measured), which a `swarm run --record` would otherwise wait for at its end.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)

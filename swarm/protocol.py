@@ -6,11 +6,11 @@ Pure: builds and checks JSON-ready dicts, never touches the network. Everything 
     alive/<robot>     liveliness (agent)  present while the agent's session lives
     world/alive       liveliness (world)  present while the world's session lives
     sense/<robot>     world → agent       what <robot> senses at a tick (only bodies within its sensor range)
-    cmd/<robot>       agent → world       the waypoint for a tick, with the join token
-    state             world → all         ground truth after each tick (for recorders and viewers)
+    cmd/<robot>       agent → world       the waypoint for a tick, with the join token (attachment: its debug data)
+    state             world → all         ground truth after each tick (attachment: the debug data of the tick)
     status            world → all         run phase: waiting / running / ended (with the outcome)
     errors/<robot>    world → all         every rejected input, with the reason (<robot> is "_" if unknown)
-    debug/<robot>     agent → recorders   optional planning data (population, leader, fitness) for recordings
+    debug/<robot>     agent → recorders   optional planning data (population, waypoint, map), when not attached
     info              queryable (world)   the run's fixed facts: bounds, dt, robots (radius, sensor range), …
     recorder/alive    liveliness          a recorder that the world waits for before its first tick
 
@@ -382,8 +382,9 @@ def _one_of(message: Mapping[str, Any], plain: str, packed: str, name: str) -> t
 # An agent attaches its ``debug`` message (the JSON bytes) to its ``cmd`` as the Zenoh attachment. The world does not
 # read it: it keeps the attachment of each accepted command and puts them all, framed, as the attachment of the
 # next ``state``. A frame is ``<u16 LE: length of the robot id><u32 LE: length of the payload><robot id, UTF-8>
-# <payload>``; frames follow each other with nothing in between. Measured here: a separate debug message per robot
-# and tick, routed through the world, cost ~+15 % of a 5-robot run's wall time; riding on cmd it costs ~0.
+# <payload>``; frames follow each other with nothing in between. Measured on 5 robots x 200 ticks: a separate debug
+# message per robot and tick, routed through the world, cost each agent ~0.04 CPU-s (attached: none measurable) and
+# the run 9-19 points more wall-time overhead.
 
 _FRAME = struct.Struct("<HI")
 

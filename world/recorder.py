@@ -24,6 +24,7 @@ from swarm.protocol import Keys, ProtocolError
 __all__ = ["RecorderOptions", "run_recorder"]
 
 VIEWER_PORT = 9876  # rerun's default: a viewer the user already has open there is reused
+LIVE_FLUSH_EVERY = 0.2  # seconds: rows reach a live viewer in batches this long (the file alone: flush_every)
 
 
 @dataclass(frozen=True)
@@ -139,7 +140,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             if world_gone_at is not None and time.monotonic() - world_gone_at > 1.0:
                 _log("the world disappeared; closing the recording")
                 return 3
-            if time.monotonic() - last_flush > options.flush_every:
+            if time.monotonic() - last_flush > (min(options.flush_every, LIVE_FLUSH_EVERY) if viewer else options.flush_every):
                 recorder.flush()
                 last_flush = time.monotonic()
         return 130
