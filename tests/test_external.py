@@ -22,20 +22,25 @@ def test_example_agent_imports_nothing_from_the_project():
         assert forbidden not in source
 
 
-def test_two_soma_agents_and_one_external_agent_finish_a_run(tmp_path):
-    where = endpoint()
-    report = tmp_path / "run.json"
-    run = spawn(["run", THREE, "--external", "c", "--listen", where, "--run-id", "mixed", "--report", str(report)], log=tmp_path / "run.log")
-    outside = subprocess.Popen([sys.executable, EXAMPLE, "--connect", where, "--run-id", "mixed", "--robot", "c"],
+def mixed_run(tmp_path, run_id: str, run_args=(), agent_args=()) -> tuple[dict, int]:
+    """``swarm run`` of the three-robot scenario with robot c driven by the example agent: (report, its pid)."""
+    where, report = endpoint(), tmp_path / "run.json"
+    run = spawn(["run", THREE, "--external", "c", "--listen", where, "--run-id", run_id, "--report", str(report), *run_args],
+                log=tmp_path / "run.log")
+    outside = subprocess.Popen([sys.executable, EXAMPLE, "--connect", where, "--run-id", run_id, "--robot", "c", *agent_args],
                                stdout=subprocess.DEVNULL, stderr=open(tmp_path / "outside.log", "w"), cwd=tmp_path)
     try:
         assert run.wait(timeout=180) == 0, (tmp_path / "run.log").read_text()[-2000:]
         assert outside.wait(timeout=15) == 0
     finally:
         stop(run, outside)
-    data = json.loads(report.read_text())
+    return json.loads(report.read_text()), outside.pid
+
+
+def test_two_soma_agents_and_one_external_agent_finish_a_run(tmp_path):
+    data, pid = mixed_run(tmp_path, "mixed")
     by_id = {r["id"]: r for r in data["robots"]}
-    assert by_id["c"]["pid"] == outside.pid and by_id["c"]["agent"] == "examples/external_agent.py"
+    assert by_id["c"]["pid"] == pid and by_id["c"]["agent"] == "examples/external_agent.py"
     assert all(r["caught"] for r in data["robots"]) and data["outcome"] == "caught"
     assert data["collisions"] == {"obstacle": 0, "robot": 0}
 
@@ -46,18 +51,10 @@ def test_an_outside_agents_planning_data_is_recorded(tmp_path, how, monkeypatch)
     rr = pytest.importorskip("rerun")
     pytest.importorskip("datafusion", reason="reading .rrd back needs rerun-sdk[catalog] (the test extra)")
     monkeypatch.setenv("HOME", str(tmp_path))
-    where, rrd, report = endpoint(), tmp_path / "mixed.rrd", tmp_path / "run.json"
-    run = spawn(["run", THREE, "--external", "c", "--listen", where, "--run-id", "rec", "--record", str(rrd), "--report", str(report)],
-                log=tmp_path / "run.log")
-    outside = subprocess.Popen([sys.executable, EXAMPLE, "--connect", where, "--run-id", "rec", "--robot", "c", "--debug", how],
-                               stdout=subprocess.DEVNULL, stderr=open(tmp_path / "outside.log", "w"), cwd=tmp_path)
-    try:
-        assert run.wait(timeout=180) == 0, (tmp_path / "run.log").read_text()[-2000:]
-        assert outside.wait(timeout=15) == 0
-    finally:
-        stop(run, outside)
+    rrd = tmp_path / "mixed.rrd"
+    data, _ = mixed_run(tmp_path, "rec", ["--record", str(rrd)], ["--debug", how])
     assert "skipped a bad message" not in (tmp_path / "run.log").read_text()
-    catch_tick = {r["id"]: r for r in json.loads(report.read_text())["robots"]}["c"]["catch_tick"]
+    catch_tick = {r["id"]: r for r in data["robots"]}["c"]["catch_tick"]
     frame = rr.chunk.RrdReader(str(rrd)).stream().collect().reader(index="tick", contents="/**").to_pandas()
     waypoints = frame[["tick", "/world/robots/c/waypoint:Points2D:positions"]].dropna()
     assert len(waypoints) >= catch_tick - 1  # one row per tick it planned (the last may ride on no state)
