@@ -31,6 +31,13 @@ __all__ = ["WorldOptions", "WorldServer"]
 PROGRESS_EVERY = 5.0  # seconds between progress lines on stderr during a long run
 
 
+def _bounded(data) -> bytes | int:
+    """The bytes of a received payload or attachment, or just its size if it is over the limit (an oversized
+    input is refused without copying it out of Zenoh's buffer into Python)."""
+    size = len(data)
+    return data.to_bytes() if size <= protocol.MAX_PAYLOAD else size
+
+
 @dataclass(frozen=True)
 class WorldOptions:
     listen: str
@@ -277,15 +284,18 @@ class WorldServer:
 
     def _on_cmd(self, sample) -> None:
         attachment = sample.attachment
-        self.inbox.put(("cmd", str(sample.key_expr), sample.payload.to_bytes(), None if attachment is None else attachment.to_bytes()))
+        self.inbox.put(("cmd", str(sample.key_expr), _bounded(sample.payload), None if attachment is None else _bounded(attachment)))
 
-    def _accept_command(self, key: str, payload: bytes, debug: bytes | None = None) -> None:
+    def _accept_command(self, key: str, payload: bytes | int, debug: bytes | int | None = None) -> None:
         """Apply a command if it is valid; its attachment (the agent's planning data, unread here) is passed on
-        with the next ``state`` only if the command itself was accepted."""
+        with the next ``state`` only if the command itself was accepted. An int is the size of an input too large
+        to have been copied."""
         robot = self.keys.robot_of(key)
         try:
             if robot not in self.drivers:
                 raise ProtocolError(f"no robot {robot!r} in this run")
+            if isinstance(payload, int):
+                raise ProtocolError(f"payload of {payload} bytes exceeds the {protocol.MAX_PAYLOAD}-byte limit")
             command = protocol.parse_command(payload)
             driver = self.drivers[robot]
             if not driver.token or not secrets.compare_digest(command["token"], driver.token):
@@ -308,12 +318,11 @@ class WorldServer:
             self.commands[robot] = waypoint
             if "plan_ms" in command:
                 self.timing.plan_ms.append(command["plan_ms"])
-            if debug is not None:
-                if len(debug) > protocol.MAX_PAYLOAD:
-                    self._reject(f"debug attachment of {len(debug)} bytes exceeds the {protocol.MAX_PAYLOAD}-byte limit: not passed on",
-                                 robot=robot, key=key, severity="warning")
-                else:
-                    self.debug_frames[robot] = debug
+            if isinstance(debug, int):
+                self._reject(f"debug attachment of {debug} bytes exceeds the {protocol.MAX_PAYLOAD}-byte limit: not passed on",
+                             robot=robot, key=key, severity="warning")
+            elif debug is not None:
+                self.debug_frames[robot] = debug
         except ProtocolError as exc:
             self._reject(str(exc), robot=robot, key=key)
 
