@@ -89,6 +89,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         except ConnectionError as exc:
             _log(f"cannot reach {options.connect}: {exc}")
             return 3
+
         def on_sample(sample, kind):
             attachment = sample.attachment
             inbox.put((kind, (str(sample.key_expr), sample.payload.to_bytes(), None if attachment is None else attachment.to_bytes())))
