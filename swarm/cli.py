@@ -252,12 +252,19 @@ def _endpoint(text: str) -> str:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _run_id(text: str) -> str:
-    from .protocol import valid_id
+def _identifier(what: str) -> Callable[[str], str]:
+    def parse(text: str) -> str:
+        from .protocol import valid_id
 
-    if not valid_id(text):
-        raise argparse.ArgumentTypeError(f"run id {text!r} must be 1-64 letters, digits, '_', '-', '.'")
-    return text
+        if not valid_id(text):
+            raise argparse.ArgumentTypeError(f"{what} {text!r} must be 1-64 letters, digits, '_', '-', '.'")
+        return text
+
+    return parse
+
+
+_run_id = _identifier("run id")
+_robot_id = _identifier("robot id")
 
 
 def cmd_world(args: argparse.Namespace) -> int:
@@ -291,21 +298,24 @@ def cmd_record(args: argparse.Namespace) -> int:
     from world.recorder import RecorderOptions, run_recorder
 
     _check_writable(args.out, "recording")
-    return run_recorder(RecorderOptions(connect=args.connect, run_id=args.run_id, out=args.out,
-                                        join_timeout=args.join_timeout, viewer=args.viewer, zenoh_config=args.zenoh_config))
+    return run_recorder(RecorderOptions(connect=args.connect, run_id=args.run_id, out=args.out, join_timeout=args.join_timeout,
+                                        viewer=args.viewer, zenoh_config=args.zenoh_config, map_robot=args.map_robot))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .launch import RunOptions, launch
 
     scenario = _scenario(args)
-    if args.record is None and (args.viewer or args.map_every is not None):
-        raise UsageError(f"{'--viewer' if args.viewer else '--map-every'} applies to a recording: add --record PATH")
+    recording_flags = [flag for flag, value in (("--viewer", args.viewer), ("--map-every", args.map_every), ("--map-robot", args.map_robot))
+                       if value not in (None, False)]
+    if args.record is None and recording_flags:
+        raise UsageError(f"{recording_flags[0]} applies to a recording: add --record PATH")
     _check_writable(args.record, "recording")
     _check_writable(args.report, "report")
-    unknown = [r for r in args.external if r not in {x.id for x in scenario.robots}]
-    if unknown:
-        raise UsageError(f"--external {unknown[0]}: no such robot (robots: {', '.join(r.id for r in scenario.robots)})")
+    robots = {x.id for x in scenario.robots}
+    for flag, named in [("--external", r) for r in args.external] + [("--map-robot", args.map_robot)]:
+        if named is not None and named not in robots:
+            raise UsageError(f"{flag} {named}: no such robot (robots: {_some(r.id for r in scenario.robots)})")
     options = RunOptions(
         scenario=args.scenario, planner=args.planner, robot_ids=tuple(r.id for r in scenario.robots), max_ticks=scenario.max_ticks,
         seed=args.seed, mode=args.mode, moving_step=args.moving_step, robots=args.robots, max_ticks_override=args.max_ticks,
@@ -313,8 +323,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         listen=args.listen, tick_period=args.tick_period, step_timeout=args.step_timeout, join_timeout=args.join_timeout,
         trajectories=args.trajectories, external=tuple(args.external),
         record=args.record, viewer=args.viewer, map_every=20 if args.map_every is None else args.map_every, run_id=args.run_id,
+        map_robot=args.map_robot,
     )  # fmt: skip
     return launch(options)
+
+
+def _some(names, limit: int = 8) -> str:
+    names = list(names)
+    return ", ".join(names[:limit]) + (f", … ({len(names)} in all)" if len(names) > limit else "")
 
 
 def _add_timing_flags(parser: argparse.ArgumentParser) -> None:
@@ -392,6 +408,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--viewer", action="store_true", help="with --record: also stream live to a spawned Rerun viewer")
     run.add_argument("--map-every", type=_non_negative_int, default=None,
                      help="with --record: log each robot's imaginary map every K ticks (0: never; default 20)")
+    run.add_argument("--map-robot", metavar="ID", type=_robot_id, default=None,
+                     help="with --record: the robot whose imaginary map the 3-D view shows (default: the first)")
     _add_timing_flags(run)
     run.set_defaults(func=cmd_run)
 
@@ -403,6 +421,8 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--out", metavar="PATH", required=True, help="the .rrd file to write")
     record.add_argument("--join-timeout", type=_positive_float, default=30.0)
     record.add_argument("--viewer", action="store_true", help="also stream live to a spawned viewer")
+    record.add_argument("--map-robot", metavar="ID", type=_robot_id, default=None,
+                        help="the robot whose imaginary map the 3-D view shows (default: the first)")
     record.add_argument("--zenoh-config", metavar="FILE", default=None)
     record.set_defaults(func=cmd_record)
 

@@ -47,6 +47,7 @@ class RunOptions:
     run_id: str | None = None
     viewer: bool = False
     map_every: int = 20
+    map_robot: str | None = None
     extra_world_args: tuple[str, ...] = ()
     extra_agent_args: tuple[str, ...] = ()
 
@@ -133,7 +134,8 @@ def launch(options: RunOptions) -> int:
         recorder = None
         if options.record:
             recorder = _spawn(python + ["record", "--connect", endpoint, "--run-id", run_id, "--out", options.record,
-                                        "--join-timeout", repr(options.join_timeout)] + (["--viewer"] if options.viewer else []))
+                                        "--join-timeout", repr(options.join_timeout)] + (["--viewer"] if options.viewer else [])
+                               + (["--map-robot", options.map_robot] if options.map_robot else []))
             processes.append(recorder)
         debug = ["--debug", "--map-every", str(options.map_every)] if options.record else []
         ours = [r for r in options.robot_ids if r not in options.external]

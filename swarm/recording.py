@@ -45,18 +45,19 @@ def _colour(k: int) -> tuple[int, int, int, int]:
     return (*PALETTE[k % len(PALETTE)], 255)
 
 
-def layout(robots: Sequence[str]):
-    """The viewer's layout: the 2-D world on the left; on the right the first robot's imaginary map, one tab per
-    time series (their scales differ: metres to the target, centimetres of clearance, milliseconds of planning),
-    and the events."""
+def layout(robots: Sequence[str], map_robot: str | None = None):
+    """The viewer's layout: the 2-D world on the left; on the right the imaginary map of ``map_robot`` (default:
+    the first robot), one tab per time series (their scales differ: metres to the target, centimetres of clearance,
+    milliseconds of planning), and the events."""
     from .rerun_arrow import Container, View
 
     series = Container("tabs", [View("TimeSeries", "/metrics/distance_to_target", "Distance to target (m)"),
                                 View("TimeSeries", "/metrics/clearance", "Clearance (m)"),
                                 View("TimeSeries", "/metrics/plan_ms", "Plan time (ms)")])
     right = [series, View("TextLog", "/events", "Events")]
-    if robots:
-        right.insert(0, View("3D", f"/map/{robots[0]}", f"Imaginary map of {robots[0]}"))
+    shown = map_robot if map_robot is not None else (robots[0] if robots else None)
+    if shown is not None:
+        right.insert(0, View("3D", f"/map/{shown}", f"Imaginary map of {shown}"))
     return Container("horizontal", [View("2D", "/world", "World (top view)"), Container("vertical", right)], column_shares=[3, 2])
 
 
@@ -99,7 +100,8 @@ class RunRecorder:
     second and at the end), so recording costs little CPU next to the robots it records.
     """
 
-    def __init__(self, path: str, info: dict[str, Any], *, recording_id: str | None = None, viewer_port: int | None = None):
+    def __init__(self, path: str, info: dict[str, Any], *, recording_id: str | None = None, viewer_port: int | None = None,
+                 map_robot: str | None = None):
         from .rerun_arrow import Recording
 
         self.info = info
@@ -115,7 +117,7 @@ class RunRecorder:
         self._styled: set[str] = set()
         self._mesh_cells: dict[str, int] = {}  # robot -> the grid size its static triangles are for
         self._mesh_warned: set[str] = set()
-        self.rec.open(path, layout(robots), viewer_port=viewer_port)
+        self.rec.open(path, layout(robots, map_robot), viewer_port=viewer_port)
         self._log_static()
 
     def _time(self, tick: int) -> None:

@@ -116,6 +116,30 @@ def test_map_triangles_are_static_and_a_changed_grid_is_said_not_torn(tmp_path):
     assert events.str.contains("changed its map grid from 3 to 4").sum() == 1
 
 
+def test_the_3d_view_shows_the_chosen_robots_map():
+    from swarm.recording import layout
+
+    def views(node):
+        return [node] if not hasattr(node, "contents") else [v for child in node.contents for v in views(child)]
+
+    assert [v.origin for v in views(layout(["a", "b"])) if v.kind == "3D"] == ["/map/a"]
+    assert [v.origin for v in views(layout(["a", "b"], map_robot="b")) if v.kind == "3D"] == ["/map/b"]
+
+
+def test_a_map_robot_the_run_does_not_have_is_one_line(tmp_path):
+    where = endpoint()
+    world = spawn(["world", THREE, "--listen", where, "--run-id", "maps", "--join-timeout", "20"])
+    log = tmp_path / "record.log"
+    try:
+        recorder = spawn(["record", "--connect", where, "--run-id", "maps", "--out", str(tmp_path / "x.rrd"), "--map-robot", "zz"], log=log)
+        assert recorder.wait(timeout=30) == 2
+    finally:
+        stop(world)
+    text = log.read_text()
+    assert "--map-robot zz: no such robot in run maps (robots: a, b, c); nothing recorded" in text and "Traceback" not in text
+    assert not (tmp_path / "x.rrd").exists()
+
+
 def test_recording_is_readable_by_the_rerun_cli(tmp_path):
     rrd = tmp_path / "paper.rrd"
     run = spawn(["run", str(ROOT / "scenarios" / "paper.toml"), "--moving-step", "0.4", "--max-ticks", "30", "--record", str(rrd)])

@@ -112,7 +112,9 @@ def test_an_unknown_robot_is_refused_with_a_reason(tmp_path):
         stop(world)
 
 
-@pytest.mark.parametrize("args", [["world", PAPER, "--listen", "http://x"], ["world", PAPER, "--run-id", "a/b"], ["agent", "--robot", "r0", "--connect", "tcp/127.0.0.1:99999"], ["run", PAPER, "--external", "zz"], ["run", PAPER, "--mode", "fast"]])
+@pytest.mark.parametrize("args", [["world", PAPER, "--listen", "http://x"], ["world", PAPER, "--run-id", "a/b"], ["agent", "--robot", "r0", "--connect", "tcp/127.0.0.1:99999"], ["run", PAPER, "--external", "zz"], ["run", PAPER, "--mode", "fast"],
+                                  ["run", PAPER, "--record", "x.rrd", "--map-robot", "zz"], ["run", PAPER, "--map-robot", "r0"],
+                                  ["record", "--out", "x.rrd", "--map-robot", "a b"]])
 def test_bad_process_flags_are_one_line(args, tmp_path):
     log = tmp_path / "out.log"
     p = spawn(args, log=log)

@@ -37,6 +37,7 @@ class RecorderOptions:
     flush_every: float = 1.0  # seconds between flushes (a killed recorder loses at most this much)
     batch_every: float = 0.1  # seconds between looks at the inbox
     zenoh_config: str | None = None
+    map_robot: str | None = None  # whose imaginary map the 3-D view shows (None: the first robot)
 
 
 def _log(text: str) -> None:
@@ -113,8 +114,12 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         viewer = options.viewer and _display_available()
         if options.viewer and not viewer:
             _log(f"--viewer: no display here (DISPLAY and WAYLAND_DISPLAY unset); writing {options.out} only")
+        robots = [r.get("id") for r in info.get("robots", []) if isinstance(r, dict)]
+        if options.map_robot is not None and options.map_robot not in robots:
+            _log(f"--map-robot {options.map_robot}: no such robot in run {options.run_id} (robots: {', '.join(map(str, robots[:8]))}); nothing recorded")
+            return 2
         try:
-            recorder = RunRecorder(options.out, info, viewer_port=VIEWER_PORT if viewer else None)
+            recorder = RunRecorder(options.out, info, viewer_port=VIEWER_PORT if viewer else None, map_robot=options.map_robot)
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             _log(f"the world's info message is unusable ({type(exc).__name__}: {exc}); nothing recorded")
             return 3
