@@ -78,10 +78,8 @@ def _peak_rss_mb(pid: int) -> float | None:
     return None
 
 
-def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: str | None = None, map_every: int = 20) -> dict[str, Any]:
-    """A lockstep run over Zenoh on loopback: world + one agent process per robot, circle-swap load.
-
-    With ``record``, a recorder process writes the run to that .rrd and agents publish their planning data."""
+def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[str, Any]:
+    """A lockstep run over Zenoh on loopback: world + one agent process per robot, circle-swap load."""
     import json
     import subprocess
     import sys
@@ -99,13 +97,8 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: 
         launched = time.time()
         children_before = _children_cpu_s()
         world = _spawn(python + ["world", str(scenario), "--listen", endpoint, "--run-id", "perf", "--report", str(report),
-                                 "--step-timeout", repr(step_timeout), "--join-timeout", "120"]
-                       + (["--wait-for-recorder"] if record else []))
-        recorder = None
-        if record:
-            recorder = _spawn(python + ["record", "--connect", endpoint, "--run-id", "perf", "--out", record, "--join-timeout", "120"])
-        debug = ["--debug", "--map-every", str(map_every)] if record else []
-        agents = [_spawn(python + ["agent", "--connect", endpoint, "--run-id", "perf", "--robot", f"r{k}", "--join-timeout", "120"] + debug)
+                                 "--step-timeout", repr(step_timeout), "--join-timeout", "120"])
+        agents = [_spawn(python + ["agent", "--connect", endpoint, "--run-id", "perf", "--robot", f"r{k}", "--join-timeout", "120"])
                   for k in range(robots)]
         peaks: dict[int, float] = {}
         world_peak = 0.0
@@ -121,15 +114,10 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: 
                     world.wait(timeout=0.2)
                 except subprocess.TimeoutExpired:
                     pass
-            if recorder is not None:
-                try:
-                    recorder.wait(timeout=60)
-                except subprocess.TimeoutExpired:
-                    pass
             finished = time.time()
         finally:
             _stop_all([world], grace=5.0)
-            _stop_all(agents + ([recorder] if recorder else []), grace=5.0)
+            _stop_all(agents, grace=5.0)
         cpu_s = _children_cpu_s() - children_before  # every process of the run, reaped
         try:
             data = json.loads(report.read_text())
@@ -144,14 +132,13 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: 
         "missed_ticks": sum(r["missed_ticks"] for r in data["robots"]),
         "ticks_per_s": timing["ticks_per_s"],
         "tick_ms": {k: timing["tick_ms"][k] for k in ("p50", "p99")} if timing["tick_ms"] else None,
-        "startup_s": (data["first_tick_epoch"] - launched) if data.get("first_tick_epoch") else None,
+        **_phases(data, launched),
         "rss_mb_per_robot": max(rss) if rss else None,
         "rss_mb_per_robot_mean": float(np.mean(rss)) if rss else None,
         "world_rss_mb": world_peak or None,
         "wall_s": finished - launched,
         "cpu_s": cpu_s,
         "run_s": data["wall_s"],
-        "ticking_s": (data["ticks"] / timing["ticks_per_s"]) if timing["ticks_per_s"] else None,
         "breakdown_ms": {
             "world_publish": timing["publish_ms"],
             "wait_for_commands": timing["wait_ms"],
@@ -159,6 +146,12 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, record: 
             "agent_plan": timing["agent_plan_ms"],
         },
     }
+
+
+def _phases(report: dict[str, Any], launched: float) -> dict[str, float | None]:
+    """From a world's report: launch (epoch seconds) to the first tick, and the ticking itself."""
+    first, per_s = report.get("first_tick_epoch"), report["timing"]["ticks_per_s"]
+    return {"startup_s": (first - launched) if first else None, "ticking_s": (report["ticks"] / per_s) if per_s else None}
 
 
 def _children_cpu_s() -> float:
@@ -190,11 +183,7 @@ def _timed_run(scenario: str, workdir: str, record: str | None, map_every: int) 
         last = (finished.stderr.strip().splitlines() or ["no output"])[-1]
         raise RuntimeError(f"swarm run exited with code {finished.returncode}: {last}")
     data = json.loads(report.read_text())
-    timing = data["timing"]
-    return {"wall_s": wall, "cpu_s": _children_cpu_s() - cpu_before,
-            "startup_s": (data["first_tick_epoch"] - launched) if data.get("first_tick_epoch") else None,
-            "ticking_s": (data["ticks"] / timing["ticks_per_s"]) if timing["ticks_per_s"] else None,
-            "ticks_per_s": timing["ticks_per_s"]}
+    return {"wall_s": wall, "cpu_s": _children_cpu_s() - cpu_before, "ticks_per_s": data["timing"]["ticks_per_s"], **_phases(data, launched)}
 
 
 def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, repeat: int = 3) -> dict[str, Any]:

@@ -147,13 +147,18 @@ def _bounded_int(text: str) -> int:
     return int(text)
 
 
+def too_large(size: int, what: str = "payload") -> str:
+    """The reason an inbound payload (or attachment) of ``size`` bytes over MAX_PAYLOAD is refused."""
+    return f"{what} of {size} bytes exceeds the {MAX_PAYLOAD}-byte limit"
+
+
 def decode(payload: bytes | bytearray | memoryview | None, expected_type: str | None = None) -> dict[str, Any]:
     """Parse an inbound payload: size, UTF-8, JSON object, protocol version, and message type."""
     if payload is None:
         raise ProtocolError("empty payload")
     data = bytes(payload)
     if len(data) > MAX_PAYLOAD:
-        raise ProtocolError(f"payload of {len(data)} bytes exceeds the {MAX_PAYLOAD}-byte limit")
+        raise ProtocolError(too_large(len(data)))
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -371,9 +376,9 @@ def _unpacked_f32(value: Any, name: str, count: int | None = None, limit: int | 
     return numbers
 
 
-def _one_of(message: Mapping[str, Any], plain: str, packed: str, name: str) -> tuple[Any, Any]:
+def _one_of(message: Mapping[str, Any], plain: str, packed: str, prefix: str = "") -> tuple[Any, Any]:
     if plain in message and packed in message:
-        raise ProtocolError(f"give {name}.{plain} or {name}.{packed}, not both" if name else f"give {plain} or {packed}, not both")
+        raise ProtocolError(f"give {prefix}{plain} or {prefix}{packed}, not both")
     return message.get(plain), message.get(packed)
 
 
@@ -479,7 +484,7 @@ def parse_debug(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
         "trapped": message.get("trapped", False) is True,
         "fitness": None if message.get("fitness") is None else _number(message["fitness"], "fitness"),
     }
-    plain, packed = _one_of(message, "population", "population_f32", "")
+    plain, packed = _one_of(message, "population", "population_f32")
     if packed is not None:
         out["population"] = _unpacked_f32(packed, "population_f32", limit=2 * MAX_POPULATION).reshape(-1, 2)
     else:
@@ -491,7 +496,7 @@ def parse_debug(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
         cells = _int(surface, "cells")
         if not 2 <= cells <= MAX_MAP_CELLS:
             raise ProtocolError(f"field 'map.cells' must be between 2 and {MAX_MAP_CELLS}")
-        plain, packed = _one_of(surface, "values", "values_f32", "map")
+        plain, packed = _one_of(surface, "values", "values_f32", "map.")
         if plain is None and packed is None:
             raise ProtocolError("field 'map.values' (or 'map.values_f32') is missing")
         values = (_unpacked_f32(packed, "map.values_f32", count=cells * cells) if packed is not None

@@ -283,14 +283,13 @@ class _Trail:
     def __init__(self):
         self._piece = np.zeros((TRAIL_PIECE + 1, 2), dtype=np.float32)
         self.count = 0
-        self.pieces = 0
+        self.pieces = 1  # the one being drawn is number pieces - 1
 
     def append(self, point) -> np.ndarray:
         """Add a point; the piece being drawn, with it (a copy)."""
-        if self.pieces == 0 or self.count == TRAIL_PIECE + 1:
-            if self.pieces:
-                self._piece[0] = self._piece[self.count - 1]
-            self.count = 1 if self.pieces else 0
+        if self.count == TRAIL_PIECE + 1:  # full: the next piece starts at this one's last point
+            self._piece[0] = self._piece[TRAIL_PIECE]
+            self.count = 1
             self.pieces += 1
         self._piece[self.count] = point
         self.count += 1

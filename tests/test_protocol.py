@@ -136,12 +136,12 @@ def test_world_passes_debug_attachments_on_only_with_accepted_commands(tmp_path)
             presence = tap.declare_token("alive/c")
             deadline, answered = time.monotonic() + 60, []
             while world.poll() is None and time.monotonic() < deadline and len(answered) < 3:
-                senses = [m for k, m in tap.decoded("sense") if k.endswith("/sense/c")]
-                if not senses or senses[-1]["tick"] in answered:
+                sense = tap.newest_sense("c")
+                if sense is None or sense["tick"] in answered:
                     time.sleep(0.005)
                     continue
-                tick = senses[-1]["tick"]
-                x, y = senses[-1]["position"]
+                tick = sense["tick"]
+                x, y = sense["position"]
                 good = protocol.encode(protocol.command_message(tick, [x + 0.3, y], token))
                 forged = protocol.encode(protocol.command_message(tick, [x + 0.3, y], "not-the-token"))
                 tap.session.put("swarm/att/cmd/c", forged, attachment=b"forged")

@@ -171,11 +171,10 @@ def test_realtime_mode_keeps_its_period_and_applies_late_commands(tmp_path):
             presence = tap.declare_token("alive/c")
             answered = set()
             while world.poll() is None and time.monotonic() < deadline + 30:
-                senses = [m for k, m in tap.decoded("sense") if k.endswith("/sense/c")]
-                if not senses or senses[-1]["tick"] in answered:
+                sense = tap.newest_sense("c")
+                if sense is None or sense["tick"] in answered:
                     time.sleep(0.005)
                     continue
-                sense = senses[-1]
                 answered.add(sense["tick"])
                 x, y = sense["position"]
                 # always one tick late: in realtime mode the world applies it at the next tick

@@ -72,6 +72,11 @@ class Tap:
                 out.append((key, message))
         return out
 
+    def newest_sense(self, robot: str) -> dict | None:
+        """The newest sense message for ``robot`` so far, if any."""
+        senses = [m for k, m in self.decoded("sense") if k.endswith(f"/sense/{robot}")]
+        return senses[-1] if senses else None
+
     def __exit__(self, *exc) -> None:
         if self.session is not None:
             self.session.close()

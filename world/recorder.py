@@ -254,14 +254,14 @@ def _drain(pending: list, inbox: queue.SimpleQueue, recorder, keys: Keys, reject
     inbox in either order, and the final tick's state was seen arriving after the end status (1 run in 5 of the
     3-robot test lost its last trail row), so wait for it a moment."""
     deadline = time.monotonic() + patience
+    for kind, payload in pending:
+        if kind in ("state", "debug"):
+            _handle(recorder, kind, payload, keys, rejected, ticks)
     while True:
-        if pending:
-            kind, payload = pending.pop(0)
-        else:
-            waiting_for_state = isinstance(final_tick, int) and (ticks.last is None or ticks.last < final_tick)
-            try:
-                kind, payload = inbox.get(timeout=max(0.0, deadline - time.monotonic())) if waiting_for_state else inbox.get_nowait()
-            except queue.Empty:
-                return
+        waiting_for_state = isinstance(final_tick, int) and (ticks.last is None or ticks.last < final_tick)
+        try:
+            kind, payload = inbox.get(timeout=max(0.0, deadline - time.monotonic())) if waiting_for_state else inbox.get_nowait()
+        except queue.Empty:
+            return
         if kind in ("state", "debug"):
             _handle(recorder, kind, payload, keys, rejected, ticks)

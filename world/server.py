@@ -295,7 +295,7 @@ class WorldServer:
             if robot not in self.drivers:
                 raise ProtocolError(f"no robot {robot!r} in this run")
             if isinstance(payload, int):
-                raise ProtocolError(f"payload of {payload} bytes exceeds the {protocol.MAX_PAYLOAD}-byte limit")
+                raise ProtocolError(protocol.too_large(payload))
             command = protocol.parse_command(payload)
             driver = self.drivers[robot]
             if not driver.token or not secrets.compare_digest(command["token"], driver.token):
@@ -319,8 +319,7 @@ class WorldServer:
             if "plan_ms" in command:
                 self.timing.plan_ms.append(command["plan_ms"])
             if isinstance(debug, int):
-                self._reject(f"debug attachment of {debug} bytes exceeds the {protocol.MAX_PAYLOAD}-byte limit: not passed on",
-                             robot=robot, key=key, severity="warning")
+                self._reject(f"{protocol.too_large(debug, 'debug attachment')}: not passed on", robot=robot, key=key, severity="warning")
             elif debug is not None:
                 self.debug_frames[robot] = debug
         except ProtocolError as exc:
