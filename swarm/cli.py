@@ -274,8 +274,8 @@ def cmd_world(args: argparse.Namespace) -> int:
     _check_writable(args.report, "report")
     options = WorldOptions(
         listen=args.listen, run_id=args.run_id, mode=args.mode, tick_period=args.tick_period,
-        step_timeout=args.step_timeout, join_timeout=args.join_timeout, report=args.report,
-        trajectories=args.trajectories, zenoh_config=args.zenoh_config, wait_for_recorder=args.wait_for_recorder,
+        step_timeout=args.step_timeout, join_timeout=args.join_timeout, rejoin_timeout=args.rejoin_timeout,
+        report=args.report, trajectories=args.trajectories, zenoh_config=args.zenoh_config, wait_for_recorder=args.wait_for_recorder,
         connect=tuple(args.connect),
     )  # fmt: skip
     try:
@@ -321,7 +321,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         seed=args.seed, mode=args.mode, moving_step=args.moving_step, robots=args.robots, max_ticks_override=args.max_ticks,
         report=args.report,
         listen=args.listen, tick_period=args.tick_period, step_timeout=args.step_timeout, join_timeout=args.join_timeout,
-        trajectories=args.trajectories, external=tuple(args.external),
+        rejoin_timeout=args.rejoin_timeout, trajectories=args.trajectories, external=tuple(args.external),
         record=args.record, viewer=args.viewer, map_every=20 if args.map_every is None else args.map_every, run_id=args.run_id,
         map_robot=args.map_robot,
     )  # fmt: skip
@@ -341,6 +341,9 @@ def _add_timing_flags(parser: argparse.ArgumentParser) -> None:
                         help="lockstep: seconds to wait for the commands of a tick (default 2)")
     parser.add_argument("--join-timeout", type=_positive_float, default=30.0,
                         help="seconds to wait for agents to join (default 30)")
+    parser.add_argument("--rejoin-timeout", type=_positive_float, default=None,
+                        help="seconds a run whose every remaining robot is lost waits for an agent to rejoin "
+                             "(default: the join timeout)")
 
 
 def cmd_perf_planner(args: argparse.Namespace) -> int:

@@ -41,6 +41,7 @@ class RunOptions:
     tick_period: float = 0.1
     step_timeout: float = 2.0
     join_timeout: float = 30.0
+    rejoin_timeout: float | None = None
     trajectories: bool = False
     external: tuple[str, ...] = ()
     record: str | None = None
@@ -112,7 +113,7 @@ def launch(options: RunOptions) -> int:
     if options.planner is not None:
         world_cmd += ["--planner", options.planner]
     for flag, value in (("--seed", options.seed), ("--moving-step", options.moving_step), ("--robots", options.robots),
-                        ("--max-ticks", options.max_ticks_override)):
+                        ("--max-ticks", options.max_ticks_override), ("--rejoin-timeout", options.rejoin_timeout)):
         if value is not None:
             world_cmd += [flag, repr(value)]
     if options.trajectories:
@@ -146,7 +147,8 @@ def launch(options: RunOptions) -> int:
             print(f"[run] waiting up to {options.join_timeout:g} s for external agents of {', '.join(options.external)}: "
                   f"--connect {endpoint} --run-id {run_id}", file=sys.stderr, flush=True)
         per_tick = options.step_timeout if options.mode == "lockstep" else options.tick_period
-        budget = options.join_timeout * 2 + options.max_ticks * (per_tick + 0.05) + 60
+        rejoin = options.join_timeout if options.rejoin_timeout is None else options.rejoin_timeout
+        budget = options.join_timeout * 2 + rejoin + options.max_ticks * (per_tick + 0.05) + 60
         deadline = time.monotonic() + budget
         while world.poll() is None and "signal" not in interrupted:
             if time.monotonic() > deadline:

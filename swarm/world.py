@@ -101,14 +101,25 @@ class World:
     @property
     def outcome(self) -> str | None:
         """``caught`` when the end rule is met, ``timeout`` at max_ticks, ``incomplete`` when no robot is left in the
-        run (all finished or lost) but the end rule is not met."""
+        run (all finished or absent) but the end rule is not met. A lost robot keeps the run open: its agent may
+        rejoin (the world process decides how long to wait for it)."""
         if self._end_rule_met():
             return "caught"
         if self.tick >= self.scenario.max_ticks:
             return "timeout"
-        if not self.active.any():
+        if not self.active.any() and not self.awaiting_rejoin:
             return "incomplete"
         return None
+
+    @property
+    def awaiting_rejoin(self) -> bool:
+        """Some robot is lost (its agent went away) and could still come back."""
+        return any(s.status == "lost" for s in self.stats.values())
+
+    @property
+    def any_finished(self) -> bool:
+        """Some robot's target was caught (by itself or a teammate)."""
+        return any(s.status in ("caught", "done") for s in self.stats.values())
 
     def _end_rule_met(self) -> bool:
         if not len(self.target_ids):

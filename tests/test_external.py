@@ -65,7 +65,8 @@ def test_an_outside_agents_planning_data_is_recorded(tmp_path, how, monkeypatch)
 def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
     where = endpoint()
     report = tmp_path / "world.json"
-    world = spawn(["world", THREE, "--listen", where, "--run-id", "hostile", "--report", str(report), "--step-timeout", "1"], log=tmp_path / "w.log")
+    world = spawn(["world", THREE, "--listen", where, "--run-id", "hostile", "--report", str(report), "--step-timeout", "1",
+                   "--rejoin-timeout", "1"], log=tmp_path / "w.log")
     agents = [spawn(["agent", "--connect", where, "--run-id", "hostile", "--robot", r]) for r in "ab"]
     try:
         with Tap(where, "hostile") as tap:

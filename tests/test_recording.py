@@ -242,7 +242,7 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
 def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
     where, rrd, log = endpoint(), tmp_path / "kill.rrd", tmp_path / "world.log"
     world = spawn(["world", THREE, "--listen", where, "--run-id", "kill", "--wait-for-recorder", "--moving-step", "0.02",
-                   "--max-ticks", "20000"], log=log)
+                   "--max-ticks", "20000", "--rejoin-timeout", "1"], log=log)
     recorder = spawn(["record", "--connect", where, "--run-id", "kill", "--out", str(rrd)])
     agents = {r: spawn(["agent", "--connect", where, "--run-id", "kill", "--robot", r, "--debug", "--map-every", "0"]) for r in "abc"}
     try:

@@ -60,7 +60,7 @@ def test_killed_agent_is_noticed_fast_and_a_restarted_one_rejoins(tmp_path):
 
 
 def test_hung_agent_holds_then_is_lost_and_the_run_completes(tmp_path):
-    where, world, report, log = start_run(tmp_path, "hung", "--step-timeout", "0.5")
+    where, world, report, log = start_run(tmp_path, "hung", "--step-timeout", "0.5", "--rejoin-timeout", "1")
     agents = {r: agent(where, "hung", r) for r in "abc"}
     try:
         assert wait_for_text(log, "running:", 60)
@@ -140,7 +140,7 @@ def fuzz_payloads(rng: np.random.Generator, token: str, count: int):
 
 
 def test_fuzzing_every_world_key_changes_nothing(tmp_path):
-    where, world, report, log = start_run(tmp_path, "fuzz", "--trajectories", "--step-timeout", "0.5")
+    where, world, report, log = start_run(tmp_path, "fuzz", "--trajectories", "--step-timeout", "0.5", "--rejoin-timeout", "1")
     agents = [agent(where, "fuzz", r) for r in "ab"]
     rng = np.random.default_rng(20261213)
     sent = 0
@@ -261,3 +261,93 @@ def test_wildcard_queries_get_a_reason_and_do_not_hurt_the_world(tmp_path):
             assert world.poll() is None
     finally:
         stop(world)
+
+
+PAPER = str(ROOT / "scenarios" / "paper.toml")
+PAPER_PACED = ["--mode", "realtime", "--tick-period", "0.03"]  # 214 ticks ≈ 6 s: time to lose the robot mid-run
+
+
+def _leave(how: str, agent_process, tap_token) -> None:
+    if how == "sigkill":
+        agent_process.send_signal(signal.SIGKILL)
+    elif how == "sigterm":
+        agent_process.send_signal(signal.SIGTERM)
+    else:  # a hand-driven agent simply goes away: its liveliness token is undeclared
+        tap_token.undeclare()
+
+
+def _drive_by_hand(tap, token: str, robot: str, ticks: int) -> None:
+    """Answer ``ticks`` sense messages with a hold command (an agent that joined and then leaves)."""
+    answered = set()
+    deadline = time.monotonic() + 30
+    while len(answered) < ticks and time.monotonic() < deadline:
+        sense = tap.newest_sense(robot)
+        if sense is not None and sense["tick"] not in answered:
+            answered.add(sense["tick"])
+            tap.put(f"cmd/{robot}", protocol.encode(protocol.command_message(sense["tick"], sense["position"], token)))
+        time.sleep(0.005)
+    assert len(answered) >= ticks, "the world never sent sense messages to the hand-driven agent"
+
+
+@pytest.mark.parametrize("how", ["sigkill", "sigterm", "leave"])
+def test_the_last_robot_lost_waits_for_its_agent_and_continues_when_it_rejoins(tmp_path, how):
+    """paper.toml has one robot: losing its agent must pause the run, not crash the world (issue 14)."""
+    where, run_id = endpoint(), f"last-{how}"
+    report, log = tmp_path / "world.json", tmp_path / "world.log"
+    world = spawn(["world", PAPER, "--listen", where, "--run-id", run_id, "--report", str(report), *PAPER_PACED,
+                   "--rejoin-timeout", "60"], log=log)
+    first = replacement = None
+    try:
+        with Tap(where, run_id) as tap:
+            presence = None
+            if how == "leave":
+                token = tap.join("r0", "hand")["token"]
+                presence = tap.declare_token("alive/r0")
+                _drive_by_hand(tap, token, "r0", 20)
+            else:
+                first = agent(where, run_id, "r0", log=tmp_path / "first.log")
+                assert wait_for_text(log, "running:", 60)
+                time.sleep(1.0)
+            _leave(how, first, presence)
+            assert wait_for_text(log, "waiting up to 60 s for an agent to rejoin", 10), log.read_text()[-2000:]
+            paused_at = max((m["tick"] for _, m in tap.decoded("state")), default=0)
+            time.sleep(1.0)  # paused: no tick passes while nobody drives the robot
+            assert max(m["tick"] for _, m in tap.decoded("state")) == paused_at
+            assert world.poll() is None
+            replacement = agent(where, run_id, "r0", log=tmp_path / "second.log")
+            assert world.wait(timeout=120) == 0, log.read_text()[-3000:]
+            assert replacement.wait(timeout=10) == 0
+    finally:
+        stop(world, *[p for p in (first, replacement) if p is not None])
+    text = log.read_text()
+    assert "Traceback" not in text and "internal error" not in text, text[-3000:]
+    data = json.loads(report.read_text())
+    r0 = data["robots"][0]
+    assert data["outcome"] == "caught" and r0["caught"] and r0["joins"] == 2 and r0["pid"] == replacement.pid
+    assert len(r0["lost_at"]) == 1
+    assert data["collisions"] == {"obstacle": 0, "robot": 0}
+
+
+def test_the_last_robot_lost_for_good_ends_the_run_with_no_agents(tmp_path):
+    where = endpoint()
+    report, log = tmp_path / "world.json", tmp_path / "world.log"
+    world = spawn(["world", PAPER, "--listen", where, "--run-id", "gone", "--report", str(report), *PAPER_PACED,
+                   "--rejoin-timeout", "1.5"], log=log)
+    robot = agent(where, "gone", "r0")
+    try:
+        assert wait_for_text(log, "running:", 60)
+        time.sleep(0.5)
+        robot.send_signal(signal.SIGKILL)
+        lost_at = time.monotonic()
+        assert world.wait(timeout=30) == 1  # no_agents: the documented non-zero exit
+        waited = time.monotonic() - lost_at
+    finally:
+        stop(world, robot)
+    text = log.read_text()
+    assert "Traceback" not in text and "internal error" not in text, text[-3000:]
+    assert "no agent rejoined within 1.5 s" in text
+    assert waited >= 1.5
+    data = json.loads(report.read_text())
+    assert data["outcome"] == "no_agents"
+    r0 = data["robots"][0]
+    assert r0["status"] == "lost" and not r0["caught"] and r0["steps"] == data["ticks"] > 0

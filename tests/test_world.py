@@ -132,6 +132,18 @@ def test_lost_robot_stops_but_stays_an_obstacle():
     assert not [e for e in w.step({}) if e.kind == "lost"]
 
 
+def test_a_lost_robot_keeps_the_run_open_for_its_agent_and_an_absent_one_does_not():
+    w = world()
+    w.remove_robot("a", "absent")
+    w.remove_robot("b", "lost")
+    assert not w.active.any() and not w.done and w.outcome is None  # b's agent may still rejoin
+    assert w.awaiting_rejoin and not w.any_finished
+    w.rejoin_robot("b")
+    assert w.active.tolist() == [False, True] and w.stats["b"].status == "active"
+    w.remove_robot("b", "absent")
+    assert w.outcome == "incomplete"  # nobody can come back: the run is over
+
+
 def test_fleeing_target_runs_from_the_nearest_robot_and_stays_inside():
     text = BASE.replace('[[targets]]\nid = "t"\nstart = [30, 5]', '[[targets]]\nid = "t"\nstart = [7, 5]\nmotion = { type = "flee", speed = 0.5, keep_off = 1.0 }')
     w = World(parse_scenario(text))

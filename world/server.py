@@ -46,6 +46,7 @@ class WorldOptions:
     tick_period: float = 0.1  # realtime: seconds per tick
     step_timeout: float = 2.0  # lockstep: seconds to wait for every live robot's command
     join_timeout: float = 30.0  # seconds to wait for every robot to join before starting without the absent ones
+    rejoin_timeout: float | None = None  # seconds a run with no driven robot waits for a lost one's agent (None: join_timeout)
     report: str | None = None
     trajectories: bool = False
     zenoh_config: str | None = None
@@ -114,6 +115,7 @@ class WorldServer:
         self.session = None
         self._publishers: dict[str, Any] = {}
         self.recorder_present = False
+        self.rejoin_timeout = options.join_timeout if options.rejoin_timeout is None else options.rejoin_timeout
         self.debug_frames: dict[str, bytes] = {}  # robot -> debug attachment of its accepted command, until the next state
 
     # -- lifecycle -------------------------------------------------------------------------------------------------
@@ -159,7 +161,7 @@ class WorldServer:
         self._log(f"running: {sum(1 for d in self.drivers.values() if d.token)} of {len(self.drivers)} robot(s) joined")
         self._publish(self.keys.status, self._status_message(None))
         self._publish_state(self.world.events + self.world.take_interim_events())  # tick 0
-        idle_since = None
+        paused_since = None
         next_progress = time.monotonic() + PROGRESS_EVERY
         while not self.world.done:
             if time.monotonic() >= next_progress:
@@ -170,15 +172,20 @@ class WorldServer:
             if self.stop_reason:
                 return self.stop_reason
             if not self._any_active_robot_driven():
-                # nobody to wait for: pause (a restarted agent may rejoin) rather than race to max_ticks
+                # nobody to move (every robot left is lost): the world does not tick until an agent rejoins
                 now = time.monotonic()
-                idle_since = idle_since or now
-                if now - idle_since > self.options.join_timeout:
-                    self._log(f"no agent has driven a robot for {self.options.join_timeout:g} s; ending the run")
-                    return "no_agents"
-                self._handle_inbox(0.1)
+                if paused_since is None:
+                    paused_since = now
+                    lost = [r for r, s in self.world.stats.items() if s.status == "lost"]
+                    self._log(f"no robot is driven at tick {self.world.tick} (lost: {', '.join(lost)}); waiting up to "
+                              f"{self.rejoin_timeout:g} s for an agent to rejoin")
+                if now - paused_since >= self.rejoin_timeout:
+                    outcome = "incomplete" if self.world.any_finished else "no_agents"
+                    self._log(f"no agent rejoined within {self.rejoin_timeout:g} s; ending the run")
+                    return outcome
+                self._handle_inbox(min(0.1, paused_since + self.rejoin_timeout - now))
                 continue
-            idle_since = None
+            paused_since = None
             self._tick()
         return self.world.outcome or "ended"
 
@@ -353,8 +360,8 @@ class WorldServer:
         else:
             while not self.stop_reason and time.monotonic() < deadline:
                 self._handle_inbox(deadline - time.monotonic(), max_items=1)
-        if self.stop_reason:
-            return
+        if self.stop_reason or not self._any_active_robot_driven():
+            return  # the last driven robot was lost during the wait: this tick is not stepped (see _run)
         waited = time.monotonic()
         assert self.world.tick == tick
         events = self.world.step(self.commands)
