@@ -1,1 +1,1 @@
-"""Robot agent processes (``swarm agent``): one OS process per robot. See :mod:`agents.robot`."""
+"""Robot agent processes (``swarm agent``): one OS process per robot. See :mod:`swarm.agents.robot`."""

@@ -16,11 +16,11 @@ from typing import Any
 
 from swarm import protocol
 from swarm.config import ConfigError, build
-from swarm.net import agent_config, close_session, open_session, stop_signals
-from swarm.planners import make_planner, planner_class
-from swarm.planners.base import RobotBody
+from swarm.process.net import agent_config, close_session, open_session, stop_signals
+from swarm.planning.planners import make_planner, planner_class
+from swarm.planning.planners.base import RobotBody
 from swarm.protocol import Keys, ProtocolError, encode
-from swarm.seeding import robot_rng
+from swarm.core.seeding import robot_rng
 
 __all__ = ["AgentOptions", "run_agent", "EXIT_OK", "EXIT_WORLD_GONE", "EXIT_REFUSED"]
 

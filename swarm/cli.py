@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from swarm.core.scenario import Scenario
 
 # Imports of the core happen in the verbs that need them: every agent, world and recorder process starts through
 # here, and the scenario module with numpy and the planners costs ~50 ms of CPU at each start (measured).
@@ -58,7 +58,7 @@ def _positive_float(text: str) -> float:
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
-    from .scenario import load_scenario, scenario_warnings
+    from swarm.core.scenario import load_scenario, scenario_warnings
 
     scenario = load_scenario(args.scenario)
     if getattr(args, "planner", None) is not None and getattr(args, "verb", "") != "bench":
@@ -67,7 +67,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
             raise UsageError("--planner takes one name here")
         scenario = scenario.with_planner(names[0])
     if getattr(args, "robots", None) is not None:
-        from .scaling import scale_robots
+        from swarm.core.scaling import scale_robots
 
         scenario = scale_robots(scenario, args.robots)
     scenario = scenario.with_overrides(
@@ -111,7 +111,7 @@ def _write_json(path: str | None, payload: dict[str, Any]) -> None:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import format_summary, progress_printer, run_bench
+    from swarm.analysis.bench import format_summary, progress_printer, run_bench
 
     scenario = _scenario(args)
     planners = _planner_list(args.planner)
@@ -119,7 +119,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if len(planners) > 1:
         if args.record:
             raise UsageError("--record takes one planner; run each planner on its own to record it")
-        from .bench import format_comparison
+        from swarm.analysis.bench import format_comparison
 
         summaries = {}
         for name in planners:
@@ -145,7 +145,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.record:
         import numpy as np
 
-        from .recording import record_bench
+        from swarm.recording.run import record_bench
 
         longest = max((r["steps"] for r in summary["per_run"]), default=0)
         times = np.arange(longest + 1) * scenario.dt
@@ -160,7 +160,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _planner_list(text: str | None) -> list[str]:
-    from .planners import planner_names
+    from swarm.planning.planners import planner_names
 
     if text is None:
         return []
@@ -175,7 +175,7 @@ def _planner_list(text: str | None) -> list[str]:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from .scenario import load_scenario, scenario_warnings
+    from swarm.core.scenario import load_scenario, scenario_warnings
 
     for path in args.scenarios:
         scenario = load_scenario(path)
@@ -189,7 +189,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_floor(args: argparse.Namespace) -> int:
-    from .floor import steps_floor
+    from swarm.analysis.floor import steps_floor
 
     scenario = _scenario(args)
     try:
@@ -207,7 +207,7 @@ def cmd_floor(args: argparse.Namespace) -> int:
 
 
 def cmd_perf_tick(args: argparse.Namespace) -> int:
-    from .perf import tick_benchmark
+    from swarm.analysis.perf import tick_benchmark
 
     try:
         result = tick_benchmark(args.robots, args.ticks, step_timeout=args.step_timeout)
@@ -224,7 +224,7 @@ def cmd_perf_tick(args: argparse.Namespace) -> int:
 
 
 def cmd_perf_record(args: argparse.Namespace) -> int:
-    from .perf import record_benchmark
+    from swarm.analysis.perf import record_benchmark
 
     try:
         result = record_benchmark(args.robots, args.ticks, args.map_every, args.repeat)
@@ -244,7 +244,7 @@ def cmd_perf_record(args: argparse.Namespace) -> int:
 
 
 def _endpoint(text: str) -> str:
-    from .net import EndpointError, check_endpoint
+    from swarm.process.net import EndpointError, check_endpoint
 
     try:
         return check_endpoint(text)
@@ -254,7 +254,7 @@ def _endpoint(text: str) -> str:
 
 def _identifier(what: str) -> Callable[[str], str]:
     def parse(text: str) -> str:
-        from .protocol import valid_id
+        from swarm.protocol import valid_id
 
         if not valid_id(text):
             raise argparse.ArgumentTypeError(f"{what} {text!r} must be 1-64 letters, digits, '_', '-', '.'")
@@ -268,7 +268,7 @@ _robot_id = _identifier("robot id")
 
 
 def cmd_world(args: argparse.Namespace) -> int:
-    from world.server import WorldOptions, serve_world
+    from swarm.world.server import WorldOptions, serve_world
 
     scenario = _scenario(args)
     _check_writable(args.report, "report")
@@ -285,7 +285,7 @@ def cmd_world(args: argparse.Namespace) -> int:
 
 
 def cmd_agent(args: argparse.Namespace) -> int:
-    from agents.robot import AgentOptions, run_agent
+    from swarm.agents.robot import AgentOptions, run_agent
 
     if args.map_every is not None and not args.debug:
         raise UsageError("--map-every applies to the planning data: add --debug")
@@ -295,7 +295,7 @@ def cmd_agent(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from world.recorder import RecorderOptions, run_recorder
+    from swarm.world.recorder import RecorderOptions, run_recorder
 
     _check_writable(args.out, "recording")
     return run_recorder(RecorderOptions(connect=args.connect, run_id=args.run_id, out=args.out, join_timeout=args.join_timeout,
@@ -303,7 +303,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .launch import RunOptions, launch
+    from swarm.process.launch import RunOptions, launch
 
     scenario = _scenario(args)
     recording_flags = [flag for flag, value in (("--viewer", args.viewer), ("--map-every", args.map_every), ("--map-robot", args.map_robot))
@@ -347,7 +347,7 @@ def _add_timing_flags(parser: argparse.ArgumentParser) -> None:
 
 
 def cmd_perf_planner(args: argparse.Namespace) -> int:
-    from .perf import planner_benchmark
+    from swarm.analysis.perf import planner_benchmark
 
     result = planner_benchmark(args.obstacles, args.repeat, seed=args.seed)
     if args.json:
@@ -505,7 +505,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _is_scenario_error(exc: Exception) -> bool:
-    scenario = sys.modules.get(f"{__package__}.scenario")  # only a verb that imported it can raise one
+    scenario = sys.modules.get("swarm.core.scenario")  # only a verb that imported it can raise one
     return scenario is not None and isinstance(exc, scenario.ScenarioError)
 
 

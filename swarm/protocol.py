@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from .config import IDENTIFIER
-from .observation import Observation, Sensed
+from swarm.config import IDENTIFIER
+from swarm.planning.observation import Observation, Sensed
 
 __all__ = [
     "PROTOCOL_VERSION", "MAX_PAYLOAD", "ProtocolError", "Keys", "encode", "decode",

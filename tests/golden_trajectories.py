@@ -47,8 +47,8 @@ def digest(trajectories: dict[str, np.ndarray]) -> str:
 
 
 def compute(scenario: str, planner: str, seed: int | None, moving_step: float | None) -> dict:
-    from swarm.scenario import load_scenario
-    from swarm.sim import run_episode
+    from swarm.core.scenario import load_scenario
+    from swarm.core.episode import run_episode
 
     loaded = load_scenario(ROOT / scenario).with_planner(planner).with_overrides(moving_step=moving_step)
     result = run_episode(loaded, seed=seed, keep_trajectories=True)

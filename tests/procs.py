@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from swarm.launch import free_port
+from swarm.process.launch import free_port
 
 ROOT = Path(__file__).resolve().parent.parent
 SWARM = [sys.executable, "-m", "swarm.cli"]

@@ -6,15 +6,15 @@ import subprocess
 import numpy as np
 import pytest
 
-from swarm.observation import Observation, Sensed
-from swarm.planners import make_planner, planner_class, planner_names
-from swarm.planners.base import RobotBody
-from swarm.scenario import load_scenario
-from swarm.seeding import robot_rng
-from swarm.sim import run_episode
+from swarm.planning.observation import Observation, Sensed
+from swarm.planning.planners import make_planner, planner_class, planner_names
+from swarm.planning.planners.base import RobotBody
+from swarm.core.scenario import load_scenario
+from swarm.core.seeding import robot_rng
+from swarm.core.episode import run_episode
 
-from .conftest import ROOT, SCENARIOS, swarm_command
-from .procs import spawn, stop
+from tests.conftest import ROOT, SCENARIOS, swarm_command
+from tests.procs import spawn, stop
 
 BODY = RobotBody("r", radius=0.5, moving_step=0.3, dt=1.0, bounds=(-50, -50, 50, 50))
 

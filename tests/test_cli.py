@@ -1,7 +1,7 @@
 import json
 import subprocess
 
-from .conftest import ROOT, SCENARIOS, swarm_command
+from tests.conftest import ROOT, SCENARIOS, swarm_command
 
 
 def run(*args, timeout=120):

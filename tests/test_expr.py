@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from swarm.expr import ExprError, compile_expr
+from swarm.core.expr import ExprError, compile_expr
 
 T = np.linspace(0.0, 200.0, 41)
 

@@ -9,8 +9,8 @@ import pytest
 
 from swarm import protocol
 
-from .procs import ROOT, endpoint, spawn, stop
-from .zenoh_tap import Tap
+from tests.procs import ROOT, endpoint, spawn, stop
+from tests.zenoh_tap import Tap
 
 THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
 EXAMPLE = str(ROOT / "examples" / "external_agent.py")

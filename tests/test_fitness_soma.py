@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from swarm.fitness import MapTerms, hills, imaginary_map, map_cost
-from swarm.soma import SomaSettings, _prt_masks, uniform16, jump_lengths, soma_minimize
+from swarm.planning.fitness import MapTerms, hills, imaginary_map, map_cost
+from swarm.planning.soma import SomaSettings, _prt_masks, uniform16, jump_lengths, soma_minimize
 
 TABLE3 = SomaSettings(pop_size=40, migrations=10, path_length=2.7, prt=0.1, step=0.11)
 

@@ -2,8 +2,8 @@ import math
 
 import numpy as np
 
-from swarm.floor import steps_floor
-from swarm.scenario import parse_scenario
+from swarm.analysis.floor import steps_floor
+from swarm.core.scenario import parse_scenario
 
 OPEN = """
 bounds = [0, 0, 30, 30]

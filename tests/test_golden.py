@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from .golden_trajectories import case_id, cases, compute, digest, load
-from .procs import ROOT, spawn, stop
+from tests.golden_trajectories import case_id, cases, compute, digest, load
+from tests.procs import ROOT, spawn, stop
 
 GOLDEN = load()
 

@@ -3,16 +3,16 @@ import dataclasses
 import numpy as np
 import pytest
 
-from swarm.bench import run_bench
-from swarm.observation import Observation, Sensed
-from swarm.planners import make_planner, planner_names
-from swarm.planners.base import RobotBody
-from swarm.planners.soma import SomaParams
-from swarm.scenario import load_scenario
-from swarm.seeding import robot_rng
-from swarm.sim import run_episode
+from swarm.analysis.bench import run_bench
+from swarm.planning.observation import Observation, Sensed
+from swarm.planning.planners import make_planner, planner_names
+from swarm.planning.planners.base import RobotBody
+from swarm.planning.planners.soma import SomaParams
+from swarm.core.scenario import load_scenario
+from swarm.core.seeding import robot_rng
+from swarm.core.episode import run_episode
 
-from .conftest import SCENARIOS
+from tests.conftest import SCENARIOS
 
 BODY = RobotBody("r", radius=0.8, moving_step=0.3, dt=1.0, bounds=(-50, -50, 50, 50))
 
@@ -141,7 +141,7 @@ start = [8, 0]
 id = "te"
 start = [-8, 0]
 """
-    from swarm.scenario import parse_scenario
+    from swarm.core.scenario import parse_scenario
 
     result = run_episode(parse_scenario(text), seed=0, keep_trajectories=True)
     assert result.caught and result.collisions_robot == 0
@@ -154,7 +154,7 @@ start = [-8, 0]
 def test_every_soma_parameter_is_documented():
     from dataclasses import fields
 
-    from swarm.planners.soma import SomaParams
+    from swarm.planning.planners.soma import SomaParams
 
     reference = (SCENARIOS.parent / "docs" / "scenarios.md").read_text()
     missing = [f.name for f in fields(SomaParams) if f"| `{f.name}` |" not in reference]
@@ -162,7 +162,7 @@ def test_every_soma_parameter_is_documented():
 
 
 def test_a_held_robot_takes_the_right_of_way_only_over_greater_ids_that_are_free_to_yield():
-    from swarm.tracking import Surroundings
+    from swarm.planning.tracking import Surroundings
 
     body = RobotBody("b", radius=0.5, moving_step=0.3, dt=1.0, bounds=(-50.0, -50.0, 50.0, 50.0))
     planner = make_planner(body, "soma", SomaParams(), robot_rng(0, "b"))

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from swarm import protocol
-from swarm.observation import Observation, Sensed
+from swarm.planning.observation import Observation, Sensed
 from swarm.protocol import ProtocolError, decode, encode, parse_command
 
-from .procs import ROOT, endpoint, spawn, stop
-from .zenoh_tap import Tap
+from tests.procs import ROOT, endpoint, spawn, stop
+from tests.zenoh_tap import Tap
 
 SCHEMA_DIR = ROOT / "docs" / "schemas"
 

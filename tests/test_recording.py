@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from .procs import ROOT, SWARM, endpoint, spawn, stop, wait_for_text
+from tests.procs import ROOT, SWARM, endpoint, spawn, stop, wait_for_text
 
 rr = pytest.importorskip("rerun")
 pytest.importorskip("datafusion", reason="reading .rrd back needs rerun-sdk[catalog] (the test extra)")
@@ -80,7 +80,7 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
 def test_a_long_path_is_logged_in_pieces_that_join_up(tmp_path):
     """Each tick's row holds only the piece being drawn (the data grows with the run, not its square); at any tick
     the pieces shown (each at its latest row) are exactly the path so far."""
-    from swarm.recording import TRAIL_PIECE, RunRecorder
+    from swarm.recording.run import TRAIL_PIECE, RunRecorder
 
     info = {"run_id": "long", "dt": 1.0, "bounds": [0, 0, 300, 10], "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
             "obstacles": [], "targets": [{"id": "t"}]}
@@ -99,7 +99,7 @@ def test_a_long_path_is_logged_in_pieces_that_join_up(tmp_path):
 
 
 def test_map_triangles_are_static_and_a_changed_grid_is_said_not_torn(tmp_path):
-    from swarm.recording import RunRecorder
+    from swarm.recording.run import RunRecorder
 
     info = {"run_id": "m", "dt": 1.0, "bounds": [0, 0, 10, 10], "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
             "obstacles": [], "targets": []}
@@ -117,7 +117,7 @@ def test_map_triangles_are_static_and_a_changed_grid_is_said_not_torn(tmp_path):
 
 
 def test_the_3d_view_shows_the_chosen_robots_map():
-    from swarm.recording import layout
+    from swarm.recording.run import layout
 
     def views(node):
         return [node] if not hasattr(node, "contents") else [v for child in node.contents for v in views(child)]
@@ -183,8 +183,8 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
     import random
 
     from swarm.protocol import Keys, encode, pack_debug_frames
-    from swarm.recording import RunRecorder
-    from world.recorder import _handle, _TickGaps
+    from swarm.recording.run import RunRecorder
+    from swarm.world.recorder import _handle, _TickGaps
 
     info = {"run_id": "fuzz", "dt": 1.0, "bounds": [0, 0, 10, 10], "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
             "obstacles": [{"id": "o", "radius": 1.0}], "targets": [{"id": "t"}]}

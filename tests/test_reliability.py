@@ -14,8 +14,8 @@ import zenoh
 
 from swarm import protocol
 
-from .procs import ROOT, SWARM, alive, children_of, endpoint, spawn, stop, wait_for_text
-from .zenoh_tap import Tap
+from tests.procs import ROOT, SWARM, alive, children_of, endpoint, spawn, stop, wait_for_text
+from tests.zenoh_tap import Tap
 
 THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
 SLOW = ["--moving-step", "0.02", "--max-ticks", "20000"]  # a run that lasts a few seconds

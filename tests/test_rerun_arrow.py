@@ -1,4 +1,4 @@
-"""The hand-written Arrow encodings of swarm.rerun_arrow against the rerun SDK's own, archetype by archetype."""
+"""The hand-written Arrow encodings of swarm.recording.rerun_arrow against the rerun SDK's own, archetype by archetype."""
 
 import re
 
@@ -6,8 +6,8 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from swarm import rerun_arrow
-from swarm.recording import layout
+from swarm.recording import rerun_arrow
+from swarm.recording.run import layout
 
 rr = pytest.importorskip("rerun")
 

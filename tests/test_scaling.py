@@ -4,10 +4,10 @@ import subprocess
 import numpy as np
 import pytest
 
-from swarm.scaling import GAP, scale_robots
-from swarm.scenario import ScenarioError, load_scenario, parse_scenario
+from swarm.core.scaling import GAP, scale_robots
+from swarm.core.scenario import ScenarioError, load_scenario, parse_scenario
 
-from .conftest import ROOT, SCENARIOS, swarm_command
+from tests.conftest import ROOT, SCENARIOS, swarm_command
 
 
 def test_fewer_keeps_the_first_robots():

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from swarm.cli import main
-from swarm.motion import ExprMotion, LinearMotion, StaticMotion, WaypointMotion
-from swarm.scenario import ScenarioError, load_scenario, parse_scenario
+from swarm.core.motion import ExprMotion, LinearMotion, StaticMotion, WaypointMotion
+from swarm.core.scenario import ScenarioError, load_scenario, parse_scenario
 
-from .conftest import ROOT, SCENARIOS, swarm_command
+from tests.conftest import ROOT, SCENARIOS, swarm_command
 
 BAD = sorted((Path(__file__).parent / "bad_scenarios").glob("*.toml"))
 
@@ -152,7 +152,7 @@ def test_several_targets_need_a_choice():
 
 
 def test_warnings_when_the_papers_speed_assumption_is_broken():
-    from swarm.scenario import scenario_warnings
+    from swarm.core.scenario import scenario_warnings
 
     for path in sorted(SCENARIOS.glob("*.toml")):
         assert scenario_warnings(load_scenario(path)) == [], path  # the library respects it

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from swarm.scenario import parse_scenario
-from swarm.world import World
+from swarm.core.scenario import parse_scenario
+from swarm.core.world import World
 
 BASE = """
 bounds = [0, 0, 40, 40]
@@ -157,7 +157,7 @@ def test_fleeing_target_runs_from_the_nearest_robot_and_stays_inside():
 
 
 def test_random_walk_is_seeded_bounded_and_slow():
-    from swarm.motion import RandomWalkMotion
+    from swarm.core.motion import RandomWalkMotion
 
     walk = RandomWalkMotion((0.0, 0.0), speed=0.2, seed=7, turn=0.5, area=(-3.0, -3.0, 3.0, 3.0))
     again = RandomWalkMotion((0.0, 0.0), speed=0.2, seed=7, turn=0.5, area=(-3.0, -3.0, 3.0, 3.0))

@@ -7,10 +7,10 @@ import time
 import numpy as np
 import pytest
 
-from swarm.scenario import load_scenario
-from swarm.sim import run_episode
+from swarm.core.scenario import load_scenario
+from swarm.core.episode import run_episode
 
-from .procs import ROOT, alive, children_of, endpoint, spawn, stop, wait_for_text
+from tests.procs import ROOT, alive, children_of, endpoint, spawn, stop, wait_for_text
 
 PAPER = str(ROOT / "scenarios" / "paper.toml")
 THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
@@ -129,7 +129,7 @@ def test_bad_process_flags_are_one_line(args, tmp_path):
 def test_perf_tick_reports_throughput_latency_startup_and_memory():
     import subprocess
 
-    from .procs import SWARM
+    from tests.procs import SWARM
 
     result = subprocess.run(SWARM + ["perf", "tick", "--robots", "3", "--ticks", "20", "--json"], capture_output=True, text=True, timeout=180, cwd=ROOT)
     assert result.returncode == 0, result.stderr[-2000:]
@@ -157,7 +157,7 @@ def test_circle_swap_8_over_zenoh_has_no_collision(tmp_path):
 def test_realtime_mode_keeps_its_period_and_applies_late_commands(tmp_path):
     from swarm import protocol
 
-    from .zenoh_tap import Tap
+    from tests.zenoh_tap import Tap
 
     where = endpoint()
     report = tmp_path / "rt.json"

@@ -7,7 +7,7 @@ import threading
 import time
 
 from swarm import protocol
-from swarm.net import agent_config
+from swarm.process.net import agent_config
 
 
 class Tap:
@@ -19,7 +19,7 @@ class Tap:
         self.session = None
 
     def __enter__(self) -> "Tap":
-        from swarm.net import open_session
+        from swarm.process.net import open_session
 
         self.session = open_session(lambda: agent_config(self.endpoint), retry_for=30)
         self._subscriber = self.session.declare_subscriber(f"{self.prefix}/**", self._on)  # kept: dropping undeclares

@@ -1,1 +1,1 @@
-"""The world process: ground truth over Zenoh (``swarm world``). See :mod:`world.server`."""
+"""The world process: ground truth over Zenoh (``swarm world``). See :mod:`swarm.world.server`."""

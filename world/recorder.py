@@ -1,7 +1,7 @@
 """The recorder process (``swarm record``): subscribes to a run and writes one ``.rrd`` of all of it.
 
 Design, chosen by measurement: importing and starting rerun costs ~0.7 s and ~80 MB RSS per process here, so
-robots do not load it, and this process writes through ``rerun_bindings`` directly (swarm.rerun_arrow, ~0.1 s).
+robots do not load it, and this process writes through ``rerun_bindings`` directly (swarm.recording.rerun_arrow, ~0.1 s).
 Each agent attaches its own planning data (population, waypoint, its imaginary map every k ticks) to its commands;
 the world passes it on, unread, attached to the next ``state`` (no extra message per robot and tick), and this one
 process logs that with the world's ground truth. Debug messages put on ``swarm/<run>/debug/<robot>`` (an outside
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from swarm import protocol
-from swarm.net import agent_config, close_session, open_session, stop_signals
+from swarm.process.net import agent_config, close_session, open_session, stop_signals
 from swarm.protocol import Keys, ProtocolError
 
 __all__ = ["RecorderOptions", "run_recorder"]
@@ -109,7 +109,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         if info is None:
             _log(f"no world answered for run {options.run_id!r} within {options.join_timeout:g} s")
             return 3
-        from swarm.recording import RunRecorder
+        from swarm.recording.run import RunRecorder
 
         viewer = options.viewer and _display_available()
         if options.viewer and not viewer:

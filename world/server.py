@@ -21,10 +21,10 @@ import numpy as np
 
 from swarm import protocol
 from swarm.config import to_table
-from swarm.net import close_session, open_session, stop_signals, world_config
+from swarm.process.net import close_session, open_session, stop_signals, world_config
 from swarm.protocol import Keys, ProtocolError, encode
-from swarm.scenario import Scenario
-from swarm.world import World
+from swarm.core.scenario import Scenario
+from swarm.core.world import World
 
 __all__ = ["WorldOptions", "WorldServer"]
 

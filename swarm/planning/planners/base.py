@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..observation import Observation
+from swarm.planning.observation import Observation
 
 __all__ = ["RobotBody", "Plan", "Planner", "register_planner", "planner_class", "planner_names"]
 

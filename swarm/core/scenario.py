@@ -15,11 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from .config import ConfigError, as_identifier, as_number, as_point, build, check_keys
-from .expr import ExprError
-from .motion import ExprMotion, FleeMotion, LinearMotion, Motion, RandomWalkMotion, StaticMotion, WaypointMotion
-from .planners import planner_class
-from .planners.base import RobotBody
+from swarm.config import ConfigError, as_identifier, as_number, as_point, build, check_keys
+from swarm.core.expr import ExprError
+from swarm.core.motion import ExprMotion, FleeMotion, LinearMotion, Motion, RandomWalkMotion, StaticMotion, WaypointMotion
+from swarm.planning.planners import planner_class
+from swarm.planning.planners.base import RobotBody
 
 __all__ = [
     "ScenarioError",

@@ -1,6 +1,6 @@
 """What one robot knows at one tick: its own pose, its target, and the bodies its sensors detect.
 
-This is the only input a planner gets. It is built by :func:`swarm.world.World.observe` in-process and decoded
+This is the only input a planner gets. It is built by :func:`swarm.core.world.World.observe` in-process and decoded
 from the wire by an agent process, so both paths hand a planner the very same values.
 """
 

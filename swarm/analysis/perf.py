@@ -7,11 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from .observation import Observation, Sensed
-from .planners import make_planner
-from .planners.base import RobotBody
-from .planners.soma import SomaParams
-from .seeding import robot_rng
+from swarm.planning.observation import Observation, Sensed
+from swarm.planning.planners import make_planner
+from swarm.planning.planners.base import RobotBody
+from swarm.planning.planners.soma import SomaParams
+from swarm.core.seeding import robot_rng
 
 __all__ = ["planner_benchmark", "percentiles_ms"]
 
@@ -86,7 +86,7 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[
     import tempfile
     from pathlib import Path
 
-    from .launch import _spawn, _stop_all, free_port
+    from swarm.process.launch import _spawn, _stop_all, free_port
 
     with tempfile.TemporaryDirectory(prefix="swarm-perf-") as tmp:
         scenario = Path(tmp) / "circle.toml"

@@ -1,6 +1,6 @@
 """What the project records, from plain run data (protocol messages, bench records). The core never imports
 rerun and agents never load it (~0.7 s and ~80 MB per process, measured). A run is written through
-swarm.rerun_arrow (rerun_bindings + pyarrow, ~0.1 s to load); a bench, which runs for minutes anyway, through
+swarm.recording.rerun_arrow (rerun_bindings + pyarrow, ~0.1 s to load); a bench, which runs for minutes anyway, through
 the rerun SDK (its bar chart is a tensor, not worth encoding by hand).
 
 Entity tree (mirrors the scene):
@@ -49,7 +49,7 @@ def layout(robots: Sequence[str], map_robot: str | None = None):
     """The viewer's layout: the 2-D world on the left; on the right the imaginary map of ``map_robot`` (default:
     the first robot), one tab per time series (their scales differ: metres to the target, centimetres of clearance,
     milliseconds of planning), and the events."""
-    from .rerun_arrow import Container, View
+    from swarm.recording.rerun_arrow import Container, View
 
     series = Container("tabs", [View("TimeSeries", "/metrics/distance_to_target", "Distance to target (m)"),
                                 View("TimeSeries", "/metrics/clearance", "Clearance (m)"),
@@ -102,7 +102,7 @@ class RunRecorder:
 
     def __init__(self, path: str, info: dict[str, Any], *, recording_id: str | None = None, viewer_port: int | None = None,
                  map_robot: str | None = None):
-        from .rerun_arrow import Recording
+        from swarm.recording.rerun_arrow import Recording
 
         self.info = info
         self.rec = Recording("swarm", recording_id or info.get("run_id"))

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .expr import compile_expr
+from swarm.core.expr import compile_expr
 
 __all__ = ["Motion", "StaticMotion", "LinearMotion", "WaypointMotion", "ExprMotion", "RandomWalkMotion", "FleeMotion"]
 
@@ -86,7 +86,7 @@ class WaypointMotion(Motion):
 
 @dataclass(frozen=True)
 class ExprMotion(Motion):
-    """pos(t) = start + (x(t), y(t)), with x and y safe math expressions in ``t`` (see :mod:`swarm.expr`)."""
+    """pos(t) = start + (x(t), y(t)), with x and y safe math expressions in ``t`` (see :mod:`swarm.core.expr`)."""
 
     start: tuple[float, float]
     x: str

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import spec
-from ..observation import Observation
-from ..tracking import SurroundingsMemory
-from .base import Plan, Planner, register_planner
+from swarm.config import spec
+from swarm.planning.observation import Observation
+from swarm.planning.tracking import SurroundingsMemory
+from swarm.planning.planners.base import Plan, Planner, register_planner
 
 __all__ = ["PotentialParams", "PotentialPlanner"]
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .observation import Sensed
+from swarm.planning.observation import Sensed
 
 __all__ = ["BodyMemory", "PointTracker", "Recalled", "Surroundings", "SurroundingsMemory"]
 

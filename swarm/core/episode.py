@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .planners import Plan, Planner, make_planner
-from .scenario import Scenario
-from .seeding import robot_rng
-from .world import Event, RobotStats, World
+from swarm.planning.planners import Plan, Planner, make_planner
+from swarm.core.scenario import Scenario
+from swarm.core.seeding import robot_rng
+from swarm.core.world import Event, RobotStats, World
 
 __all__ = ["EpisodeResult", "build_planners", "run_episode"]
 

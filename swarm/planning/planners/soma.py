@@ -16,12 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import spec
-from ..fitness import MapTerms, imaginary_map, map_cost
-from ..observation import Observation
-from ..soma import SomaSettings, soma_minimize
-from ..tracking import PointTracker, Surroundings, SurroundingsMemory
-from .base import Plan, Planner, RobotBody, register_planner
+from swarm.config import spec
+from swarm.planning.fitness import MapTerms, imaginary_map, map_cost
+from swarm.planning.observation import Observation
+from swarm.planning.soma import SomaSettings, soma_minimize
+from swarm.planning.tracking import PointTracker, Surroundings, SurroundingsMemory
+from swarm.planning.planners.base import Plan, Planner, RobotBody, register_planner
 
 __all__ = ["SomaParams", "SomaPlanner"]
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scenario import RobotSpec, Scenario
+from swarm.core.scenario import RobotSpec, Scenario
 
 __all__ = ["FloorResult", "steps_floor"]
 

@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from .scenario import Scenario
-from .sim import EpisodeResult, run_episode
+from swarm.core.scenario import Scenario
+from swarm.core.episode import EpisodeResult, run_episode
 
 __all__ = ["run_bench", "summarise", "format_summary", "episode_record"]
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .observation import Observation, Sensed
-from .scenario import Scenario
+from swarm.planning.observation import Observation, Sensed
+from swarm.core.scenario import Scenario
 
 __all__ = ["World", "Event", "RobotStats"]
 

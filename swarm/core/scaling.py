@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .scenario import RobotSpec, Scenario, ScenarioError
+from swarm.core.scenario import RobotSpec, Scenario, ScenarioError
 
 __all__ = ["scale_robots", "GAP"]
 
