@@ -16,13 +16,13 @@ from typing import Any
 
 from swarm import protocol
 from swarm.config import ConfigError, build
-from swarm.process.net import agent_config, close_session, open_session, stop_signals
+from swarm.core.seeding import robot_rng
 from swarm.planning.planners import make_planner, planner_class
 from swarm.planning.planners.base import RobotBody
+from swarm.process.net import agent_config, close_session, open_session, stop_signals
 from swarm.protocol import Keys, ProtocolError, encode
-from swarm.core.seeding import robot_rng
 
-__all__ = ["AgentOptions", "run_agent", "EXIT_OK", "EXIT_WORLD_GONE", "EXIT_REFUSED"]
+__all__ = ["EXIT_OK", "EXIT_REFUSED", "EXIT_WORLD_GONE", "AgentOptions", "run_agent"]
 
 EXIT_OK = 0
 EXIT_WORLD_GONE = 3
@@ -71,7 +71,10 @@ def _join(session, keys: Keys, options: AgentOptions, stopping) -> dict[str, Any
                 return message
             raise _Stop(EXIT_REFUSED, f"join refused: {message.get('reason', message)}")
         if time.monotonic() >= deadline:
-            raise _Stop(EXIT_WORLD_GONE, f"no world answered on {options.connect} for run {options.run_id!r} within {options.join_timeout:g} s")
+            raise _Stop(
+                EXIT_WORLD_GONE,
+                f"no world answered on {options.connect} for run {options.run_id!r} within {options.join_timeout:g} s",
+            )
         time.sleep(0.2)
     raise _Stop(EXIT_INTERRUPTED, "interrupted")
 
@@ -84,7 +87,9 @@ def _planner_from(join: dict[str, Any]):
         params = build(planner_class(name).params_type, planner_table, "planner")
     except (KeyError, ConfigError) as exc:
         raise _Stop(EXIT_REFUSED, f"the world's planner configuration is unusable here: {exc}") from None
-    body = RobotBody(robot["id"], float(robot["radius"]), float(robot["moving_step"]), float(join["dt"]), tuple(join["bounds"]))
+    body = RobotBody(
+        robot["id"], float(robot["radius"]), float(robot["moving_step"]), float(join["dt"]), tuple(join["bounds"])
+    )
     return make_planner(body, name, params, robot_rng(int(join["seed"]), robot["id"]))
 
 
@@ -107,17 +112,25 @@ def _run(options: AgentOptions, keys: Keys, inbox: queue.SimpleQueue, stop: dict
     session = None
     try:
         try:
-            session = open_session(lambda: agent_config(options.connect, options.zenoh_config),
-                                   retry_for=options.join_timeout, should_stop=lambda: stop["signal"])
+            session = open_session(
+                lambda: agent_config(options.connect, options.zenoh_config),
+                retry_for=options.join_timeout,
+                should_stop=lambda: stop["signal"],
+            )
         except ConnectionError as exc:
             raise _Stop(EXIT_WORLD_GONE, f"cannot reach {options.connect}: {exc}") from None
-        entities.append(session.liveliness().declare_subscriber(
-            keys.world_alive, lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True))
+        entities.append(
+            session.liveliness().declare_subscriber(
+                keys.world_alive, lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True
+            )
+        )
         entities.append(session.declare_subscriber(keys.status, lambda s: inbox.put(("status", s.payload.to_bytes()))))
         join = _join(session, keys, options, lambda: stop["signal"])
         token = join["token"]
         planner = _planner_from(join)
-        entities.append(session.declare_subscriber(keys.sense(options.robot), lambda s: inbox.put(("sense", s.payload.to_bytes()))))
+        entities.append(
+            session.declare_subscriber(keys.sense(options.robot), lambda s: inbox.put(("sense", s.payload.to_bytes())))
+        )
         entities.append(session.liveliness().declare_token(keys.alive(options.robot)))
         command_pub = session.declare_publisher(keys.cmd(options.robot), encoding=zenoh.Encoding.APPLICATION_JSON)
         entities.append(command_pub)

@@ -50,7 +50,15 @@ def open_with_retry(connect: str, patience: float) -> zenoh.Session:
 
 
 def join(session: zenoh.Session, prefix: str, robot: str, patience: float) -> dict:
-    request = json.dumps({"v": PROTOCOL_VERSION, "type": "join", "robot": robot, "pid": os.getpid(), "agent": "examples/external_agent.py"})
+    request = json.dumps(
+        {
+            "v": PROTOCOL_VERSION,
+            "type": "join",
+            "robot": robot,
+            "pid": os.getpid(),
+            "agent": "examples/external_agent.py",
+        }
+    )
     deadline = time.monotonic() + patience
     while time.monotonic() < deadline:
         for reply in session.get(f"{prefix}/join/{robot}", payload=request, timeout=1.0):
@@ -94,8 +102,18 @@ def greedy_waypoint(sense: dict, radius: float, step: float, margin: float) -> t
 
 def debug_message(sense: dict, robot: str, waypoint: list[float], tried: list[list[float]], plan_ms: float) -> bytes:
     """Planning data for recorders (docs/protocol.md, `debug`)."""
-    return json.dumps({"v": PROTOCOL_VERSION, "type": "debug", "tick": sense["tick"], "robot": robot, "position": sense["position"],
-                       "waypoint": waypoint, "population": tried, "plan_ms": plan_ms}).encode()
+    return json.dumps(
+        {
+            "v": PROTOCOL_VERSION,
+            "type": "debug",
+            "tick": sense["tick"],
+            "robot": robot,
+            "position": sense["position"],
+            "waypoint": waypoint,
+            "population": tried,
+            "plan_ms": plan_ms,
+        }
+    ).encode()
 
 
 def main() -> int:
@@ -105,8 +123,12 @@ def main() -> int:
     parser.add_argument("--robot", required=True)
     parser.add_argument("--margin", type=float, default=0.3, help="clearance to keep from every sensed body (m)")
     parser.add_argument("--join-timeout", type=float, default=30.0)
-    parser.add_argument("--debug", choices=("attach", "key"), default=None,
-                        help="send planning data for recorders: attached to each cmd, or on swarm/<run>/debug/<robot>")
+    parser.add_argument(
+        "--debug",
+        choices=("attach", "key"),
+        default=None,
+        help="send planning data for recorders: attached to each cmd, or on swarm/<run>/debug/<robot>",
+    )
     args = parser.parse_args()
     prefix = f"swarm/{args.run_id}"
     inbox: queue.SimpleQueue = queue.SimpleQueue()
@@ -118,12 +140,26 @@ def main() -> int:
         return 3
     keep = []  # Zenoh undeclares a subscriber or token as soon as its Python object is garbage-collected
     try:
-        keep.append(session.liveliness().declare_subscriber(f"{prefix}/world/alive", lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True))
-        keep.append(session.declare_subscriber(f"{prefix}/status", lambda s: inbox.put(("status", s.payload.to_bytes()))))
-        keep.append(session.declare_subscriber(f"{prefix}/errors/{args.robot}", lambda s: inbox.put(("error", s.payload.to_bytes()))))
+        keep.append(
+            session.liveliness().declare_subscriber(
+                f"{prefix}/world/alive", lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True
+            )
+        )
+        keep.append(
+            session.declare_subscriber(f"{prefix}/status", lambda s: inbox.put(("status", s.payload.to_bytes())))
+        )
+        keep.append(
+            session.declare_subscriber(
+                f"{prefix}/errors/{args.robot}", lambda s: inbox.put(("error", s.payload.to_bytes()))
+            )
+        )
         welcome = join(session, prefix, args.robot, args.join_timeout)
         token, me = welcome["token"], welcome["robot"]
-        keep.append(session.declare_subscriber(f"{prefix}/sense/{args.robot}", lambda s: inbox.put(("sense", s.payload.to_bytes()))))
+        keep.append(
+            session.declare_subscriber(
+                f"{prefix}/sense/{args.robot}", lambda s: inbox.put(("sense", s.payload.to_bytes()))
+            )
+        )
         keep.append(session.liveliness().declare_token(f"{prefix}/alive/{args.robot}"))
         commands = session.declare_publisher(f"{prefix}/cmd/{args.robot}")
         debug_key = f"{prefix}/debug/{args.robot}"
@@ -147,8 +183,14 @@ def main() -> int:
                 sense = json.loads(value)
                 started = time.perf_counter()
                 waypoint, tried = greedy_waypoint(sense, me["radius"], me["moving_step"], args.margin)
-                command = json.dumps({"v": PROTOCOL_VERSION, "type": "cmd", "tick": sense["tick"], "waypoint": waypoint, "token": token})
-                debug = None if args.debug is None else debug_message(sense, args.robot, waypoint, tried, (time.perf_counter() - started) * 1e3)
+                command = json.dumps(
+                    {"v": PROTOCOL_VERSION, "type": "cmd", "tick": sense["tick"], "waypoint": waypoint, "token": token}
+                )
+                debug = (
+                    None
+                    if args.debug is None
+                    else debug_message(sense, args.robot, waypoint, tried, (time.perf_counter() - started) * 1e3)
+                )
                 if args.debug == "attach":
                     commands.put(command, attachment=debug)
                 else:

@@ -126,7 +126,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
             if not args.quiet:
                 print(f"{name}:", file=sys.stderr)
             progress = None if args.quiet else progress_printer(label=f"runs ({name})")
-            summaries[name] = run_bench(scenario.with_planner(name), args.runs, seed=args.seed, jobs=args.jobs, progress=progress)
+            summaries[name] = run_bench(
+                scenario.with_planner(name), args.runs, seed=args.seed, jobs=args.jobs, progress=progress
+            )
         print(f"{scenario.name}: {args.runs} seeds from {summaries[planners[0]]['base_seed']}")
         print(format_comparison(summaries))
         _write_json(args.report, {"scenario": scenario.name, "runs": args.runs, "planners": summaries})
@@ -199,9 +201,19 @@ def cmd_floor(args: argparse.Namespace) -> int:
     results = []
     for robot in robots:
         result = steps_floor(scenario, robot, resolution=args.resolution)
-        results.append({"robot": robot.id, "moving_step": robot.moving_step, "floor_ticks": result.ticks, "resolution": args.resolution})
+        results.append(
+            {
+                "robot": robot.id,
+                "moving_step": robot.moving_step,
+                "floor_ticks": result.ticks,
+                "resolution": args.resolution,
+            }
+        )
         when = f"tick {result.ticks}" if result.ticks is not None else f"not within {scenario.max_ticks} ticks"
-        print(f"{robot.id}: earliest possible catch {when} (moving step {robot.moving_step:g} m, grid {args.resolution:g} m, perfect knowledge)")
+        print(
+            f"{robot.id}: earliest possible catch {when} (moving step {robot.moving_step:g} m, grid "
+            f"{args.resolution:g} m, perfect knowledge)"
+        )
     _write_json(args.report, {"scenario": scenario.name, "floors": results})
     return 0
 
@@ -217,9 +229,11 @@ def cmd_perf_tick(args: argparse.Namespace) -> int:
         print(json.dumps(result))
     else:
         ms = result["tick_ms"] or {}
-        print(f"{result['robots']} robots, {result['ticks']} ticks: {result['ticks_per_s']:.1f} ticks/s, "
-              f"tick p50 {ms.get('p50', float('nan')):.1f} ms p99 {ms.get('p99', float('nan')):.1f} ms, "
-              f"startup {result['startup_s']:.2f} s, {result['rss_mb_per_robot']:.0f} MB RSS per robot (peak)")
+        print(
+            f"{result['robots']} robots, {result['ticks']} ticks: {result['ticks_per_s']:.1f} ticks/s, "
+            f"tick p50 {ms.get('p50', float('nan')):.1f} ms p99 {ms.get('p99', float('nan')):.1f} ms, "
+            f"startup {result['startup_s']:.2f} s, {result['rss_mb_per_robot']:.0f} MB RSS per robot (peak)"
+        )
     return 0
 
 
@@ -233,13 +247,18 @@ def cmd_perf_record(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"{result['robots']} robots, {result['ticks']} ticks, medians of {result['repeat']} interleaved pairs: ticking {result['ticking_s_plain']:.2f} s plain, "
-              f"{result['ticking_s_recorded']:.2f} s recorded ({100 * result['ticking_overhead']:+.0f} %); launch to first tick "
-              f"{result['startup_s_plain']:.2f} s / {result['startup_s_recorded']:.2f} s; launch to end "
-              f"{result['wall_s_plain']:.2f} s / {result['wall_s_recorded']:.2f} s ({100 * result['wall_overhead']:+.0f} %, "
-              f"median of pair ratios {100 * result['wall_overhead_paired']:+.0f} %); CPU of all processes "
-              f"{result['cpu_s_plain']:.2f} / {result['cpu_s_recorded']:.2f} s ({100 * result['cpu_overhead']:+.0f} %); "
-              f".rrd {result['rrd_mb']:.1f} MB")
+        print(
+            f"{result['robots']} robots, {result['ticks']} ticks, medians of {result['repeat']} interleaved "
+            f"pairs: ticking {result['ticking_s_plain']:.2f} s plain, "
+            f"{result['ticking_s_recorded']:.2f} s recorded ({100 * result['ticking_overhead']:+.0f} %); "
+            "launch to first tick "
+            f"{result['startup_s_plain']:.2f} s / {result['startup_s_recorded']:.2f} s; launch to end "
+            f"{result['wall_s_plain']:.2f} s / {result['wall_s_recorded']:.2f} s "
+            f"({100 * result['wall_overhead']:+.0f} %, "
+            f"median of pair ratios {100 * result['wall_overhead_paired']:+.0f} %); CPU of all processes "
+            f"{result['cpu_s_plain']:.2f} / {result['cpu_s_recorded']:.2f} s ({100 * result['cpu_overhead']:+.0f} %); "
+            f".rrd {result['rrd_mb']:.1f} MB"
+        )
     return 0
 
 
@@ -273,11 +292,19 @@ def cmd_world(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     _check_writable(args.report, "report")
     options = WorldOptions(
-        listen=args.listen, run_id=args.run_id, mode=args.mode, tick_period=args.tick_period,
-        step_timeout=args.step_timeout, join_timeout=args.join_timeout, rejoin_timeout=args.rejoin_timeout,
-        report=args.report, trajectories=args.trajectories, zenoh_config=args.zenoh_config, wait_for_recorder=args.wait_for_recorder,
+        listen=args.listen,
+        run_id=args.run_id,
+        mode=args.mode,
+        tick_period=args.tick_period,
+        step_timeout=args.step_timeout,
+        join_timeout=args.join_timeout,
+        rejoin_timeout=args.rejoin_timeout,
+        report=args.report,
+        trajectories=args.trajectories,
+        zenoh_config=args.zenoh_config,
+        wait_for_recorder=args.wait_for_recorder,
         connect=tuple(args.connect),
-    )  # fmt: skip
+    )
     try:
         return serve_world(scenario, scenario.seed, options)
     except ConnectionError as exc:
@@ -289,25 +316,45 @@ def cmd_agent(args: argparse.Namespace) -> int:
 
     if args.map_every is not None and not args.debug:
         raise UsageError("--map-every applies to the planning data: add --debug")
-    return run_agent(AgentOptions(connect=args.connect, run_id=args.run_id, robot=args.robot,
-                                  join_timeout=args.join_timeout, zenoh_config=args.zenoh_config, debug=args.debug,
-                                  map_every=20 if args.map_every is None else args.map_every))
+    return run_agent(
+        AgentOptions(
+            connect=args.connect,
+            run_id=args.run_id,
+            robot=args.robot,
+            join_timeout=args.join_timeout,
+            zenoh_config=args.zenoh_config,
+            debug=args.debug,
+            map_every=20 if args.map_every is None else args.map_every,
+        )
+    )
 
 
 def cmd_record(args: argparse.Namespace) -> int:
     from swarm.world.recorder import RecorderOptions, run_recorder
 
     _check_writable(args.out, "recording")
-    return run_recorder(RecorderOptions(connect=args.connect, run_id=args.run_id, out=args.out, join_timeout=args.join_timeout,
-                                        viewer=args.viewer, zenoh_config=args.zenoh_config, map_robot=args.map_robot))
+    return run_recorder(
+        RecorderOptions(
+            connect=args.connect,
+            run_id=args.run_id,
+            out=args.out,
+            join_timeout=args.join_timeout,
+            viewer=args.viewer,
+            zenoh_config=args.zenoh_config,
+            map_robot=args.map_robot,
+        )
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from swarm.process.launch import RunOptions, launch
 
     scenario = _scenario(args)
-    recording_flags = [flag for flag, value in (("--viewer", args.viewer), ("--map-every", args.map_every), ("--map-robot", args.map_robot))
-                       if value not in (None, False)]
+    recording_flags = [
+        flag
+        for flag, value in (("--viewer", args.viewer), ("--map-every", args.map_every), ("--map-robot", args.map_robot))
+        if value not in (None, False)
+    ]
     if args.record is None and recording_flags:
         raise UsageError(f"{recording_flags[0]} applies to a recording: add --record PATH")
     _check_writable(args.record, "recording")
@@ -317,14 +364,29 @@ def cmd_run(args: argparse.Namespace) -> int:
         if named is not None and named not in robots:
             raise UsageError(f"{flag} {named}: no such robot (robots: {_some(r.id for r in scenario.robots)})")
     options = RunOptions(
-        scenario=args.scenario, planner=args.planner, robot_ids=tuple(r.id for r in scenario.robots), max_ticks=scenario.max_ticks,
-        seed=args.seed, mode=args.mode, moving_step=args.moving_step, robots=args.robots, max_ticks_override=args.max_ticks,
+        scenario=args.scenario,
+        planner=args.planner,
+        robot_ids=tuple(r.id for r in scenario.robots),
+        max_ticks=scenario.max_ticks,
+        seed=args.seed,
+        mode=args.mode,
+        moving_step=args.moving_step,
+        robots=args.robots,
+        max_ticks_override=args.max_ticks,
         report=args.report,
-        listen=args.listen, tick_period=args.tick_period, step_timeout=args.step_timeout, join_timeout=args.join_timeout,
-        rejoin_timeout=args.rejoin_timeout, trajectories=args.trajectories, external=tuple(args.external),
-        record=args.record, viewer=args.viewer, map_every=20 if args.map_every is None else args.map_every, run_id=args.run_id,
+        listen=args.listen,
+        tick_period=args.tick_period,
+        step_timeout=args.step_timeout,
+        join_timeout=args.join_timeout,
+        rejoin_timeout=args.rejoin_timeout,
+        trajectories=args.trajectories,
+        external=tuple(args.external),
+        record=args.record,
+        viewer=args.viewer,
+        map_every=20 if args.map_every is None else args.map_every,
+        run_id=args.run_id,
         map_robot=args.map_robot,
-    )  # fmt: skip
+    )
     return launch(options)
 
 
@@ -334,16 +396,31 @@ def _some(names, limit: int = 8) -> str:
 
 
 def _add_timing_flags(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
-                        help="lockstep: each tick waits for every live robot (default); realtime: fixed period")
-    parser.add_argument("--tick-period", type=_positive_float, default=0.1, help="realtime: seconds per tick (default 0.1)")
-    parser.add_argument("--step-timeout", type=_positive_float, default=2.0,
-                        help="lockstep: seconds to wait for the commands of a tick (default 2)")
-    parser.add_argument("--join-timeout", type=_positive_float, default=30.0,
-                        help="seconds to wait for agents to join (default 30)")
-    parser.add_argument("--rejoin-timeout", type=_positive_float, default=None,
-                        help="seconds a run whose every remaining robot is lost waits for an agent to rejoin "
-                             "(default: the join timeout)")
+    parser.add_argument(
+        "--mode",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="lockstep: each tick waits for every live robot (default); realtime: fixed period",
+    )
+    parser.add_argument(
+        "--tick-period", type=_positive_float, default=0.1, help="realtime: seconds per tick (default 0.1)"
+    )
+    parser.add_argument(
+        "--step-timeout",
+        type=_positive_float,
+        default=2.0,
+        help="lockstep: seconds to wait for the commands of a tick (default 2)",
+    )
+    parser.add_argument(
+        "--join-timeout", type=_positive_float, default=30.0, help="seconds to wait for agents to join (default 30)"
+    )
+    parser.add_argument(
+        "--rejoin-timeout",
+        type=_positive_float,
+        default=None,
+        help="seconds a run whose every remaining robot is lost waits for an agent to rejoin "
+        "(default: the join timeout)",
+    )
 
 
 def cmd_perf_planner(args: argparse.Namespace) -> int:
@@ -354,8 +431,10 @@ def cmd_perf_planner(args: argparse.Namespace) -> int:
         print(json.dumps(result))
     else:
         ms = result["plan_ms"]
-        print(f"{result['planner']} with {result['obstacles']} obstacles, {result['repeat']} plans: "
-              f"p50 {ms['p50']:.3f} ms, p99 {ms['p99']:.3f} ms, mean {ms['mean']:.3f} ms")
+        print(
+            f"{result['planner']} with {result['obstacles']} obstacles, {result['repeat']} plans: "
+            f"p50 {ms['p50']:.3f} ms, p99 {ms['p99']:.3f} ms, mean {ms['mean']:.3f} ms"
+        )
     return 0
 
 
@@ -367,108 +446,190 @@ def build_parser() -> argparse.ArgumentParser:
     verbs = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
     verbs.required = True
 
-    bench = verbs.add_parser("bench", help="Monte-Carlo runs of a scenario in-process (no network)",
-                             description="Run N seeded runs of SCENARIO on the pure core and summarise them.")
+    bench = verbs.add_parser(
+        "bench",
+        help="Monte-Carlo runs of a scenario in-process (no network)",
+        description="Run N seeded runs of SCENARIO on the pure core and summarise them.",
+    )
     bench.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml)")
     bench.add_argument("--runs", type=_positive_int, default=20, help="number of runs (default 20)")
     bench.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (default 1)")
-    bench.add_argument("--seed", type=_non_negative_int, default=None,
-                       help="first seed; run i uses seed+i (default: the scenario's seed)")
-    bench.add_argument("--robots", type=_positive_int, default=None,
-                        help="scale the swarm to N robots (rule in docs/scenarios.md)")
-    bench.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
+    bench.add_argument(
+        "--seed",
+        type=_non_negative_int,
+        default=None,
+        help="first seed; run i uses seed+i (default: the scenario's seed)",
+    )
+    bench.add_argument(
+        "--robots", type=_positive_int, default=None, help="scale the swarm to N robots (rule in docs/scenarios.md)"
+    )
+    bench.add_argument(
+        "--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)"
+    )
     bench.add_argument("--max-ticks", type=_positive_int, default=None, help="override the scenario's max ticks")
     bench.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here")
-    bench.add_argument("--planner", default=None,
-                       help="drive every robot with this planner, or compare several: soma,orca,potential,greedy")
+    bench.add_argument(
+        "--planner",
+        default=None,
+        help="drive every robot with this planner, or compare several: soma,orca,potential,greedy",
+    )
     bench.add_argument("--quiet", action="store_true", help="no progress output")
-    bench.add_argument("--record", metavar="PATH", default=None,
-                       help="write a Rerun .rrd: all runs' trajectories overlaid (Fig. 7) and steps per run (Fig. 8)")
+    bench.add_argument(
+        "--record",
+        metavar="PATH",
+        default=None,
+        help="write a Rerun .rrd: all runs' trajectories overlaid (Fig. 7) and steps per run (Fig. 8)",
+    )
     bench.set_defaults(func=cmd_bench)
 
-    validate = verbs.add_parser("validate", help="check scenario files",
-                                description="Parse and validate scenario files; one line per file.")
+    validate = verbs.add_parser(
+        "validate", help="check scenario files", description="Parse and validate scenario files; one line per file."
+    )
     validate.add_argument("scenarios", metavar="SCENARIO", nargs="+")
     validate.set_defaults(func=cmd_validate)
 
-    run = verbs.add_parser("run", help="a run over Zenoh: the world plus one agent process per robot",
-                           description="Start the world and one agent process per robot, wait for the end "
-                                       "(every target caught or max ticks) and print the report.")
+    run = verbs.add_parser(
+        "run",
+        help="a run over Zenoh: the world plus one agent process per robot",
+        description="Start the world and one agent process per robot, wait for the end "
+        "(every target caught or max ticks) and print the report.",
+    )
     run.add_argument("scenario", metavar="SCENARIO")
     run.add_argument("--seed", type=_non_negative_int, default=None, help="run seed (default: the scenario's)")
-    run.add_argument("--robots", type=_positive_int, default=None,
-                        help="scale the swarm to N robots (rule in docs/scenarios.md)")
-    run.add_argument("--planner", default=None, help="drive every robot with this planner (soma, orca, potential, greedy)")
+    run.add_argument(
+        "--robots", type=_positive_int, default=None, help="scale the swarm to N robots (rule in docs/scenarios.md)"
+    )
+    run.add_argument(
+        "--planner", default=None, help="drive every robot with this planner (soma, orca, potential, greedy)"
+    )
     run.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
     run.add_argument("--max-ticks", type=_positive_int, default=None)
-    run.add_argument("--listen", type=_endpoint, default=None, help="world endpoint (default: a free port on 127.0.0.1)")
+    run.add_argument(
+        "--listen", type=_endpoint, default=None, help="world endpoint (default: a free port on 127.0.0.1)"
+    )
     run.add_argument("--run-id", type=_run_id, default=None, help="run id (default: a random one)")
     run.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here")
     run.add_argument("--trajectories", action="store_true", help="include every robot's trajectory in the report")
-    run.add_argument("--external", metavar="ROBOT_ID", action="append", default=[],
-                     help="do not start an agent for this robot: an outside process joins it (repeatable)")
+    run.add_argument(
+        "--external",
+        metavar="ROBOT_ID",
+        action="append",
+        default=[],
+        help="do not start an agent for this robot: an outside process joins it (repeatable)",
+    )
     run.add_argument("--record", metavar="PATH", default=None, help="write the whole run to one Rerun .rrd file")
     run.add_argument("--viewer", action="store_true", help="with --record: also stream live to a spawned Rerun viewer")
-    run.add_argument("--map-every", type=_non_negative_int, default=None,
-                     help="with --record: log each robot's imaginary map every K ticks (0: never; default 20)")
-    run.add_argument("--map-robot", metavar="ID", type=_robot_id, default=None,
-                     help="with --record: the robot whose imaginary map the 3-D view shows (default: the first)")
+    run.add_argument(
+        "--map-every",
+        type=_non_negative_int,
+        default=None,
+        help="with --record: log each robot's imaginary map every K ticks (0: never; default 20)",
+    )
+    run.add_argument(
+        "--map-robot",
+        metavar="ID",
+        type=_robot_id,
+        default=None,
+        help="with --record: the robot whose imaginary map the 3-D view shows (default: the first)",
+    )
     _add_timing_flags(run)
     run.set_defaults(func=cmd_run)
 
-    record = verbs.add_parser("record", help="record a run (any agents) to a Rerun .rrd",
-                              description="Subscribe to a run and write its ground truth and the robots' planning "
-                                          "data (debug messages) to one .rrd file.")
+    record = verbs.add_parser(
+        "record",
+        help="record a run (any agents) to a Rerun .rrd",
+        description="Subscribe to a run and write its ground truth and the robots' planning "
+        "data (debug messages) to one .rrd file.",
+    )
     record.add_argument("--connect", type=_endpoint, default="tcp/127.0.0.1:7447")
     record.add_argument("--run-id", type=_run_id, default="default")
     record.add_argument("--out", metavar="PATH", required=True, help="the .rrd file to write")
     record.add_argument("--join-timeout", type=_positive_float, default=30.0)
     record.add_argument("--viewer", action="store_true", help="also stream live to a spawned viewer")
-    record.add_argument("--map-robot", metavar="ID", type=_robot_id, default=None,
-                        help="the robot whose imaginary map the 3-D view shows (default: the first)")
+    record.add_argument(
+        "--map-robot",
+        metavar="ID",
+        type=_robot_id,
+        default=None,
+        help="the robot whose imaginary map the 3-D view shows (default: the first)",
+    )
     record.add_argument("--zenoh-config", metavar="FILE", default=None)
     record.set_defaults(func=cmd_record)
 
-    world = verbs.add_parser("world", help="the world process alone (agents join it over Zenoh)",
-                             description="Own ground truth, step it, and serve it over Zenoh to agents that join.")
+    world = verbs.add_parser(
+        "world",
+        help="the world process alone (agents join it over Zenoh)",
+        description="Own ground truth, step it, and serve it over Zenoh to agents that join.",
+    )
     world.add_argument("scenario", metavar="SCENARIO")
-    world.add_argument("--listen", type=_endpoint, default="tcp/127.0.0.1:7447", help="endpoint (default tcp/127.0.0.1:7447)")
-    world.add_argument("--run-id", type=_run_id, default="default", help="keys live under swarm/<run-id>/ (default 'default')")
+    world.add_argument(
+        "--listen", type=_endpoint, default="tcp/127.0.0.1:7447", help="endpoint (default tcp/127.0.0.1:7447)"
+    )
+    world.add_argument(
+        "--run-id", type=_run_id, default="default", help="keys live under swarm/<run-id>/ (default 'default')"
+    )
     world.add_argument("--seed", type=_non_negative_int, default=None)
-    world.add_argument("--robots", type=_positive_int, default=None,
-                        help="scale the swarm to N robots (rule in docs/scenarios.md)")
-    world.add_argument("--planner", default=None, help="drive every robot with this planner (soma, orca, potential, greedy)")
+    world.add_argument(
+        "--robots", type=_positive_int, default=None, help="scale the swarm to N robots (rule in docs/scenarios.md)"
+    )
+    world.add_argument(
+        "--planner", default=None, help="drive every robot with this planner (soma, orca, potential, greedy)"
+    )
     world.add_argument("--moving-step", type=_positive_float, default=None)
     world.add_argument("--max-ticks", type=_positive_int, default=None)
     world.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here at the end")
     world.add_argument("--trajectories", action="store_true", help="include trajectories in the report")
     world.add_argument("--zenoh-config", metavar="FILE", default=None, help="a Zenoh JSON5 config file to start from")
     world.add_argument("--wait-for-recorder", action="store_true", help="do not start before a recorder has joined")
-    world.add_argument("--connect", type=_endpoint, action="append", default=[],
-                       help="also connect to this Zenoh node (a zenohd router, another world); repeatable")
+    world.add_argument(
+        "--connect",
+        type=_endpoint,
+        action="append",
+        default=[],
+        help="also connect to this Zenoh node (a zenohd router, another world); repeatable",
+    )
     _add_timing_flags(world)
     world.set_defaults(func=cmd_world)
 
-    agent = verbs.add_parser("agent", help="one robot's agent process",
-                             description="Join a run as one robot and drive it with its planner until the run ends.")
+    agent = verbs.add_parser(
+        "agent",
+        help="one robot's agent process",
+        description="Join a run as one robot and drive it with its planner until the run ends.",
+    )
     agent.add_argument("--connect", type=_endpoint, default="tcp/127.0.0.1:7447", help="the world's endpoint")
     agent.add_argument("--run-id", type=_run_id, default="default")
     agent.add_argument("--robot", required=True, help="robot id to drive")
-    agent.add_argument("--join-timeout", type=_positive_float, default=30.0, help="seconds to find the world (default 30)")
+    agent.add_argument(
+        "--join-timeout", type=_positive_float, default=30.0, help="seconds to find the world (default 30)"
+    )
     agent.add_argument("--zenoh-config", metavar="FILE", default=None)
-    agent.add_argument("--debug", action="store_true", help="attach planning data (population, waypoint, imaginary map) to each command, for recorders")
-    agent.add_argument("--map-every", type=_non_negative_int, default=None,
-                       help="with --debug: send the imaginary map every K ticks (0: never; default 20)")
+    agent.add_argument(
+        "--debug",
+        action="store_true",
+        help="attach planning data (population, waypoint, imaginary map) to each command, for recorders",
+    )
+    agent.add_argument(
+        "--map-every",
+        type=_non_negative_int,
+        default=None,
+        help="with --debug: send the imaginary map every K ticks (0: never; default 20)",
+    )
     agent.set_defaults(func=cmd_agent)
 
-    floor = verbs.add_parser("floor", help="earliest catch any planner could achieve (space-time search)",
-                             description="Lower bound on steps: a space-time reachability sweep with perfect "
-                                         "knowledge of every obstacle's motion (each robot alone, peers ignored).")
+    floor = verbs.add_parser(
+        "floor",
+        help="earliest catch any planner could achieve (space-time search)",
+        description="Lower bound on steps: a space-time reachability sweep with perfect "
+        "knowledge of every obstacle's motion (each robot alone, peers ignored).",
+    )
     floor.add_argument("scenario", metavar="SCENARIO")
     floor.add_argument("--robot", default=None, help="only this robot id")
-    floor.add_argument("--robots", type=_positive_int, default=None,
-                        help="scale the swarm to N robots (rule in docs/scenarios.md)")
-    floor.add_argument("--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)")
+    floor.add_argument(
+        "--robots", type=_positive_int, default=None, help="scale the swarm to N robots (rule in docs/scenarios.md)"
+    )
+    floor.add_argument(
+        "--moving-step", type=_positive_float, default=None, help="override every robot's moving step (m)"
+    )
     floor.add_argument("--max-ticks", type=_positive_int, default=None)
     floor.add_argument("--resolution", type=_positive_float, default=0.05, help="grid cell (m, default 0.05)")
     floor.add_argument("--report", metavar="PATH", default=None, help="write JSON here")
@@ -477,24 +638,31 @@ def build_parser() -> argparse.ArgumentParser:
     perf = verbs.add_parser("perf", help="benchmarks (speed and memory)", description="Benchmarks.")
     perf_verbs = perf.add_subparsers(dest="perf_verb", metavar="WHAT", parser_class=_Parser)
     perf_verbs.required = True
-    planner = perf_verbs.add_parser("planner", help="time one SOMA plan",
-                                    description="Time one plan of the SOMA planner (Table 3 parameters).")
+    planner = perf_verbs.add_parser(
+        "planner", help="time one SOMA plan", description="Time one plan of the SOMA planner (Table 3 parameters)."
+    )
     planner.add_argument("--obstacles", type=_non_negative_int, default=10, help="obstacles in view (default 10)")
     planner.add_argument("--repeat", type=_positive_int, default=500, help="plans to time (default 500)")
     planner.add_argument("--seed", type=_non_negative_int, default=0)
     planner.add_argument("--json", action="store_true", help="print JSON")
     planner.set_defaults(func=cmd_perf_planner)
-    tick = perf_verbs.add_parser("tick", help="ticks per second of a lockstep run over Zenoh",
-                                 description="World + one agent process per robot on loopback (circle-swap load): "
-                                             "ticks/s, tick latency, start-up time and memory per robot.")
+    tick = perf_verbs.add_parser(
+        "tick",
+        help="ticks per second of a lockstep run over Zenoh",
+        description="World + one agent process per robot on loopback (circle-swap load): "
+        "ticks/s, tick latency, start-up time and memory per robot.",
+    )
     tick.add_argument("--robots", type=_positive_int, default=10)
     tick.add_argument("--ticks", type=_positive_int, default=100)
     tick.add_argument("--step-timeout", type=_positive_float, default=10.0)
     tick.add_argument("--json", action="store_true", help="print JSON")
     tick.set_defaults(func=cmd_perf_tick)
-    rec = perf_verbs.add_parser("record", help="cost of recording a run (time and file size)",
-                                description="swarm run of a circle-swap load (every robot plans every tick) without and with --record, "
-                                            "in pairs: median wall times from launch to exit, the ticking phase alone, CPU, .rrd size.")
+    rec = perf_verbs.add_parser(
+        "record",
+        help="cost of recording a run (time and file size)",
+        description="swarm run of a circle-swap load (every robot plans every tick) without and with --record, "
+        "in pairs: median wall times from launch to exit, the ticking phase alone, CPU, .rrd size.",
+    )
     rec.add_argument("--robots", type=_positive_int, default=5)
     rec.add_argument("--ticks", type=_positive_int, default=200)
     rec.add_argument("--map-every", type=_non_negative_int, default=20)

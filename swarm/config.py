@@ -16,7 +16,7 @@ import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
-__all__ = ["ConfigError", "build", "spec", "check_keys", "as_point", "as_number", "as_identifier", "IDENTIFIER"]
+__all__ = ["IDENTIFIER", "ConfigError", "as_identifier", "as_number", "as_point", "build", "check_keys", "spec"]
 
 T = TypeVar("T")
 
@@ -42,9 +42,10 @@ def check_keys(table: Mapping[str, Any], allowed: typing.Iterable[str], where: s
     allowed = list(allowed)
     for key in table:
         if key not in allowed:
-            close = difflib.get_close_matches(str(key), allowed, n=1) or [
-                a for a in allowed if a.startswith(str(key)) or str(key).startswith(a)
-            ][:1]
+            close = (
+                difflib.get_close_matches(str(key), allowed, n=1)
+                or [a for a in allowed if a.startswith(str(key)) or str(key).startswith(a)][:1]
+            )
             hint = f"; did you mean {close[0]!r}?" if close else f" (known: {', '.join(allowed)})"
             raise ConfigError(_join(where, str(key)), f"unknown key{hint}")
 
@@ -61,7 +62,9 @@ def _type_name(value: Any) -> str:
 
 def as_number(value: Any, where: str, *, integer: bool = False) -> float | int:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(where, f"expected {'an integer' if integer else 'a number'}, got {_type_name(value)} {value!r}"[:200])
+        raise ConfigError(
+            where, f"expected {'an integer' if integer else 'a number'}, got {_type_name(value)} {value!r}"[:200]
+        )
     if integer:
         if isinstance(value, float):
             if not value.is_integer():
@@ -85,7 +88,8 @@ def as_identifier(value: Any, where: str) -> str:
         value = str(value)
     if not isinstance(value, str) or not IDENTIFIER.match(value):
         raise ConfigError(
-            where, f"expected an id of letters, digits, '_', '-', '.' (1-64 chars, no '/', '*', '$'), got {value!r}"[:200]
+            where,
+            f"expected an id of letters, digits, '_', '-', '.' (1-64 chars, no '/', '*', '$'), got {value!r}"[:200],
         )
     return value
 

@@ -34,11 +34,26 @@ from swarm.config import IDENTIFIER
 from swarm.planning.observation import Observation, Sensed
 
 __all__ = [
-    "PROTOCOL_VERSION", "MAX_PAYLOAD", "ProtocolError", "Keys", "encode", "decode",
-    "sense_message", "observation_from_message", "command_message", "parse_command",
-    "join_request", "parse_join_request", "error_message", "pack_debug_frames", "unpack_debug_frames",
-    "debug_message", "map_surface", "packed_f32", "parse_debug",
-]  # fmt: skip
+    "MAX_PAYLOAD",
+    "PROTOCOL_VERSION",
+    "Keys",
+    "ProtocolError",
+    "command_message",
+    "debug_message",
+    "decode",
+    "encode",
+    "error_message",
+    "join_request",
+    "map_surface",
+    "observation_from_message",
+    "pack_debug_frames",
+    "packed_f32",
+    "parse_command",
+    "parse_debug",
+    "parse_join_request",
+    "sense_message",
+    "unpack_debug_frames",
+]
 
 PROTOCOL_VERSION = 1
 MAX_PAYLOAD = 64 * 1024  # bytes; larger inbound payloads are refused unread
@@ -294,8 +309,16 @@ def observation_from_message(message: Mapping[str, Any]) -> Observation:
     )
 
 
-def command_message(tick: int, waypoint: Sequence[float], token: str, *, plan_ms: float | None = None) -> dict[str, Any]:
-    message = {"v": PROTOCOL_VERSION, "type": "cmd", "tick": int(tick), "waypoint": [float(waypoint[0]), float(waypoint[1])], "token": token}
+def command_message(
+    tick: int, waypoint: Sequence[float], token: str, *, plan_ms: float | None = None
+) -> dict[str, Any]:
+    message = {
+        "v": PROTOCOL_VERSION,
+        "type": "cmd",
+        "tick": int(tick),
+        "waypoint": [float(waypoint[0]), float(waypoint[1])],
+        "token": token,
+    }
     if plan_ms is not None:
         message["plan_ms"] = float(plan_ms)
     return message
@@ -310,13 +333,26 @@ def parse_command(payload: bytes | None) -> dict[str, Any]:
         "token": _string(message, "token", 128),
     }
     plan_ms = message.get("plan_ms")
-    if plan_ms is not None and not isinstance(plan_ms, bool) and isinstance(plan_ms, (int, float)) and math.isfinite(plan_ms):
+    if (
+        plan_ms is not None
+        and not isinstance(plan_ms, bool)
+        and isinstance(plan_ms, (int, float))
+        and math.isfinite(plan_ms)
+    ):
         command["plan_ms"] = float(plan_ms)
     return command
 
 
 def error_message(reason: str, *, robot: str, key: str, tick: int | None, severity: str = "error") -> dict[str, Any]:
-    return {"v": PROTOCOL_VERSION, "type": "error", "severity": severity, "robot": robot, "key": key, "tick": tick, "reason": reason}
+    return {
+        "v": PROTOCOL_VERSION,
+        "type": "error",
+        "severity": severity,
+        "robot": robot,
+        "key": key,
+        "tick": tick,
+        "reason": reason,
+    }
 
 
 def map_grid(centre: Sequence[float], half_width: float, cells: int) -> tuple[np.ndarray, list[float], float]:
@@ -328,7 +364,9 @@ def map_grid(centre: Sequence[float], half_width: float, cells: int) -> tuple[np
     return np.stack([gx, gy], axis=-1), origin, cell
 
 
-def debug_message(observation: Observation, plan: Any, plan_ms: float, surface: dict[str, Any] | None = None) -> dict[str, Any]:
+def debug_message(
+    observation: Observation, plan: Any, plan_ms: float, surface: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Planning data of one tick, for recorders: the final SOMA population, the waypoint, its fitness, and (every
     few ticks) the robot's own imaginary map (``map_surface``). Arrays go packed (``population_f32``): writing 80
     floats as JSON text cost an agent ~45 µs a tick, more than a tenth of its plan (measured); packed, ~2 µs."""
@@ -351,8 +389,12 @@ def debug_message(observation: Observation, plan: Any, plan_ms: float, surface: 
 
 def map_surface(origin: Sequence[float], cell: float, values: np.ndarray) -> dict[str, Any]:
     """The ``map`` of a debug message: an n × n grid of fitness values (row-major from the lower-left, x fastest)."""
-    return {"origin": [float(origin[0]), float(origin[1])], "cell": float(cell), "cells": int(values.shape[0]),
-            "values_f32": packed_f32(values)}
+    return {
+        "origin": [float(origin[0]), float(origin[1])],
+        "cell": float(cell),
+        "cells": int(values.shape[0]),
+        "values_f32": packed_f32(values),
+    }
 
 
 def packed_f32(values: Any) -> str:
@@ -415,12 +457,12 @@ def unpack_debug_frames(data: bytes) -> list[tuple[str, bytes]]:
         if offset > end:
             raise ProtocolError(f"debug attachment: the frame at byte {start - _FRAME.size} runs past the end")
         try:
-            robot = data[start:start + name_length].decode("utf-8")
+            robot = data[start : start + name_length].decode("utf-8")
         except UnicodeDecodeError:
             robot = ""
         if not valid_id(robot):
             raise ProtocolError(f"debug attachment: the frame at byte {start - _FRAME.size} has no valid robot id")
-        frames.append((robot, data[start + name_length:offset]))
+        frames.append((robot, data[start + name_length : offset]))
     return frames
 
 
@@ -477,7 +519,9 @@ def parse_debug(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
     if tick < 0:
         raise ProtocolError("field 'tick' must not be negative")
     out: dict[str, Any] = {
-        "type": "debug", "robot": robot, "tick": tick,
+        "type": "debug",
+        "robot": robot,
+        "tick": tick,
         "position": _point(_field(message, "position"), "position"),
         "waypoint": _point(_field(message, "waypoint"), "waypoint"),
         "plan_ms": _number(_field(message, "plan_ms"), "plan_ms", minimum=0.0),
@@ -499,10 +543,17 @@ def parse_debug(payload: bytes | None, robot_from_key: str) -> dict[str, Any]:
         plain, packed = _one_of(surface, "values", "values_f32", "map.")
         if plain is None and packed is None:
             raise ProtocolError("field 'map.values' (or 'map.values_f32') is missing")
-        values = (_unpacked_f32(packed, "map.values_f32", count=cells * cells) if packed is not None
-                  else _numbers(plain, "map.values", cells * cells))
-        out["map"] = {"origin": _point(_field(surface, "origin"), "map.origin"), "cells": cells,
-                      "cell": _number(_field(surface, "cell"), "map.cell", minimum=1e-6), "values": values}
+        values = (
+            _unpacked_f32(packed, "map.values_f32", count=cells * cells)
+            if packed is not None
+            else _numbers(plain, "map.values", cells * cells)
+        )
+        out["map"] = {
+            "origin": _point(_field(surface, "origin"), "map.origin"),
+            "cells": cells,
+            "cell": _number(_field(surface, "cell"), "map.cell", minimum=1e-6),
+            "values": values,
+        }
     return out
 
 
@@ -521,36 +572,78 @@ def parse_state(payload: bytes | None) -> dict[str, Any]:
     """A ``state`` message checked field by field (what a recorder draws must be numbers): the normalised message."""
     message = decode(payload, "state")
     tick = _int(message, "tick")
-    robots = [{"id": _string(r, "id", 64), "position": _point(_field(r, "position"), "robots.position"),
-               "radius": _number(_field(r, "radius"), "robots.radius", minimum=0.0), "status": _string(r, "status", 16),
-               "clearance": _optional_number(r, "clearance"), "target_distance": _optional_number(r, "target_distance")}
-              for r in _items(message, "robots")]
+    robots = [
+        {
+            "id": _string(r, "id", 64),
+            "position": _point(_field(r, "position"), "robots.position"),
+            "radius": _number(_field(r, "radius"), "robots.radius", minimum=0.0),
+            "status": _string(r, "status", 16),
+            "clearance": _optional_number(r, "clearance"),
+            "target_distance": _optional_number(r, "target_distance"),
+        }
+        for r in _items(message, "robots")
+    ]
     obstacles = []
     for o in _items(message, "obstacles"):
         detected_by = o.get("detected_by", [])
         if not isinstance(detected_by, list) or not all(isinstance(d, str) for d in detected_by):
             raise ProtocolError("field 'obstacles.detected_by' must be a list of robot ids")
-        obstacles.append({"id": _string(o, "id", 64), "position": _point(_field(o, "position"), "obstacles.position"),
-                          "radius": _number(_field(o, "radius"), "obstacles.radius", minimum=0.0), "detected_by": detected_by})
-    targets = [{"id": _string(t, "id", 64), "position": _point(_field(t, "position"), "targets.position"),
-                "caught": t.get("caught") is True} for t in _items(message, "targets")]
-    events = [{"kind": _string(e, "kind", 32), "robot": _string(e, "robot", 64), "other": str(e.get("other", ""))[:128],
-               "detail": str(e.get("detail", ""))[:256]} for e in _items(message, "events")]
-    return {"type": "state", "tick": tick, "time": message.get("time"), "robots": robots, "obstacles": obstacles,
-            "targets": targets, "events": events}
+        obstacles.append(
+            {
+                "id": _string(o, "id", 64),
+                "position": _point(_field(o, "position"), "obstacles.position"),
+                "radius": _number(_field(o, "radius"), "obstacles.radius", minimum=0.0),
+                "detected_by": detected_by,
+            }
+        )
+    targets = [
+        {
+            "id": _string(t, "id", 64),
+            "position": _point(_field(t, "position"), "targets.position"),
+            "caught": t.get("caught") is True,
+        }
+        for t in _items(message, "targets")
+    ]
+    events = [
+        {
+            "kind": _string(e, "kind", 32),
+            "robot": _string(e, "robot", 64),
+            "other": str(e.get("other", ""))[:128],
+            "detail": str(e.get("detail", ""))[:256],
+        }
+        for e in _items(message, "events")
+    ]
+    return {
+        "type": "state",
+        "tick": tick,
+        "time": message.get("time"),
+        "robots": robots,
+        "obstacles": obstacles,
+        "targets": targets,
+        "events": events,
+    }
 
 
 # -- JSON Schemas (draft 2020-12) of every message; docs/schemas/*.schema.json are generated from these ----------
 
 _POINT = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[x, y] in metres"}
 _ID = {"type": "string", "pattern": r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$"}
-_PACKED = {"type": "string", "contentEncoding": "base64", "pattern": "^[A-Za-z0-9+/]*={0,2}$",
-           "title": "base64 (RFC 4648, padded) of little-endian float32 numbers"}
-_BODY = {"type": "object", "required": ["id", "position", "radius"],
-         "properties": {"id": _ID, "position": _POINT, "radius": {"type": "number", "minimum": 0}}}
+_PACKED = {
+    "type": "string",
+    "contentEncoding": "base64",
+    "pattern": "^[A-Za-z0-9+/]*={0,2}$",
+    "title": "base64 (RFC 4648, padded) of little-endian float32 numbers",
+}
+_BODY = {
+    "type": "object",
+    "required": ["id", "position", "radius"],
+    "properties": {"id": _ID, "position": _POINT, "radius": {"type": "number", "minimum": 0}},
+}
 
 
-def _message(kind: str, description: str, required: list[str], properties: dict[str, Any], **rules: Any) -> dict[str, Any]:
+def _message(
+    kind: str, description: str, required: list[str], properties: dict[str, Any], **rules: Any
+) -> dict[str, Any]:
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "$id": f"swarm-protocol-v{PROTOCOL_VERSION}/{kind}",
@@ -564,73 +657,220 @@ def _message(kind: str, description: str, required: list[str], properties: dict[
 
 
 SCHEMAS: dict[str, dict[str, Any]] = {
-    "join": _message("join", "agent -> world: the payload of a get on swarm/<run>/join/<robot>", ["robot"], {
-        "robot": _ID, "pid": {"type": ["integer", "null"], "minimum": 0}, "agent": {"type": "string", "maxLength": 128}}),
-    "join_ok": _message("join_ok", "world -> agent: the reply to a join", [
-        "run_id", "token", "seed", "tick", "dt", "bounds", "max_ticks", "mode", "step_timeout", "tick_period", "robot"], {
-        "run_id": _ID, "token": {"type": "string"}, "seed": {"type": "integer", "minimum": 0},
-        "tick": {"type": "integer", "minimum": 0}, "dt": {"type": "number", "exclusiveMinimum": 0},
-        "bounds": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
-        "max_ticks": {"type": "integer", "minimum": 1}, "mode": {"enum": ["lockstep", "realtime"]},
-        "step_timeout": {"type": "number"}, "tick_period": {"type": "number"},
-        "robot": {"type": "object", "required": ["id", "start", "radius", "sensor_range", "moving_step", "target", "planner"],
-                  "properties": {"id": _ID, "start": _POINT, "radius": {"type": "number", "exclusiveMinimum": 0},
-                                 "sensor_range": {"type": "number", "minimum": 0},
-                                 "moving_step": {"type": "number", "exclusiveMinimum": 0},
-                                 "target": {"type": ["string", "null"]},
-                                 "planner": {"type": "object", "required": ["name"], "properties": {"name": {"type": "string"}}}}}}),
-    "sense": _message("sense", "world -> agent on swarm/<run>/sense/<robot>: what the robot senses at a tick", [
-        "tick", "time", "robot", "position", "target", "obstacles", "peers", "deadline"], {
-        "tick": {"type": "integer", "minimum": 0}, "time": {"type": "number", "minimum": 0}, "robot": _ID,
-        "position": _POINT, "target": {"anyOf": [_POINT, {"type": "null"}]}, "target_id": {"type": ["string", "null"]},
-        "obstacles": {"type": "array", "items": _BODY}, "peers": {"type": "array", "items": _BODY},
-        "deadline": {"type": ["number", "null"]}}),
-    "cmd": _message("cmd", "agent -> world on swarm/<run>/cmd/<robot>: the waypoint for a tick", ["tick", "waypoint", "token"], {
-        "tick": {"type": "integer", "minimum": 0}, "waypoint": _POINT, "token": {"type": "string", "maxLength": 128},
-        "plan_ms": {"type": "number", "minimum": 0}}),
-    "state": _message("state", "world -> anyone on swarm/<run>/state: ground truth after a tick", [
-        "tick", "time", "robots", "obstacles", "targets", "events"], {
-        "tick": {"type": "integer", "minimum": 0}, "time": {"type": "number"},
-        "robots": {"type": "array", "items": {"type": "object", "required": ["id", "position", "radius", "status"], "properties": {
-            "id": _ID, "position": _POINT, "radius": {"type": "number"},
-            "status": {"enum": ["active", "caught", "done", "lost", "absent"]},
-            "clearance": {"type": ["number", "null"]}, "target_distance": {"type": ["number", "null"]}}}},
-        "obstacles": {"type": "array", "items": {"type": "object", "required": ["id", "position", "radius", "detected_by"], "properties": {
-            "id": _ID, "position": _POINT, "radius": {"type": "number"}, "detected_by": {"type": "array", "items": _ID}}}},
-        "targets": {"type": "array", "items": {"type": "object", "required": ["id", "position", "caught"], "properties": {
-            "id": _ID, "position": _POINT, "caught": {"type": "boolean"}}}},
-        "events": {"type": "array", "items": {"type": "object", "required": ["kind", "robot"], "properties": {
-            "kind": {"enum": ["detect", "collision", "catch", "hold", "lost", "rejoin", "absent"]}, "robot": _ID,
-            "other": {"type": "string"}, "detail": {"type": "string"}}}}}),
-    "status": _message("status", "world -> anyone on swarm/<run>/status", ["phase", "tick", "max_ticks", "joined", "robots"], {
-        "phase": {"enum": ["waiting", "running", "ended"]}, "tick": {"type": "integer", "minimum": 0},
-        "max_ticks": {"type": "integer"}, "joined": {"type": "array", "items": _ID}, "robots": {"type": "array", "items": _ID},
-        "outcome": {"type": ["string", "null"], "enum": ["caught", "timeout", "no_agents", "incomplete", "interrupted", "error", "ended", None]}}),
-    "error": _message("error", "world -> anyone on swarm/<run>/errors/<robot>: why an input was rejected",
-                      ["severity", "robot", "key", "tick", "reason"], {
-        "severity": {"enum": ["error", "warning"]}, "robot": {"type": "string"}, "key": {"type": "string"},
-        "tick": {"type": ["integer", "null"]}, "reason": {"type": "string"}}),
-    "info": _message("info", "world -> anyone: reply to a get on swarm/<run>/info", [
-        "run_id", "scenario", "seed", "dt", "bounds", "max_ticks", "mode", "robots", "obstacles", "targets"], {
-        "run_id": _ID, "scenario": {"type": "string"}, "seed": {"type": "integer"}, "dt": {"type": "number"},
-        "bounds": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
-        "max_ticks": {"type": "integer"}, "mode": {"enum": ["lockstep", "realtime"]},
-        "robots": {"type": "array", "items": {"type": "object", "required": ["id", "start", "radius", "sensor_range", "moving_step"]}},
-        "obstacles": {"type": "array", "items": {"type": "object", "required": ["id", "radius"]}},
-        "targets": {"type": "array", "items": {"type": "object", "required": ["id"]}}}),
-    "debug": _message("debug", "agent -> recorders, attached to its cmd or on swarm/<run>/debug/<robot>: planning data of a tick", [
-        "tick", "robot", "position", "waypoint", "plan_ms"], {
-        "tick": {"type": "integer", "minimum": 0}, "robot": _ID, "position": _POINT, "waypoint": _POINT,
-        "fitness": {"type": ["number", "null"]}, "trapped": {"type": "boolean"},
-        "population": {"type": "array", "items": _POINT},
-        "population_f32": _PACKED | {"description": "instead of population: x0, y0, x1, y1, ... packed"},
-        "plan_ms": {"type": "number"},
-        "map": {"type": "object", "required": ["origin", "cell", "cells"], "properties": {
-            "origin": _POINT, "cell": {"type": "number", "exclusiveMinimum": 0}, "cells": {"type": "integer", "minimum": 2},
-            "values": {"type": "array", "items": {"type": "number"}},
-            "values_f32": _PACKED | {"description": "instead of values: the cells² values packed"}},
-            "oneOf": [{"required": ["values"]}, {"required": ["values_f32"]}]}},
-        **{"not": {"required": ["population", "population_f32"]}}),
+    "join": _message(
+        "join",
+        "agent -> world: the payload of a get on swarm/<run>/join/<robot>",
+        ["robot"],
+        {
+            "robot": _ID,
+            "pid": {"type": ["integer", "null"], "minimum": 0},
+            "agent": {"type": "string", "maxLength": 128},
+        },
+    ),
+    "join_ok": _message(
+        "join_ok",
+        "world -> agent: the reply to a join",
+        [
+            "run_id",
+            "token",
+            "seed",
+            "tick",
+            "dt",
+            "bounds",
+            "max_ticks",
+            "mode",
+            "step_timeout",
+            "tick_period",
+            "robot",
+        ],
+        {
+            "run_id": _ID,
+            "token": {"type": "string"},
+            "seed": {"type": "integer", "minimum": 0},
+            "tick": {"type": "integer", "minimum": 0},
+            "dt": {"type": "number", "exclusiveMinimum": 0},
+            "bounds": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
+            "max_ticks": {"type": "integer", "minimum": 1},
+            "mode": {"enum": ["lockstep", "realtime"]},
+            "step_timeout": {"type": "number"},
+            "tick_period": {"type": "number"},
+            "robot": {
+                "type": "object",
+                "required": ["id", "start", "radius", "sensor_range", "moving_step", "target", "planner"],
+                "properties": {
+                    "id": _ID,
+                    "start": _POINT,
+                    "radius": {"type": "number", "exclusiveMinimum": 0},
+                    "sensor_range": {"type": "number", "minimum": 0},
+                    "moving_step": {"type": "number", "exclusiveMinimum": 0},
+                    "target": {"type": ["string", "null"]},
+                    "planner": {"type": "object", "required": ["name"], "properties": {"name": {"type": "string"}}},
+                },
+            },
+        },
+    ),
+    "sense": _message(
+        "sense",
+        "world -> agent on swarm/<run>/sense/<robot>: what the robot senses at a tick",
+        ["tick", "time", "robot", "position", "target", "obstacles", "peers", "deadline"],
+        {
+            "tick": {"type": "integer", "minimum": 0},
+            "time": {"type": "number", "minimum": 0},
+            "robot": _ID,
+            "position": _POINT,
+            "target": {"anyOf": [_POINT, {"type": "null"}]},
+            "target_id": {"type": ["string", "null"]},
+            "obstacles": {"type": "array", "items": _BODY},
+            "peers": {"type": "array", "items": _BODY},
+            "deadline": {"type": ["number", "null"]},
+        },
+    ),
+    "cmd": _message(
+        "cmd",
+        "agent -> world on swarm/<run>/cmd/<robot>: the waypoint for a tick",
+        ["tick", "waypoint", "token"],
+        {
+            "tick": {"type": "integer", "minimum": 0},
+            "waypoint": _POINT,
+            "token": {"type": "string", "maxLength": 128},
+            "plan_ms": {"type": "number", "minimum": 0},
+        },
+    ),
+    "state": _message(
+        "state",
+        "world -> anyone on swarm/<run>/state: ground truth after a tick",
+        ["tick", "time", "robots", "obstacles", "targets", "events"],
+        {
+            "tick": {"type": "integer", "minimum": 0},
+            "time": {"type": "number"},
+            "robots": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "required": ["id", "position", "radius", "status"],
+                    "properties": {
+                        "id": _ID,
+                        "position": _POINT,
+                        "radius": {"type": "number"},
+                        "status": {"enum": ["active", "caught", "done", "lost", "absent"]},
+                        "clearance": {"type": ["number", "null"]},
+                        "target_distance": {"type": ["number", "null"]},
+                    },
+                },
+            },
+            "obstacles": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "required": ["id", "position", "radius", "detected_by"],
+                    "properties": {
+                        "id": _ID,
+                        "position": _POINT,
+                        "radius": {"type": "number"},
+                        "detected_by": {"type": "array", "items": _ID},
+                    },
+                },
+            },
+            "targets": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "required": ["id", "position", "caught"],
+                    "properties": {"id": _ID, "position": _POINT, "caught": {"type": "boolean"}},
+                },
+            },
+            "events": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "required": ["kind", "robot"],
+                    "properties": {
+                        "kind": {"enum": ["detect", "collision", "catch", "hold", "lost", "rejoin", "absent"]},
+                        "robot": _ID,
+                        "other": {"type": "string"},
+                        "detail": {"type": "string"},
+                    },
+                },
+            },
+        },
+    ),
+    "status": _message(
+        "status",
+        "world -> anyone on swarm/<run>/status",
+        ["phase", "tick", "max_ticks", "joined", "robots"],
+        {
+            "phase": {"enum": ["waiting", "running", "ended"]},
+            "tick": {"type": "integer", "minimum": 0},
+            "max_ticks": {"type": "integer"},
+            "joined": {"type": "array", "items": _ID},
+            "robots": {"type": "array", "items": _ID},
+            "outcome": {
+                "type": ["string", "null"],
+                "enum": ["caught", "timeout", "no_agents", "incomplete", "interrupted", "error", "ended", None],
+            },
+        },
+    ),
+    "error": _message(
+        "error",
+        "world -> anyone on swarm/<run>/errors/<robot>: why an input was rejected",
+        ["severity", "robot", "key", "tick", "reason"],
+        {
+            "severity": {"enum": ["error", "warning"]},
+            "robot": {"type": "string"},
+            "key": {"type": "string"},
+            "tick": {"type": ["integer", "null"]},
+            "reason": {"type": "string"},
+        },
+    ),
+    "info": _message(
+        "info",
+        "world -> anyone: reply to a get on swarm/<run>/info",
+        ["run_id", "scenario", "seed", "dt", "bounds", "max_ticks", "mode", "robots", "obstacles", "targets"],
+        {
+            "run_id": _ID,
+            "scenario": {"type": "string"},
+            "seed": {"type": "integer"},
+            "dt": {"type": "number"},
+            "bounds": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
+            "max_ticks": {"type": "integer"},
+            "mode": {"enum": ["lockstep", "realtime"]},
+            "robots": {
+                "type": "array",
+                "items": {"type": "object", "required": ["id", "start", "radius", "sensor_range", "moving_step"]},
+            },
+            "obstacles": {"type": "array", "items": {"type": "object", "required": ["id", "radius"]}},
+            "targets": {"type": "array", "items": {"type": "object", "required": ["id"]}},
+        },
+    ),
+    "debug": _message(
+        "debug",
+        "agent -> recorders, attached to its cmd or on swarm/<run>/debug/<robot>: planning data of a tick",
+        ["tick", "robot", "position", "waypoint", "plan_ms"],
+        {
+            "tick": {"type": "integer", "minimum": 0},
+            "robot": _ID,
+            "position": _POINT,
+            "waypoint": _POINT,
+            "fitness": {"type": ["number", "null"]},
+            "trapped": {"type": "boolean"},
+            "population": {"type": "array", "items": _POINT},
+            "population_f32": _PACKED | {"description": "instead of population: x0, y0, x1, y1, ... packed"},
+            "plan_ms": {"type": "number"},
+            "map": {
+                "type": "object",
+                "required": ["origin", "cell", "cells"],
+                "properties": {
+                    "origin": _POINT,
+                    "cell": {"type": "number", "exclusiveMinimum": 0},
+                    "cells": {"type": "integer", "minimum": 2},
+                    "values": {"type": "array", "items": {"type": "number"}},
+                    "values_f32": _PACKED | {"description": "instead of values: the cells² values packed"},
+                },
+                "oneOf": [{"required": ["values"]}, {"required": ["values_f32"]}],
+            },
+        },
+        **{"not": {"required": ["population", "population_f32"]}},
+    ),
 }
 
 

@@ -34,7 +34,8 @@ def cases() -> list[tuple[str, str, int | None, float | None]]:
 
 def case_id(scenario: str, planner: str, seed: int | None, moving_step: float | None) -> str:
     return f"{Path(scenario).stem}/{planner}/seed={'default' if seed is None else seed}" + (
-        "" if moving_step is None else f"/step={moving_step:g}")
+        "" if moving_step is None else f"/step={moving_step:g}"
+    )
 
 
 def digest(trajectories: dict[str, np.ndarray]) -> str:
@@ -47,8 +48,8 @@ def digest(trajectories: dict[str, np.ndarray]) -> str:
 
 
 def compute(scenario: str, planner: str, seed: int | None, moving_step: float | None) -> dict:
-    from swarm.core.scenario import load_scenario
     from swarm.core.episode import run_episode
+    from swarm.core.scenario import load_scenario
 
     loaded = load_scenario(ROOT / scenario).with_planner(planner).with_overrides(moving_step=moving_step)
     result = run_episode(loaded, seed=seed, keep_trajectories=True)

@@ -14,7 +14,7 @@ from swarm.process.launch import free_port
 ROOT = Path(__file__).resolve().parent.parent
 SWARM = [sys.executable, "-m", "swarm.cli"]
 
-__all__ = ["ROOT", "SWARM", "free_port", "endpoint", "spawn", "children_of", "alive", "wait_for_text", "stop"]
+__all__ = ["ROOT", "SWARM", "alive", "children_of", "endpoint", "free_port", "spawn", "stop", "wait_for_text"]
 
 
 def endpoint() -> str:
@@ -23,7 +23,14 @@ def endpoint() -> str:
 
 def spawn(args: list[str], log: Path | None = None, **kwargs) -> subprocess.Popen:
     out = open(log, "w") if log is not None else subprocess.DEVNULL
-    return subprocess.Popen(SWARM + args, cwd=ROOT, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT if log else subprocess.DEVNULL, **kwargs)
+    return subprocess.Popen(
+        SWARM + args,
+        cwd=ROOT,
+        stdin=subprocess.DEVNULL,
+        stdout=out,
+        stderr=subprocess.STDOUT if log else subprocess.DEVNULL,
+        **kwargs,
+    )
 
 
 def children_of(pid: int) -> list[int]:

@@ -6,13 +6,12 @@ import subprocess
 import numpy as np
 import pytest
 
+from swarm.core.episode import run_episode
+from swarm.core.scenario import load_scenario
+from swarm.core.seeding import robot_rng
 from swarm.planning.observation import Observation, Sensed
 from swarm.planning.planners import make_planner, planner_class, planner_names
 from swarm.planning.planners.base import RobotBody
-from swarm.core.scenario import load_scenario
-from swarm.core.seeding import robot_rng
-from swarm.core.episode import run_episode
-
 from tests.conftest import ROOT, SCENARIOS, swarm_command
 from tests.procs import spawn, stop
 
@@ -28,7 +27,11 @@ def test_every_planner_stays_within_one_moving_step(name):
     planner = make_planner(BODY, name, planner_class(name).params_type(), robot_rng(0, "r"))
     rng = np.random.default_rng(1)
     for tick in range(40):
-        bodies = Sensed(tuple(f"o{k}" for k in range(5)), rng.uniform(-3, 3, (5, 2)) + [1.5 + 0.01 * tick, 0], rng.uniform(0.2, 0.6, 5))
+        bodies = Sensed(
+            tuple(f"o{k}" for k in range(5)),
+            rng.uniform(-3, 3, (5, 2)) + [1.5 + 0.01 * tick, 0],
+            rng.uniform(0.2, 0.6, 5),
+        )
         plan = planner.plan(Observation(tick, float(tick), "r", np.zeros(2), np.array([10.0, 3.0]), bodies))
         assert np.hypot(*plan.waypoint) <= 0.3 + 1e-6
 
@@ -62,11 +65,31 @@ def test_with_planner_keeps_own_parameters():
 
 def test_bench_compares_planners(tmp_path):
     report = tmp_path / "cmp.json"
-    result = subprocess.run(swarm_command() + ["bench", str(SCENARIOS / "crossing.toml"), "--planner", "soma,greedy", "--runs", "2", "--quiet", "--report", str(report)],
-                            capture_output=True, text=True, timeout=300, cwd=ROOT)
+    result = subprocess.run(
+        swarm_command()
+        + [
+            "bench",
+            str(SCENARIOS / "crossing.toml"),
+            "--planner",
+            "soma,greedy",
+            "--runs",
+            "2",
+            "--quiet",
+            "--report",
+            str(report),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
-    assert lines[1].split()[0] == "planner" and any(l.startswith("soma") for l in lines) and any(l.startswith("greedy") for l in lines)
+    assert (
+        lines[1].split()[0] == "planner"
+        and any(line.startswith("soma") for line in lines)
+        and any(line.startswith("greedy") for line in lines)
+    )
     data = json.loads(report.read_text())
     assert set(data["planners"]) == {"soma", "greedy"} and data["planners"]["greedy"]["collisions_robot"] > 0
 

@@ -21,7 +21,10 @@ T = np.linspace(0.0, 200.0, 41)
         ("0*t", np.zeros_like(T)),
         ("3", np.full_like(T, 3.0)),
         ("pi*t", math.pi * T),
-        ("sqrt(abs(t - 50)) + exp(-t) + log(t + 1) + tan(t/1000)", np.sqrt(np.abs(T - 50)) + np.exp(-T) + np.log(T + 1) + np.tan(T / 1000)),
+        (
+            "sqrt(abs(t - 50)) + exp(-t) + log(t + 1) + tan(t/1000)",
+            np.sqrt(np.abs(T - 50)) + np.exp(-T) + np.log(T + 1) + np.tan(T / 1000),
+        ),
         ("(t - 1) * (t + 1)", (T - 1) * (T + 1)),
         ("2**3", np.full_like(T, 8.0)),
         ("(t + 1)**-1.5", (T + 1) ** -1.5),

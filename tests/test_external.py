@@ -8,7 +8,6 @@ import time
 import pytest
 
 from swarm import protocol
-
 from tests.procs import ROOT, endpoint, spawn, stop
 from tests.zenoh_tap import Tap
 
@@ -18,17 +17,31 @@ EXAMPLE = str(ROOT / "examples" / "external_agent.py")
 
 def test_example_agent_imports_nothing_from_the_project():
     source = open(EXAMPLE).read()
-    for forbidden in ("import swarm", "from swarm", "import agents", "from agents", "import world", "from world", "numpy"):
+    for forbidden in (
+        "import swarm",
+        "from swarm",
+        "import agents",
+        "from agents",
+        "import world",
+        "from world",
+        "numpy",
+    ):
         assert forbidden not in source
 
 
 def mixed_run(tmp_path, run_id: str, run_args=(), agent_args=()) -> tuple[dict, int]:
     """``swarm run`` of the three-robot scenario with robot c driven by the example agent: (report, its pid)."""
     where, report = endpoint(), tmp_path / "run.json"
-    run = spawn(["run", THREE, "--external", "c", "--listen", where, "--run-id", run_id, "--report", str(report), *run_args],
-                log=tmp_path / "run.log")
-    outside = subprocess.Popen([sys.executable, EXAMPLE, "--connect", where, "--run-id", run_id, "--robot", "c", *agent_args],
-                               stdout=subprocess.DEVNULL, stderr=open(tmp_path / "outside.log", "w"), cwd=tmp_path)
+    run = spawn(
+        ["run", THREE, "--external", "c", "--listen", where, "--run-id", run_id, "--report", str(report), *run_args],
+        log=tmp_path / "run.log",
+    )
+    outside = subprocess.Popen(
+        [sys.executable, EXAMPLE, "--connect", where, "--run-id", run_id, "--robot", "c", *agent_args],
+        stdout=subprocess.DEVNULL,
+        stderr=open(tmp_path / "outside.log", "w"),
+        cwd=tmp_path,
+    )
     try:
         assert run.wait(timeout=180) == 0, (tmp_path / "run.log").read_text()[-2000:]
         assert outside.wait(timeout=15) == 0
@@ -65,8 +78,23 @@ def test_an_outside_agents_planning_data_is_recorded(tmp_path, how, monkeypatch)
 def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
     where = endpoint()
     report = tmp_path / "world.json"
-    world = spawn(["world", THREE, "--listen", where, "--run-id", "hostile", "--report", str(report), "--step-timeout", "1",
-                   "--rejoin-timeout", "1"], log=tmp_path / "w.log")
+    world = spawn(
+        [
+            "world",
+            THREE,
+            "--listen",
+            where,
+            "--run-id",
+            "hostile",
+            "--report",
+            str(report),
+            "--step-timeout",
+            "1",
+            "--rejoin-timeout",
+            "1",
+        ],
+        log=tmp_path / "w.log",
+    )
     agents = [spawn(["agent", "--connect", where, "--run-id", "hostile", "--robot", r]) for r in "ab"]
     try:
         with Tap(where, "hostile") as tap:
@@ -80,7 +108,9 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
             sent = 0
             answered_ticks = set()
             while world.poll() is None and time.monotonic() < deadline + 90:
-                senses = [m for k, m in tap.decoded("sense") if k.endswith("/sense/c") and m["tick"] not in answered_ticks]
+                senses = [
+                    m for k, m in tap.decoded("sense") if k.endswith("/sense/c") and m["tick"] not in answered_ticks
+                ]
                 if not senses:
                     time.sleep(0.01)
                     continue
@@ -88,17 +118,27 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
                 tick = sense["tick"]
                 answered_ticks.add(tick)
                 x, y = sense["position"]
-                for bad in (b"\xff\xfegarbage", b"\x00\x01 not json", b"{}", b'{"v": 1, "type": "cmd"}',
-                            json.dumps({"v": 1, "type": "cmd", "tick": tick, "waypoint": [x, y], "token": "forged"}).encode(),
-                            json.dumps({"v": 1, "type": "cmd", "tick": tick - 5, "waypoint": [x, y], "token": token}).encode(),
-                            json.dumps({"v": 1, "type": "cmd", "tick": tick + 5, "waypoint": [x, y], "token": token}).encode(),
-                            b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [NaN, 1], "token": "' + token.encode() + b'"}'):
+                for bad in (
+                    b"\xff\xfegarbage",
+                    b"\x00\x01 not json",
+                    b"{}",
+                    b'{"v": 1, "type": "cmd"}',
+                    json.dumps({"v": 1, "type": "cmd", "tick": tick, "waypoint": [x, y], "token": "forged"}).encode(),
+                    json.dumps({"v": 1, "type": "cmd", "tick": tick - 5, "waypoint": [x, y], "token": token}).encode(),
+                    json.dumps({"v": 1, "type": "cmd", "tick": tick + 5, "waypoint": [x, y], "token": token}).encode(),
+                    b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [NaN, 1], "token": "' + token.encode() + b'"}',
+                ):
                     tap.put("cmd/c", bad)
                     sent += 1
                 tap.put("cmd/zz", b'{"v": 1}')  # a robot that does not exist
                 sent += 1
                 # out of range: 1 km away -> accepted, clipped, with a warning
-                tap.put("cmd/c", json.dumps({"v": 1, "type": "cmd", "tick": tick, "waypoint": [x + 1000.0, y + 1000.0], "token": token}).encode())
+                tap.put(
+                    "cmd/c",
+                    json.dumps(
+                        {"v": 1, "type": "cmd", "tick": tick, "waypoint": [x + 1000.0, y + 1000.0], "token": token}
+                    ).encode(),
+                )
                 if len(answered_ticks) > 25:
                     tap_token.undeclare()  # our hostile agent leaves: robot c is lost, the others go on
                     break
@@ -110,7 +150,17 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
     reasons = [e["reason"] for e in errors if e["severity"] == "error"]
     warnings = [e for e in errors if e["severity"] == "warning"]
     assert len(reasons) >= sent
-    for fragment in ("not UTF-8", "not JSON", "protocol version", "'tick' is missing", "not robot 'c''s join token", "stale", "future", "not a number", "no robot 'zz'"):
+    for fragment in (
+        "not UTF-8",
+        "not JSON",
+        "protocol version",
+        "'tick' is missing",
+        "not robot 'c''s join token",
+        "stale",
+        "future",
+        "not a number",
+        "no robot 'zz'",
+    ):
         assert any(fragment in r for r in reasons), fragment
     assert warnings and "clipped" in warnings[0]["reason"]
     data = json.loads(report.read_text())
@@ -118,7 +168,6 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
     assert by_id["a"]["caught"] and by_id["b"]["caught"]
     assert by_id["c"]["status"] == "lost"
     assert data["outcome"] == "incomplete"  # target c was never caught: its robot left
-
 
 
 RUST_DIR = ROOT / "examples" / "rust_agent"
@@ -141,7 +190,11 @@ def test_rust_agent_in_a_mixed_run(tmp_path):
     where = endpoint()
     report = tmp_path / "run.json"
     run = spawn(["run", THREE, "--external", "c", "--listen", where, "--run-id", "rusty", "--report", str(report)])
-    outside = subprocess.Popen([binary, "--connect", where, "--run-id", "rusty", "--robot", "c"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    outside = subprocess.Popen(
+        [binary, "--connect", where, "--run-id", "rusty", "--robot", "c"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         assert run.wait(timeout=180) == 0
         assert outside.wait(timeout=15) == 0

@@ -2,21 +2,39 @@ import numpy as np
 import pytest
 
 from swarm.planning.fitness import MapTerms, hills, imaginary_map, map_cost
-from swarm.planning.soma import SomaSettings, _prt_masks, uniform16, jump_lengths, soma_minimize
+from swarm.planning.soma import SomaSettings, _prt_masks, jump_lengths, soma_minimize, uniform16
 
 TABLE3 = SomaSettings(pop_size=40, migrations=10, path_length=2.7, prt=0.1, step=0.11)
 
 
 def terms_for(centres, radii, *, target=(20.0, 5.0), c=1.0, b=2.0, alpha=1.0, margin=0.1, penalty=1000.0, reach=0.4):
     return MapTerms.relative_to(
-        np.zeros(2), target=np.array(target), centres=np.asarray(centres, float).reshape(-1, 2), radii=np.asarray(radii, float),
-        c=c, robot_radius=0.8, alpha=alpha, b=b, margin=margin, penalty=penalty, reach=reach,
+        np.zeros(2),
+        target=np.array(target),
+        centres=np.asarray(centres, float).reshape(-1, 2),
+        radii=np.asarray(radii, float),
+        c=c,
+        robot_radius=0.8,
+        alpha=alpha,
+        b=b,
+        margin=margin,
+        penalty=penalty,
+        reach=reach,
     )
 
 
 def test_eq1_by_hand():
     # one obstacle 3 m to the east, radius 1, robot radius 0.8 -> gap at the origin = 3 - 1 - 0.8 = 1.2
-    value = imaginary_map(np.zeros(2), target=np.array([0.0, 4.0]), centres=[[3.0, 0.0]], radii=[1.0], c=2.0, alpha=0.5, b=1.5, robot_radius=0.8)
+    value = imaginary_map(
+        np.zeros(2),
+        target=np.array([0.0, 4.0]),
+        centres=[[3.0, 0.0]],
+        radii=[1.0],
+        c=2.0,
+        alpha=0.5,
+        b=1.5,
+        robot_radius=0.8,
+    )
     assert value == pytest.approx(0.5 * 4.0 + (2.0 + 1.0) / (1.5 + 1.2**2))
 
 
@@ -33,7 +51,9 @@ def test_map_cost_equals_eq1_outside_margin():
     terms = terms_for(centres, radii)
     z = (rng.uniform(-0.4, 0.4, 200) + 1j * rng.uniform(-0.4, 0.4, 200)).astype(np.complex64)
     points = np.stack([z.real, z.imag], axis=1).astype(float)
-    expected = imaginary_map(points, target=np.array([20.0, 5.0]), centres=centres, radii=radii, c=1.0, alpha=1.0, b=2.0, robot_radius=0.8)
+    expected = imaginary_map(
+        points, target=np.array([20.0, 5.0]), centres=centres, radii=radii, c=1.0, alpha=1.0, b=2.0, robot_radius=0.8
+    )
     np.testing.assert_allclose(map_cost(z, terms), expected, rtol=2e-5)
 
 
@@ -47,8 +67,19 @@ def test_margin_penalty_is_steep_and_only_for_reachable_bodies():
 
 
 def test_walls_penalise_leaving_bounds():
-    terms = MapTerms.relative_to(np.array([0.9, 5.0]), target=np.array([-10.0, 5.0]), centres=np.zeros((0, 2)), radii=np.zeros(0), c=1.0,
-                                 robot_radius=0.8, alpha=1.0, b=2.0, penalty=1000.0, bounds=(0.0, 0.0, 10.0, 10.0), reach=0.3)
+    terms = MapTerms.relative_to(
+        np.array([0.9, 5.0]),
+        target=np.array([-10.0, 5.0]),
+        centres=np.zeros((0, 2)),
+        radii=np.zeros(0),
+        c=1.0,
+        robot_radius=0.8,
+        alpha=1.0,
+        b=2.0,
+        penalty=1000.0,
+        bounds=(0.0, 0.0, 10.0, 10.0),
+        reach=0.3,
+    )
     left = np.array([-0.3 + 0j, -0.05 + 0j], dtype=np.complex64)
     cost = map_cost(left, terms)
     assert cost[0] > cost[1] + 100  # crossing x = 0.8 costs far more than the 0.25 m it gains
@@ -91,7 +122,9 @@ def test_soma_finds_the_constrained_optimum():
 
 def test_soma_improves_on_random_sampling():
     # a rugged cost: eq. (1) with three hills between the robot and the target
-    terms = terms_for([[1.4, 0.2], [1.2, -1.5], [-0.6, 1.6]], [0.5, 0.6, 0.4], target=(10.0, 0.0), margin=0.0, penalty=0.0)
+    terms = terms_for(
+        [[1.4, 0.2], [1.2, -1.5], [-0.6, 1.6]], [0.5, 0.6, 0.4], target=(10.0, 0.0), margin=0.0, penalty=0.0
+    )
     wins = 0
     for seed in range(20):
         rng = np.random.default_rng(seed)
@@ -116,10 +149,14 @@ def test_far_hills_to_second_order_match_the_exact_map():
     rng = np.random.default_rng(5)
     centres = np.array([[3.0, 0.5], [-2.0, 2.8], [0.3, -3.6], [2.5, 2.5]])
     radii = np.array([0.6, 0.8, 0.5, 0.7])
-    kwargs = dict(target=np.array([20.0, 5.0]), centres=centres, radii=radii, c=1.0, robot_radius=0.5, alpha=1.0, b=2.0, reach=0.3)
+    kwargs = dict(
+        target=np.array([20.0, 5.0]), centres=centres, radii=radii, c=1.0, robot_radius=0.5, alpha=1.0, b=2.0, reach=0.3
+    )
     exact = MapTerms.relative_to(np.zeros(2), **kwargs)
     smooth = MapTerms.relative_to(np.zeros(2), smooth_beyond=1.0, **kwargs)
-    assert len(smooth.anchors) == smooth.bodies_from and len(exact.anchors) - exact.bodies_from == 4  # all four are far: folded into one quadratic
+    assert (
+        len(smooth.anchors) == smooth.bodies_from and len(exact.anchors) - exact.bodies_from == 4
+    )  # all four are far: folded into one quadratic
     z = (rng.uniform(-0.3, 0.3, 500) + 1j * rng.uniform(-0.3, 0.3, 500)).astype(np.complex64)
     difference = map_cost(z, smooth) - map_cost(z, exact)
     difference -= difference.mean()  # the constant part of the expansion does not matter to SOMA

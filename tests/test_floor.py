@@ -28,8 +28,12 @@ def test_open_field_floor_is_the_straight_line():
 
 
 def test_a_wall_costs_a_detour_and_an_unreachable_target_is_none():
-    wall = OPEN + "".join(f'[[obstacles]]\nid = "w{k}"\nstart = [7, {y}]\nradius = 0.6\n' for k, y in enumerate(np.arange(0.0, 9.0, 1.0)))
+    wall = OPEN + "".join(
+        f'[[obstacles]]\nid = "w{k}"\nstart = [7, {y}]\nradius = 0.6\n' for k, y in enumerate(np.arange(0.0, 9.0, 1.0))
+    )
     detour = steps_floor(parse_scenario(wall), resolution=0.1)
     assert detour.ticks is not None and detour.ticks > 19
-    sealed = OPEN + "".join(f'[[obstacles]]\nid = "w{k}"\nstart = [7, {y}]\nradius = 0.6\n' for k, y in enumerate(np.arange(0.0, 31.0, 1.0)))
+    sealed = OPEN + "".join(
+        f'[[obstacles]]\nid = "w{k}"\nstart = [7, {y}]\nradius = 0.6\n' for k, y in enumerate(np.arange(0.0, 31.0, 1.0))
+    )
     assert steps_floor(parse_scenario(sealed), resolution=0.1).ticks is None

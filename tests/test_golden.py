@@ -21,15 +21,31 @@ def test_in_process_trajectories_equal_the_golden_ones(case):
 
 
 # Over Zenoh: one process per robot, so a few scenarios that together cover one robot, a swarm and a moving target.
-ZENOH_CASES = [("scenarios/paper.toml", "soma"), ("scenarios/pursuit.toml", "soma"), ("tests/scenarios/three.toml", "soma"),
-               ("scenarios/crowd.toml", "orca"), ("scenarios/circle-swap-8.toml", "soma")]
+ZENOH_CASES = [
+    ("scenarios/paper.toml", "soma"),
+    ("scenarios/pursuit.toml", "soma"),
+    ("tests/scenarios/three.toml", "soma"),
+    ("scenarios/crowd.toml", "orca"),
+    ("scenarios/circle-swap-8.toml", "soma"),
+]
 
 
 @pytest.mark.parametrize("scenario,planner", ZENOH_CASES, ids=[f"{s.rsplit('/', 1)[1]}-{p}" for s, p in ZENOH_CASES])
 def test_zenoh_lockstep_trajectories_equal_the_golden_ones(tmp_path, scenario, planner):
     report = tmp_path / "run.json"
-    run = spawn(["run", str(ROOT / scenario), "--planner", planner, "--trajectories", "--report", str(report),
-                 "--step-timeout", "30"])
+    run = spawn(
+        [
+            "run",
+            str(ROOT / scenario),
+            "--planner",
+            planner,
+            "--trajectories",
+            "--report",
+            str(report),
+            "--step-timeout",
+            "30",
+        ]
+    )
     try:
         assert run.wait(timeout=240) == 0
     finally:

@@ -4,14 +4,13 @@ import numpy as np
 import pytest
 
 from swarm.analysis.bench import run_bench
+from swarm.core.episode import run_episode
+from swarm.core.scenario import load_scenario
+from swarm.core.seeding import robot_rng
 from swarm.planning.observation import Observation, Sensed
 from swarm.planning.planners import make_planner, planner_names
 from swarm.planning.planners.base import RobotBody
 from swarm.planning.planners.soma import SomaParams
-from swarm.core.scenario import load_scenario
-from swarm.core.seeding import robot_rng
-from swarm.core.episode import run_episode
-
 from tests.conftest import SCENARIOS
 
 BODY = RobotBody("r", radius=0.8, moving_step=0.3, dt=1.0, bounds=(-50, -50, 50, 50))
@@ -25,7 +24,9 @@ def observation(tick, here=(0.0, 0.0), target=(10.0, 0.0), obstacles=()):
     ids = tuple(o[0] for o in obstacles)
     positions = np.array([o[1] for o in obstacles], dtype=float).reshape(-1, 2)
     radii = np.array([o[2] for o in obstacles], dtype=float)
-    return Observation(tick, float(tick), "r", np.array(here, float), np.array(target, float), Sensed(ids, positions, radii))
+    return Observation(
+        tick, float(tick), "r", np.array(here, float), np.array(target, float), Sensed(ids, positions, radii)
+    )
 
 
 def test_registry_lists_soma():
@@ -82,7 +83,10 @@ def test_trap_escape_gets_out_of_the_u():
     no_escape = dataclasses.replace(
         scenario,
         max_ticks=300,
-        robots=tuple(dataclasses.replace(r, planner_params=dataclasses.replace(r.planner_params, trap_gain=1.0, trap_lean=0.0)) for r in scenario.robots),
+        robots=tuple(
+            dataclasses.replace(r, planner_params=dataclasses.replace(r.planner_params, trap_gain=1.0, trap_lean=0.0))
+            for r in scenario.robots
+        ),
     )
     stuck = run_episode(no_escape, seed=0)
     assert stuck.outcome == "timeout"  # without the change of c the robot stays in the pocket
@@ -92,8 +96,7 @@ def test_bench_is_reproducible_and_parallel_equals_serial():
     scenario = load_scenario(SCENARIOS / "paper.toml").with_overrides(moving_step=0.4, max_ticks=200)
     serial = run_bench(scenario, 3, seed=100, jobs=1)
     parallel = run_bench(scenario, 3, seed=100, jobs=2)
-    strip = lambda s: [{k: v for k, v in r.items()} for r in s["per_run"]]  # noqa: E731
-    assert strip(serial) == strip(parallel)
+    assert serial["per_run"] == parallel["per_run"]
     assert [r["seed"] for r in serial["per_run"]] == [100, 101, 102]
     for key in ("runs", "caught", "success_rate", "collisions", "steps", "min_clearance", "plan_ms", "per_run"):
         assert key in serial
@@ -167,9 +170,14 @@ def test_a_held_robot_takes_the_right_of_way_only_over_greater_ids_that_are_free
     body = RobotBody("b", radius=0.5, moving_step=0.3, dt=1.0, bounds=(-50.0, -50.0, 50.0, 50.0))
     planner = make_planner(body, "soma", SomaParams(), robot_rng(0, "b"))
     positions = np.array([[1.5, 0.0], [-1.5, 0.0], [0.0, 5.0], [0.0, 6.6]])  # peers a, c, d; then a rock by d
-    known = Surroundings(ids=("robot:a", "robot:c", "robot:d", "rock"), positions=positions, velocities=np.zeros((4, 2)),
-                         radii=np.array([0.5, 0.5, 0.5, 1.0]), still=np.ones(4, dtype=bool),
-                         is_peer=np.array([True, True, True, False]))
+    known = Surroundings(
+        ids=("robot:a", "robot:c", "robot:d", "rock"),
+        positions=positions,
+        velocities=np.zeros((4, 2)),
+        radii=np.array([0.5, 0.5, 0.5, 1.0]),
+        still=np.ones(4, dtype=bool),
+        is_peer=np.array([True, True, True, False]),
+    )
     reserve, weights = planner._peer_guards("b", known, positions, held=False)
     assert reserve.tolist() == [0.3, 0.3, 0.3]  # moving freely: keep clear of every peer's whole reach
     assert weights.tolist() == pytest.approx([0.1, 1.0, 1.0])  # a has the right of way over us: soft guard

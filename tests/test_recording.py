@@ -1,5 +1,6 @@
 """Recordings: a real multi-process run with --record, read back with rerun's own reader."""
 
+import itertools
 import json
 import os
 import re
@@ -29,10 +30,15 @@ def read(path):
 
 def trail_rows(frame, entity):
     """The rows of a path logged in pieces (``entity``/0, /1, …): (tick, piece, strip) for every row, in tick order."""
-    pieces = sorted((c for c in frame.columns if c.startswith(f"{entity}/") and c.endswith(":LineStrips2D:strips")),
-                    key=lambda c: int(c[len(entity) + 1:].split(":")[0]))
-    rows = [(int(tick), k, np.array([tuple(p) for p in strips[0]], dtype=float)) for k, column in enumerate(pieces)
-            for tick, strips in frame[["tick", column]].dropna().itertuples(index=False)]
+    pieces = sorted(
+        (c for c in frame.columns if c.startswith(f"{entity}/") and c.endswith(":LineStrips2D:strips")),
+        key=lambda c: int(c[len(entity) + 1 :].split(":")[0]),
+    )
+    rows = [
+        (int(tick), k, np.array([tuple(p) for p in strips[0]], dtype=float))
+        for k, column in enumerate(pieces)
+        for tick, strips in frame[["tick", column]].dropna().itertuples(index=False)
+    ]
     return sorted(rows, key=lambda row: row[0])
 
 
@@ -42,7 +48,7 @@ def joined_path(rows):
     for _, piece, strip in rows:
         last[piece] = strip
     parts = [last[k] for k in sorted(last)]
-    for before, after in zip(parts, parts[1:]):
+    for before, after in itertools.pairwise(parts):
         assert np.array_equal(before[-1], after[0])
     return np.concatenate([parts[0]] + [p[1:] for p in parts[1:]])
 
@@ -59,22 +65,33 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
     columns = set(frame.columns)
     assert "/world/obstacles:Ellipses2D:centers" in columns
     for robot in ("a", "b", "c"):
-        for entity, component in (("body", "Ellipses2D:centers"), ("sensor", "Ellipses2D:half_sizes"), ("trail/0", "LineStrips2D:strips"),
-                                  ("population", "Points2D:positions"), ("waypoint", "Points2D:positions")):
+        for entity, component in (
+            ("body", "Ellipses2D:centers"),
+            ("sensor", "Ellipses2D:half_sizes"),
+            ("trail/0", "LineStrips2D:strips"),
+            ("population", "Points2D:positions"),
+            ("waypoint", "Points2D:positions"),
+        ):
             assert f"/world/robots/{robot}/{entity}:{component}" in columns, (robot, entity)
         trail = trail_rows(frame, f"/world/robots/{robot}/trail")
         assert [tick for tick, _, _ in trail] == list(range(ticks + 1))  # one row per tick, tick 0 included
         bodies = frame[f"/world/robots/{robot}/body:Ellipses2D:centers"].dropna()
         path = joined_path(trail)
         assert len(path) == ticks + 1 and np.allclose(path[-1], bodies.iloc[-1][0])  # the whole path, to here
-        assert {len(p) for p in frame[f"/world/robots/{robot}/population:Points2D:positions"].dropna()} == {40}  # PopSize
+        assert {len(p) for p in frame[f"/world/robots/{robot}/population:Points2D:positions"].dropna()} == {
+            40
+        }  # PopSize
         assert f"/map/{robot}:Mesh3D:vertex_positions" in columns
         assert frame[f"/map/{robot}:Mesh3D:vertex_positions"].notna().sum() >= 1
         for metric in ("distance_to_target", "clearance", "plan_ms"):
             assert frame[f"/metrics/{metric}/{robot}:Scalars:scalars"].notna().sum() > 0
     texts = frame["/events:TextLog:text"].dropna().astype(str)
     # timed events, not shadowed by a static one: the run's start, detections and catches
-    assert texts.str.contains("run ").any() and texts.str.contains("caught target").any() and texts.str.contains("detected").any()
+    assert (
+        texts.str.contains("run ").any()
+        and texts.str.contains("caught target").any()
+        and texts.str.contains("detected").any()
+    )
 
 
 def test_a_long_path_is_logged_in_pieces_that_join_up(tmp_path):
@@ -82,14 +99,27 @@ def test_a_long_path_is_logged_in_pieces_that_join_up(tmp_path):
     the pieces shown (each at its latest row) are exactly the path so far."""
     from swarm.recording.run import TRAIL_PIECE, RunRecorder
 
-    info = {"run_id": "long", "dt": 1.0, "bounds": [0, 0, 300, 10], "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
-            "obstacles": [], "targets": [{"id": "t"}]}
+    info = {
+        "run_id": "long",
+        "dt": 1.0,
+        "bounds": [0, 0, 300, 10],
+        "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
+        "obstacles": [],
+        "targets": [{"id": "t"}],
+    }
     ticks = 2 * TRAIL_PIECE + 10
     path = np.stack([np.arange(ticks + 1) * 0.3, np.sin(np.arange(ticks + 1))], axis=1)
     recorder = RunRecorder(str(tmp_path / "long.rrd"), info)
     for tick, (x, y) in enumerate(path):
-        recorder.log_state({"tick": tick, "obstacles": [], "events": [], "targets": [{"id": "t", "position": (0.0, 0.0)}],
-                            "robots": [{"id": "a", "position": (float(x), float(y)), "radius": 0.5}]})
+        recorder.log_state(
+            {
+                "tick": tick,
+                "obstacles": [],
+                "events": [],
+                "targets": [{"id": "t", "position": (0.0, 0.0)}],
+                "robots": [{"id": "a", "position": (float(x), float(y)), "radius": 0.5}],
+            }
+        )
     recorder.close()
     rows = trail_rows(read(tmp_path / "long.rrd"), "/world/robots/a/trail")
     assert [tick for tick, _, _ in rows] == list(range(ticks + 1))
@@ -101,13 +131,27 @@ def test_a_long_path_is_logged_in_pieces_that_join_up(tmp_path):
 def test_map_triangles_are_static_and_a_changed_grid_is_said_not_torn(tmp_path):
     from swarm.recording.run import RunRecorder
 
-    info = {"run_id": "m", "dt": 1.0, "bounds": [0, 0, 10, 10], "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
-            "obstacles": [], "targets": []}
+    info = {
+        "run_id": "m",
+        "dt": 1.0,
+        "bounds": [0, 0, 10, 10],
+        "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
+        "obstacles": [],
+        "targets": [],
+    }
     recorder = RunRecorder(str(tmp_path / "m.rrd"), info)
     for tick, n in enumerate([3, 3, 4, 4, 3]):
-        recorder.log_debug({"robot": "a", "tick": tick, "position": (1.0, 1.0), "waypoint": (1.0, 1.0), "plan_ms": 0.1,
-                            "population": np.zeros((0, 2)),
-                            "map": {"origin": (0.0, 0.0), "cell": 0.5, "cells": n, "values": np.arange(n * n, dtype=float)}})
+        recorder.log_debug(
+            {
+                "robot": "a",
+                "tick": tick,
+                "position": (1.0, 1.0),
+                "waypoint": (1.0, 1.0),
+                "plan_ms": 0.1,
+                "population": np.zeros((0, 2)),
+                "map": {"origin": (0.0, 0.0), "cell": 0.5, "cells": n, "values": np.arange(n * n, dtype=float)},
+            }
+        )
     recorder.close()
     frame = read(tmp_path / "m.rrd")
     assert frame["/map/a:Mesh3D:vertex_positions"].notna().tolist() == [True, True, False, False, True]
@@ -131,18 +175,35 @@ def test_a_map_robot_the_run_does_not_have_is_one_line(tmp_path):
     world = spawn(["world", THREE, "--listen", where, "--run-id", "maps", "--join-timeout", "20"])
     log = tmp_path / "record.log"
     try:
-        recorder = spawn(["record", "--connect", where, "--run-id", "maps", "--out", str(tmp_path / "x.rrd"), "--map-robot", "zz"], log=log)
+        recorder = spawn(
+            ["record", "--connect", where, "--run-id", "maps", "--out", str(tmp_path / "x.rrd"), "--map-robot", "zz"],
+            log=log,
+        )
         assert recorder.wait(timeout=30) == 2
     finally:
         stop(world)
     text = log.read_text()
-    assert "--map-robot zz: no such robot in run maps (robots: a, b, c); nothing recorded" in text and "Traceback" not in text
+    assert (
+        "--map-robot zz: no such robot in run maps (robots: a, b, c); nothing recorded" in text
+        and "Traceback" not in text
+    )
     assert not (tmp_path / "x.rrd").exists()
 
 
 def test_recording_is_readable_by_the_rerun_cli(tmp_path):
     rrd = tmp_path / "paper.rrd"
-    run = spawn(["run", str(ROOT / "scenarios" / "paper.toml"), "--moving-step", "0.4", "--max-ticks", "30", "--record", str(rrd)])
+    run = spawn(
+        [
+            "run",
+            str(ROOT / "scenarios" / "paper.toml"),
+            "--moving-step",
+            "0.4",
+            "--max-ticks",
+            "30",
+            "--record",
+            str(rrd),
+        ]
+    )
     try:
         assert run.wait(timeout=120) == 0
     finally:
@@ -154,8 +215,24 @@ def test_recording_is_readable_by_the_rerun_cli(tmp_path):
 
 def test_bench_record_has_fig7_and_fig8(tmp_path):
     rrd = tmp_path / "bench.rrd"
-    result = subprocess.run(SWARM + ["bench", str(ROOT / "scenarios" / "paper.toml"), "--runs", "3", "--moving-step", "0.4", "--quiet", "--record", str(rrd)],
-                            capture_output=True, text=True, timeout=180, cwd=ROOT)
+    result = subprocess.run(
+        SWARM
+        + [
+            "bench",
+            str(ROOT / "scenarios" / "paper.toml"),
+            "--runs",
+            "3",
+            "--moving-step",
+            "0.4",
+            "--quiet",
+            "--record",
+            str(rrd),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        cwd=ROOT,
+    )
     assert result.returncode == 0, result.stderr
     table = rr.chunk.RrdReader(str(rrd)).stream().collect().reader(index=None, contents="/bench/**").to_arrow_table()
     assert len(table.column("/bench/trajectories/robots:LineStrips2D:strips").to_pylist()[0]) == 3  # one path per run
@@ -167,13 +244,23 @@ def test_bench_record_has_fig7_and_fig8(tmp_path):
 def test_viewer_without_a_display_still_writes_the_whole_file(tmp_path):
     rrd, log = tmp_path / "run.rrd", tmp_path / "run.log"
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    run = spawn(["run", str(ROOT / "scenarios" / "paper.toml"), "--max-ticks", "15", "--record", str(rrd), "--viewer"], log=log, env=env)
+    run = spawn(
+        ["run", str(ROOT / "scenarios" / "paper.toml"), "--max-ticks", "15", "--record", str(rrd), "--viewer"],
+        log=log,
+        env=env,
+    )
     try:
         assert run.wait(timeout=120) == 0
     finally:
         stop(run)
     assert "--viewer: no display here" in log.read_text()
-    result = subprocess.run(["rerun", "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60, env={**env, "HOME": str(tmp_path)})
+    result = subprocess.run(
+        ["rerun", "rrd", "verify", str(rrd)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**env, "HOME": str(tmp_path)},
+    )
     assert result.returncode == 0, result.stderr[-1000:]
 
 
@@ -182,27 +269,69 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
     named once per source; the recording goes on; a state that never arrived is a gap in the event log."""
     import random
 
-    from swarm.protocol import Keys, encode, pack_debug_frames
-    from swarm.recording.run import RunRecorder
     from swarm.world.recorder import _handle, _TickGaps
 
-    info = {"run_id": "fuzz", "dt": 1.0, "bounds": [0, 0, 10, 10], "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
-            "obstacles": [{"id": "o", "radius": 1.0}], "targets": [{"id": "t"}]}
-    good_state = {"v": 1, "type": "state", "tick": 0, "time": 0.0, "events": [],
-                  "robots": [{"id": "a", "position": [1.0, 1.0], "radius": 0.5, "status": "active", "clearance": 2.0, "target_distance": 5.0}],
-                  "obstacles": [{"id": "o", "position": [5.0, 5.0], "radius": 1.0, "detected_by": []}],
-                  "targets": [{"id": "t", "position": [8.0, 8.0], "caught": False}]}
-    good_debug = {"v": 1, "type": "debug", "tick": 0, "robot": "a", "position": [1.0, 1.0], "waypoint": [1.2, 1.1], "plan_ms": 0.5,
-                  "population": [[1.0, 1.1]], "trapped": False, "fitness": 3.0,
-                  "map": {"origin": [0.0, 0.0], "cell": 0.5, "cells": 2, "values": [1.0, 2.0, 3.0, 4.0]}}
-    hostile = [b"", b"\xff\xfe", b"[]", b"{}", encode({**good_debug, "robot": "b"}), encode({**good_debug, "waypoint": "x"}),
-               encode({**good_debug, "population": [[1, None]]}), encode({**good_debug, "map": {"cells": 3, "values": [1]}}),
-               encode({**good_debug, "map": {"origin": [0, 0], "cell": 0.5, "cells": 2, "values": [1, 2, 3, "x"]}}),
-               encode({**good_debug, "plan_ms": -1}), encode({**good_state, "robots": [{"id": "a", "position": [1]}]}),
-               encode({**good_state, "obstacles": [{"id": "o", "position": [1, 2], "radius": "big", "detected_by": []}]}),
-               encode({**good_state, "targets": "none"}), encode({**good_state, "tick": 1.5}),
-               encode(good_debug).replace(b'"plan_ms":0.5', b'"plan_ms":1' + b"0" * 400),  # beyond float range
-               encode(good_state).replace(b'"radius":0.5', b'"radius":' + b"9" * 400)]
+    from swarm.protocol import Keys, encode, pack_debug_frames
+    from swarm.recording.run import RunRecorder
+
+    info = {
+        "run_id": "fuzz",
+        "dt": 1.0,
+        "bounds": [0, 0, 10, 10],
+        "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
+        "obstacles": [{"id": "o", "radius": 1.0}],
+        "targets": [{"id": "t"}],
+    }
+    good_state = {
+        "v": 1,
+        "type": "state",
+        "tick": 0,
+        "time": 0.0,
+        "events": [],
+        "robots": [
+            {
+                "id": "a",
+                "position": [1.0, 1.0],
+                "radius": 0.5,
+                "status": "active",
+                "clearance": 2.0,
+                "target_distance": 5.0,
+            }
+        ],
+        "obstacles": [{"id": "o", "position": [5.0, 5.0], "radius": 1.0, "detected_by": []}],
+        "targets": [{"id": "t", "position": [8.0, 8.0], "caught": False}],
+    }
+    good_debug = {
+        "v": 1,
+        "type": "debug",
+        "tick": 0,
+        "robot": "a",
+        "position": [1.0, 1.0],
+        "waypoint": [1.2, 1.1],
+        "plan_ms": 0.5,
+        "population": [[1.0, 1.1]],
+        "trapped": False,
+        "fitness": 3.0,
+        "map": {"origin": [0.0, 0.0], "cell": 0.5, "cells": 2, "values": [1.0, 2.0, 3.0, 4.0]},
+    }
+    hostile = [
+        b"",
+        b"\xff\xfe",
+        b"[]",
+        b"{}",
+        encode({**good_debug, "robot": "b"}),
+        encode({**good_debug, "waypoint": "x"}),
+        encode({**good_debug, "population": [[1, None]]}),
+        encode({**good_debug, "map": {"cells": 3, "values": [1]}}),
+        encode({**good_debug, "map": {"origin": [0, 0], "cell": 0.5, "cells": 2, "values": [1, 2, 3, "x"]}}),
+        encode({**good_debug, "plan_ms": -1}),
+        encode({**good_state, "robots": [{"id": "a", "position": [1]}]}),
+        encode({**good_state, "obstacles": [{"id": "o", "position": [1, 2], "radius": "big", "detected_by": []}]}),
+        encode({**good_state, "targets": "none"}),
+        encode({**good_state, "tick": 1.5}),
+        encode(good_debug).replace(b'"plan_ms":0.5', b'"plan_ms":1' + b"0" * 400),  # beyond float range
+        encode(good_state).replace(b'"radius":0.5', b'"radius":' + b"9" * 400),
+    ]
     rng = random.Random(0)
     for _ in range(300):  # random mutations of a good message: a field set to a random junk value
         base = dict(rng.choice([good_state, good_debug]))
@@ -241,10 +370,29 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
 
 def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
     where, rrd, log = endpoint(), tmp_path / "kill.rrd", tmp_path / "world.log"
-    world = spawn(["world", THREE, "--listen", where, "--run-id", "kill", "--wait-for-recorder", "--moving-step", "0.02",
-                   "--max-ticks", "20000", "--rejoin-timeout", "1"], log=log)
+    world = spawn(
+        [
+            "world",
+            THREE,
+            "--listen",
+            where,
+            "--run-id",
+            "kill",
+            "--wait-for-recorder",
+            "--moving-step",
+            "0.02",
+            "--max-ticks",
+            "20000",
+            "--rejoin-timeout",
+            "1",
+        ],
+        log=log,
+    )
     recorder = spawn(["record", "--connect", where, "--run-id", "kill", "--out", str(rrd)])
-    agents = {r: spawn(["agent", "--connect", where, "--run-id", "kill", "--robot", r, "--debug", "--map-every", "0"]) for r in "abc"}
+    agents = {
+        r: spawn(["agent", "--connect", where, "--run-id", "kill", "--robot", r, "--debug", "--map-every", "0"])
+        for r in "abc"
+    }
     try:
         assert wait_for_text(log, "running:", 60)
         time.sleep(0.5)
@@ -261,4 +409,6 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
     assert planned.max() >= lost_at - 2  # at most the last tick's planning data is missing
     events = frame[["tick", "/events:TextLog:text"]].dropna()
     assert events["/events:TextLog:text"].astype(str).str.contains("b lost").any()  # and the loss is in the event log
-    assert frame[["tick", "/world/robots/a/waypoint:Points2D:positions"]].dropna()["tick"].max() > lost_at  # the others went on
+    assert (
+        frame[["tick", "/world/robots/a/waypoint:Points2D:positions"]].dropna()["tick"].max() > lost_at
+    )  # the others went on

@@ -13,7 +13,6 @@ import pytest
 import zenoh
 
 from swarm import protocol
-
 from tests.procs import ROOT, SWARM, alive, children_of, endpoint, spawn, stop, wait_for_text
 from tests.zenoh_tap import Tap
 
@@ -25,7 +24,9 @@ def start_run(tmp_path, run_id, *extra):
     where = endpoint()
     report = tmp_path / f"{run_id}.json"
     log = tmp_path / f"{run_id}.log"
-    world = spawn(["world", THREE, "--listen", where, "--run-id", run_id, "--report", str(report), *SLOW, *extra], log=log)
+    world = spawn(
+        ["world", THREE, "--listen", where, "--run-id", run_id, "--report", str(report), *SLOW, *extra], log=log
+    )
     return where, world, report, log
 
 
@@ -49,7 +50,7 @@ def test_killed_agent_is_noticed_fast_and_a_restarted_one_rejoins(tmp_path):
         assert world.wait(timeout=180) == 0
         assert replacement.wait(timeout=10) == 0
     finally:
-        stop(world, *agents.values(), *( [replacement] if replacement else []))
+        stop(world, *agents.values(), *([replacement] if replacement else []))
     data = json.loads(report.read_text())
     c = {r["id"]: r for r in data["robots"]}["c"]
     detection = c["lost_at"][0] - killed_at
@@ -110,8 +111,20 @@ def test_killed_world_stops_every_agent_and_the_launcher_says_why(tmp_path):
 
 def fuzz_payloads(rng: np.random.Generator, token: str, count: int):
     """(key suffix, payload) pairs, none of them a valid command."""
-    bad_json = [b"", b"null", b"[]", b'"cmd"', b"1", b"{}", b'{"v": 1}', b'{"v": "1", "type": "cmd"}', b'{"v": 1, "type": "sense"}',
-                b'{"v": 1, "type": "cmd", "tick": 1}', b'{"v": 1, "type": "cmd", "waypoint": [0, 0]}', b"[" * 3000 + b"]" * 3000]
+    bad_json = [
+        b"",
+        b"null",
+        b"[]",
+        b'"cmd"',
+        b"1",
+        b"{}",
+        b'{"v": 1}',
+        b'{"v": "1", "type": "cmd"}',
+        b'{"v": 1, "type": "sense"}',
+        b'{"v": 1, "type": "cmd", "tick": 1}',
+        b'{"v": 1, "type": "cmd", "waypoint": [0, 0]}',
+        b"[" * 3000 + b"]" * 3000,
+    ]
     robots = ["c", "c", "c", "a", "zz", "r-unknown", "b"]
     for k in range(count):
         kind = k % 9
@@ -121,26 +134,44 @@ def fuzz_payloads(rng: np.random.Generator, token: str, count: int):
         elif kind == 1:
             payload = bad_json[int(rng.integers(len(bad_json)))]
         elif kind == 2:
-            value = [b"NaN", b"Infinity", b"-Infinity", b"1e999", b"1e308", b'"x"', b"true", b"null"][int(rng.integers(8))]
-            payload = b'{"v": 1, "type": "cmd", "tick": 3, "waypoint": [' + value + b", 0], \"token\": \"" + token.encode() + b'"}'
+            value = [b"NaN", b"Infinity", b"-Infinity", b"1e999", b"1e308", b'"x"', b"true", b"null"][
+                int(rng.integers(8))
+            ]
+            payload = (
+                b'{"v": 1, "type": "cmd", "tick": 3, "waypoint": ['
+                + value
+                + b', 0], "token": "'
+                + token.encode()
+                + b'"}'
+            )
         elif kind == 3:
-            payload = json.dumps({"v": 1, "type": "cmd", "tick": int(rng.integers(10**6, 10**9)), "waypoint": [0.0, 0.0], "token": token}).encode()
+            payload = json.dumps(
+                {"v": 1, "type": "cmd", "tick": int(rng.integers(10**6, 10**9)), "waypoint": [0.0, 0.0], "token": token}
+            ).encode()
         elif kind == 4:
-            payload = json.dumps({"v": 1, "type": "cmd", "tick": -int(rng.integers(1, 100)), "waypoint": [0.0, 0.0], "token": token}).encode()
+            payload = json.dumps(
+                {"v": 1, "type": "cmd", "tick": -int(rng.integers(1, 100)), "waypoint": [0.0, 0.0], "token": token}
+            ).encode()
         elif kind == 5:
-            payload = json.dumps({"v": 1, "type": "cmd", "tick": 5, "waypoint": [1.0, 1.0], "token": uuid.uuid4().hex}).encode()
+            payload = json.dumps(
+                {"v": 1, "type": "cmd", "tick": 5, "waypoint": [1.0, 1.0], "token": uuid.uuid4().hex}
+            ).encode()
             robot = "ab"[k % 2]  # forged commands for the robots our agents drive
         elif kind == 6:
             payload = b"{" + b'"x": 1,' * 12000 + b'"v": 1}'  # oversized
         elif kind == 7:
             payload = json.dumps({"v": 1, "type": "cmd", "tick": 10**30, "waypoint": [0, 0], "token": token}).encode()
         else:
-            payload = json.dumps({"v": 1, "type": "cmd", "tick": 3, "waypoint": [float(rng.normal()), 1e12], "token": token}).encode()
+            payload = json.dumps(
+                {"v": 1, "type": "cmd", "tick": 3, "waypoint": [float(rng.normal()), 1e12], "token": token}
+            ).encode()
         yield robot, payload
 
 
 def test_fuzzing_every_world_key_changes_nothing(tmp_path):
-    where, world, report, log = start_run(tmp_path, "fuzz", "--trajectories", "--step-timeout", "0.5", "--rejoin-timeout", "1")
+    where, world, report, log = start_run(
+        tmp_path, "fuzz", "--trajectories", "--step-timeout", "0.5", "--rejoin-timeout", "1"
+    )
     agents = [agent(where, "fuzz", r) for r in "ab"]
     rng = np.random.default_rng(20261213)
     sent = 0
@@ -152,7 +183,12 @@ def test_fuzzing_every_world_key_changes_nothing(tmp_path):
             query_answers = 0
             for k in range(200):
                 key = ["join/c", "join/zz", "join/a", "info"][k % 4]
-                payload = [rng.bytes(20), b"{}", protocol.encode(protocol.join_request("c", 1, "x")), b'{"v":1,"type":"join","robot":"q"}'][k % 4]
+                payload = [
+                    rng.bytes(20),
+                    b"{}",
+                    protocol.encode(protocol.join_request("c", 1, "x")),
+                    b'{"v":1,"type":"join","robot":"q"}',
+                ][k % 4]
                 query_answers += len(tap.get(key, payload, timeout=2.0))
             for robot, payload in fuzz_payloads(rng, token, 10_000):
                 tap.session.put(f"swarm/fuzz/cmd/{robot}", payload, congestion_control=zenoh.CongestionControl.BLOCK)
@@ -185,8 +221,14 @@ def test_two_runs_on_one_endpoint_do_not_see_each_other(tmp_path):
     hub = endpoint()
     report_one, report_two = tmp_path / "one.json", tmp_path / "two.json"
     # run one is the hub of the other's traffic too, so it must outlast it: make it slow
-    one = spawn(["world", THREE, "--listen", hub, "--run-id", "one", "--report", str(report_one), *SLOW], log=tmp_path / "one.log")
-    two = spawn(["world", THREE, "--listen", endpoint(), "--connect", hub, "--run-id", "two", "--report", str(report_two)], log=tmp_path / "two.log")
+    one = spawn(
+        ["world", THREE, "--listen", hub, "--run-id", "one", "--report", str(report_one), *SLOW],
+        log=tmp_path / "one.log",
+    )
+    two = spawn(
+        ["world", THREE, "--listen", endpoint(), "--connect", hub, "--run-id", "two", "--report", str(report_two)],
+        log=tmp_path / "two.log",
+    )
     agents = [agent(hub, run, r) for run in ("one", "two") for r in "abc"]  # all of them through the first world's port
     try:
         assert two.wait(timeout=120) == 0
@@ -233,10 +275,25 @@ def test_world_and_agents_on_two_hosts_over_tcp(tmp_path):
         report = tmp_path / "world.json"
         where = f"tcp/{world_ip}:7447"
         in_host = lambda host: ["ip", "netns", "exec", host]  # noqa: E731
-        world = subprocess.Popen(in_host(hosts[0]) + SWARM + ["world", THREE, "--listen", where, "--run-id", "hosts", "--report", str(report)],
-                                 cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        agents = [subprocess.Popen(in_host(hosts[1]) + SWARM + ["agent", "--connect", where, "--run-id", "hosts", "--robot", r],
-                                   cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for r in "abc"]
+        world = subprocess.Popen(
+            in_host(hosts[0])
+            + SWARM
+            + ["world", THREE, "--listen", where, "--run-id", "hosts", "--report", str(report)],
+            cwd=ROOT,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        agents = [
+            subprocess.Popen(
+                in_host(hosts[1]) + SWARM + ["agent", "--connect", where, "--run-id", "hosts", "--robot", r],
+                cwd=ROOT,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+            for r in "abc"
+        ]
         try:
             assert world.wait(timeout=120) == 0
             for a in agents:
@@ -256,8 +313,13 @@ def test_wildcard_queries_get_a_reason_and_do_not_hurt_the_world(tmp_path):
     try:
         with Tap(where, "wild") as tap:
             answer = tap.ask("join/**", b'{"v":1,"type":"join","robot":"a"}')
-            assert answer["type"] == "error" and "a join must be asked on swarm/wild/join/<robot id>" in answer["reason"]
-            assert json.loads(tap.get("join/a", protocol.encode(protocol.join_request("a", 1, "t")))[0])["type"] == "join_ok"
+            assert (
+                answer["type"] == "error" and "a join must be asked on swarm/wild/join/<robot id>" in answer["reason"]
+            )
+            assert (
+                json.loads(tap.get("join/a", protocol.encode(protocol.join_request("a", 1, "t")))[0])["type"]
+                == "join_ok"
+            )
             assert world.poll() is None
     finally:
         stop(world)
@@ -294,8 +356,22 @@ def test_the_last_robot_lost_waits_for_its_agent_and_continues_when_it_rejoins(t
     """paper.toml has one robot: losing its agent must pause the run, not crash the world (issue 14)."""
     where, run_id = endpoint(), f"last-{how}"
     report, log = tmp_path / "world.json", tmp_path / "world.log"
-    world = spawn(["world", PAPER, "--listen", where, "--run-id", run_id, "--report", str(report), *PAPER_PACED,
-                   "--rejoin-timeout", "60"], log=log)
+    world = spawn(
+        [
+            "world",
+            PAPER,
+            "--listen",
+            where,
+            "--run-id",
+            run_id,
+            "--report",
+            str(report),
+            *PAPER_PACED,
+            "--rejoin-timeout",
+            "60",
+        ],
+        log=log,
+    )
     first = replacement = None
     try:
         with Tap(where, run_id) as tap:
@@ -331,8 +407,22 @@ def test_the_last_robot_lost_waits_for_its_agent_and_continues_when_it_rejoins(t
 def test_the_last_robot_lost_for_good_ends_the_run_with_no_agents(tmp_path):
     where = endpoint()
     report, log = tmp_path / "world.json", tmp_path / "world.log"
-    world = spawn(["world", PAPER, "--listen", where, "--run-id", "gone", "--report", str(report), *PAPER_PACED,
-                   "--rejoin-timeout", "1.5"], log=log)
+    world = spawn(
+        [
+            "world",
+            PAPER,
+            "--listen",
+            where,
+            "--run-id",
+            "gone",
+            "--report",
+            str(report),
+            *PAPER_PACED,
+            "--rejoin-timeout",
+            "1.5",
+        ],
+        log=log,
+    )
     robot = agent(where, "gone", "r0")
     try:
         assert wait_for_text(log, "running:", 60)

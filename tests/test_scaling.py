@@ -6,7 +6,6 @@ import pytest
 
 from swarm.core.scaling import GAP, scale_robots
 from swarm.core.scenario import ScenarioError, load_scenario, parse_scenario
-
 from tests.conftest import ROOT, SCENARIOS, swarm_command
 
 
@@ -39,14 +38,35 @@ def test_targets_are_dealt_in_turn():
 
 
 def test_no_room_is_a_clear_error():
-    text = 'bounds = [0, 0, 3, 3]\n[[robots]]\nid = "a"\nstart = [1, 1]\nradius = 0.5\nsensor_range = 1\nmoving_step = 0.1\n'
+    text = (
+        'bounds = [0, 0, 3, 3]\n[[robots]]\nid = "a"\nstart = [1, 1]\nradius = 0.5\nsensor_range = 1\n'
+        "moving_step = 0.1\n"
+    )
     with pytest.raises(ScenarioError, match="only room for"):
         scale_robots(parse_scenario(text), 50)
 
 
 def test_bench_with_robots_flag(tmp_path):
     report = tmp_path / "b.json"
-    result = subprocess.run(swarm_command() + ["bench", str(SCENARIOS / "paper.toml"), "--robots", "3", "--runs", "1", "--moving-step", "0.4", "--quiet", "--report", str(report)],
-                            capture_output=True, text=True, timeout=120, cwd=ROOT)
+    result = subprocess.run(
+        swarm_command()
+        + [
+            "bench",
+            str(SCENARIOS / "paper.toml"),
+            "--robots",
+            "3",
+            "--runs",
+            "1",
+            "--moving-step",
+            "0.4",
+            "--quiet",
+            "--report",
+            str(report),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
+    )
     assert result.returncode == 0, result.stderr
     assert len(json.loads(report.read_text())["per_run"][0]["robots"]) == 3

@@ -7,7 +7,6 @@ import pytest
 from swarm.cli import main
 from swarm.core.motion import ExprMotion, LinearMotion, StaticMotion, WaypointMotion
 from swarm.core.scenario import ScenarioError, load_scenario, parse_scenario
-
 from tests.conftest import ROOT, SCENARIOS, swarm_command
 
 BAD = sorted((Path(__file__).parent / "bad_scenarios").glob("*.toml"))
@@ -45,15 +44,37 @@ def test_cli_exit_code_2_without_traceback(path, capsys):
 def test_cli_subprocess_bad_file_and_missing_file(tmp_path):
     bad = BAD[0]
     for target in (bad, tmp_path / "missing.toml", tmp_path):
-        result = subprocess.run(swarm_command() + ["bench", str(target), "--runs", "1"], capture_output=True, text=True, timeout=60, cwd=ROOT)
+        result = subprocess.run(
+            swarm_command() + ["bench", str(target), "--runs", "1"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            cwd=ROOT,
+        )
         assert result.returncode == 2
         assert "Traceback" not in result.stderr
         assert len(result.stderr.strip().splitlines()) == 1, result.stderr
 
 
-@pytest.mark.parametrize("flags", [["--runs", "0"], ["--runs", "many"], ["--moving-step", "-1"], ["--moving-step", "nan"], ["--jobs", "0"], ["--bogus"]])
+@pytest.mark.parametrize(
+    "flags",
+    [
+        ["--runs", "0"],
+        ["--runs", "many"],
+        ["--moving-step", "-1"],
+        ["--moving-step", "nan"],
+        ["--jobs", "0"],
+        ["--bogus"],
+    ],
+)
 def test_bad_flags_one_line(flags):
-    result = subprocess.run(swarm_command() + ["bench", str(SCENARIOS / "paper.toml")] + flags, capture_output=True, text=True, timeout=60, cwd=ROOT)
+    result = subprocess.run(
+        swarm_command() + ["bench", str(SCENARIOS / "paper.toml")] + flags,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ROOT,
+    )
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1, result.stderr
     assert "Traceback" not in result.stderr
@@ -66,9 +87,16 @@ def test_paper_scenario_matches_the_paper(paper_path):
     p = robot.planner_params
     assert (p.pop_size, p.migrations, p.path_length, p.prt, p.step) == (40, 10, 2.7, 0.1, 0.11)
     table1 = {
-        "1": (3, 10, 2.1), "2": (17, 8, 2.4), "3": (8, 22, 2.0), "4": (34, 10, 2.3), "5": (15, 3, 2.0),
-        "6": (15, 17, 1.8), "7": (8, 16, 2.2), "8": (25, 4, 2.5), "9": (13, 26, 2.3),
-    }  # fmt: skip
+        "1": (3, 10, 2.1),
+        "2": (17, 8, 2.4),
+        "3": (8, 22, 2.0),
+        "4": (34, 10, 2.3),
+        "5": (15, 3, 2.0),
+        "6": (15, 17, 1.8),
+        "7": (8, 16, 2.2),
+        "8": (25, 4, 2.5),
+        "9": (13, 26, 2.3),
+    }
     assert [o.id for o in s.obstacles] == list(table1)
     for o in s.obstacles:
         x, y, r = table1[o.id]
@@ -109,7 +137,9 @@ start = [50, 50]
 
 
 def test_motions_parse():
-    text = MINIMAL + """
+    text = (
+        MINIMAL
+        + """
 [[obstacles]]
 id = "lin"
 start = [10, 10]
@@ -125,9 +155,14 @@ id = "still"
 start = [30, 30]
 radius = 1
 """
+    )
     s = parse_scenario(text)
     lin, way, still = s.obstacles
-    assert isinstance(lin.motion, LinearMotion) and isinstance(way.motion, WaypointMotion) and isinstance(still.motion, StaticMotion)
+    assert (
+        isinstance(lin.motion, LinearMotion)
+        and isinstance(way.motion, WaypointMotion)
+        and isinstance(still.motion, StaticMotion)
+    )
     np.testing.assert_allclose(lin.motion.position(4.0), (12.0, 9.0))
     np.testing.assert_allclose(way.motion.position(2.5), (5.0, 20.0))  # 5 m along the first leg
     np.testing.assert_allclose(way.motion.position(7.5), (10.0, 25.0))  # 5 m into the second leg
@@ -159,5 +194,7 @@ def test_warnings_when_the_papers_speed_assumption_is_broken():
     slow = load_scenario(SCENARIOS / "paper.toml").with_overrides(moving_step=0.05)
     warned = {w.split(": ")[1].split(" reaches")[0] for w in scenario_warnings(slow)}
     assert {"obstacle 1", "obstacle 2"} <= warned and "obstacle 7" not in warned  # 7 is static
-    fast_prey = parse_scenario(MINIMAL.replace('start = [50, 50]', 'start = [50, 50]\nmotion = { type = "linear", velocity = [0.6, 0.0] }'))
+    fast_prey = parse_scenario(
+        MINIMAL.replace("start = [50, 50]", 'start = [50, 50]\nmotion = { type = "linear", velocity = [0.6, 0.0] }')
+    )
     assert any("target t reaches 0.6" in w for w in scenario_warnings(fast_prey))

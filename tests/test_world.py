@@ -90,7 +90,11 @@ def test_detection_is_surface_within_sensor_range():
 
 
 def test_catch_and_end_rule():
-    w = World(parse_scenario(BASE.replace("[[targets]]\nid = \"t\"\nstart = [30, 5]", "[[targets]]\nid = \"t\"\nstart = [6.5, 5]")))
+    w = World(
+        parse_scenario(
+            BASE.replace('[[targets]]\nid = "t"\nstart = [30, 5]', '[[targets]]\nid = "t"\nstart = [6.5, 5]')
+        )
+    )
     w.step({"a": np.array([6.0, 5.0]), "b": None})  # 0.5 from the target = radius: caught
     assert w.stats["a"].caught and w.stats["a"].catch_tick == 1
     assert w.done and w.outcome == "caught"
@@ -107,7 +111,7 @@ def test_timeout():
 
 
 def test_obstacles_move_with_time_and_observations_are_copies():
-    text = BASE.replace('radius = 1.0\n', 'radius = 1.0\nmotion = { type = "linear", velocity = [0.0, 1.0] }\n')
+    text = BASE.replace("radius = 1.0\n", 'radius = 1.0\nmotion = { type = "linear", velocity = [0.0, 1.0] }\n')
     w = World(parse_scenario(text))
     obs = w.observe("a")
     obs.position[0] = 999.0  # a planner cannot corrupt ground truth
@@ -145,7 +149,10 @@ def test_a_lost_robot_keeps_the_run_open_for_its_agent_and_an_absent_one_does_no
 
 
 def test_fleeing_target_runs_from_the_nearest_robot_and_stays_inside():
-    text = BASE.replace('[[targets]]\nid = "t"\nstart = [30, 5]', '[[targets]]\nid = "t"\nstart = [7, 5]\nmotion = { type = "flee", speed = 0.5, keep_off = 1.0 }')
+    text = BASE.replace(
+        '[[targets]]\nid = "t"\nstart = [30, 5]',
+        '[[targets]]\nid = "t"\nstart = [7, 5]\nmotion = { type = "flee", speed = 0.5, keep_off = 1.0 }',
+    )
     w = World(parse_scenario(text))
     w.step({"a": None, "b": None})
     np.testing.assert_allclose(w.target_positions[0], [7.5, 5.0])  # straight away from a at (5, 5)

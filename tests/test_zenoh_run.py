@@ -7,9 +7,8 @@ import time
 import numpy as np
 import pytest
 
-from swarm.core.scenario import load_scenario
 from swarm.core.episode import run_episode
-
+from swarm.core.scenario import load_scenario
 from tests.procs import ROOT, alive, children_of, endpoint, spawn, stop, wait_for_text
 
 PAPER = str(ROOT / "scenarios" / "paper.toml")
@@ -18,7 +17,21 @@ THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
 
 def test_zenoh_lockstep_equals_in_process(tmp_path):
     report = tmp_path / "run.json"
-    run = spawn(["run", PAPER, "--moving-step", "0.4", "--seed", "5", "--trajectories", "--report", str(report), "--step-timeout", "20"])
+    run = spawn(
+        [
+            "run",
+            PAPER,
+            "--moving-step",
+            "0.4",
+            "--seed",
+            "5",
+            "--trajectories",
+            "--report",
+            str(report),
+            "--step-timeout",
+            "20",
+        ]
+    )
     try:
         assert run.wait(timeout=120) == 0
     finally:
@@ -69,7 +82,9 @@ def test_agent_started_before_the_world_still_joins(tmp_path):
     try:
         time.sleep(1.5)
         assert agent.poll() is None  # still trying
-        world = spawn(["world", PAPER, "--listen", where, "--run-id", "early", "--moving-step", "0.4", "--report", str(report)])
+        world = spawn(
+            ["world", PAPER, "--listen", where, "--run-id", "early", "--moving-step", "0.4", "--report", str(report)]
+        )
         try:
             assert world.wait(timeout=120) == 0
             assert agent.wait(timeout=10) == 0
@@ -84,7 +99,10 @@ def test_agent_started_before_the_world_still_joins(tmp_path):
 def test_agent_leaves_within_3_s_when_the_world_dies(tmp_path):
     where = endpoint()
     log = tmp_path / "world.log"
-    world = spawn(["world", PAPER, "--listen", where, "--run-id", "doomed", "--moving-step", "0.01", "--max-ticks", "100000"], log=log)
+    world = spawn(
+        ["world", PAPER, "--listen", where, "--run-id", "doomed", "--moving-step", "0.01", "--max-ticks", "100000"],
+        log=log,
+    )
     agent_log = tmp_path / "agent.log"
     agent = spawn(["agent", "--connect", where, "--run-id", "doomed", "--robot", "r0"], log=agent_log)
     try:
@@ -112,9 +130,19 @@ def test_an_unknown_robot_is_refused_with_a_reason(tmp_path):
         stop(world)
 
 
-@pytest.mark.parametrize("args", [["world", PAPER, "--listen", "http://x"], ["world", PAPER, "--run-id", "a/b"], ["agent", "--robot", "r0", "--connect", "tcp/127.0.0.1:99999"], ["run", PAPER, "--external", "zz"], ["run", PAPER, "--mode", "fast"],
-                                  ["run", PAPER, "--record", "x.rrd", "--map-robot", "zz"], ["run", PAPER, "--map-robot", "r0"],
-                                  ["record", "--out", "x.rrd", "--map-robot", "a b"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["world", PAPER, "--listen", "http://x"],
+        ["world", PAPER, "--run-id", "a/b"],
+        ["agent", "--robot", "r0", "--connect", "tcp/127.0.0.1:99999"],
+        ["run", PAPER, "--external", "zz"],
+        ["run", PAPER, "--mode", "fast"],
+        ["run", PAPER, "--record", "x.rrd", "--map-robot", "zz"],
+        ["run", PAPER, "--map-robot", "r0"],
+        ["record", "--out", "x.rrd", "--map-robot", "a b"],
+    ],
+)
 def test_bad_process_flags_are_one_line(args, tmp_path):
     log = tmp_path / "out.log"
     p = spawn(args, log=log)
@@ -131,7 +159,13 @@ def test_perf_tick_reports_throughput_latency_startup_and_memory():
 
     from tests.procs import SWARM
 
-    result = subprocess.run(SWARM + ["perf", "tick", "--robots", "3", "--ticks", "20", "--json"], capture_output=True, text=True, timeout=180, cwd=ROOT)
+    result = subprocess.run(
+        SWARM + ["perf", "tick", "--robots", "3", "--ticks", "20", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        cwd=ROOT,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     data = json.loads(result.stdout)
     assert data["robots"] == 3 and data["ticks"] == 20 and data["missed_ticks"] == 0
@@ -142,7 +176,9 @@ def test_perf_tick_reports_throughput_latency_startup_and_memory():
 
 def test_circle_swap_8_over_zenoh_has_no_collision(tmp_path):
     report = tmp_path / "run.json"
-    run = spawn(["run", str(ROOT / "scenarios" / "circle-swap-8.toml"), "--report", str(report), "--step-timeout", "10"])
+    run = spawn(
+        ["run", str(ROOT / "scenarios" / "circle-swap-8.toml"), "--report", str(report), "--step-timeout", "10"]
+    )
     try:
         assert run.wait(timeout=300) == 0
     finally:
@@ -156,13 +192,30 @@ def test_circle_swap_8_over_zenoh_has_no_collision(tmp_path):
 
 def test_realtime_mode_keeps_its_period_and_applies_late_commands(tmp_path):
     from swarm import protocol
-
     from tests.zenoh_tap import Tap
 
     where = endpoint()
     report = tmp_path / "rt.json"
-    world = spawn(["world", str(ROOT / "tests" / "scenarios" / "three.toml"), "--listen", where, "--run-id", "rt", "--mode", "realtime",
-                   "--tick-period", "0.05", "--max-ticks", "60", "--trajectories", "--report", str(report)], log=tmp_path / "w.log")
+    world = spawn(
+        [
+            "world",
+            str(ROOT / "tests" / "scenarios" / "three.toml"),
+            "--listen",
+            where,
+            "--run-id",
+            "rt",
+            "--mode",
+            "realtime",
+            "--tick-period",
+            "0.05",
+            "--max-ticks",
+            "60",
+            "--trajectories",
+            "--report",
+            str(report),
+        ],
+        log=tmp_path / "w.log",
+    )
     agents = [spawn(["agent", "--connect", where, "--run-id", "rt", "--robot", r]) for r in "ab"]
     try:
         with Tap(where, "rt") as tap:

@@ -18,7 +18,7 @@ class Tap:
         self._lock = threading.Lock()
         self.session = None
 
-    def __enter__(self) -> "Tap":
+    def __enter__(self) -> Tap:
         from swarm.process.net import open_session
 
         self.session = open_session(lambda: agent_config(self.endpoint), retry_for=30)
@@ -33,7 +33,11 @@ class Tap:
                 self.attachments.append((key, payload, attachment.to_bytes()))
 
     def get(self, key: str, payload: bytes | None = None, timeout: float = 2.0) -> list[bytes]:
-        return [r.ok.payload.to_bytes() for r in self.session.get(f"{self.prefix}/{key}", payload=payload, timeout=timeout) if r.ok is not None]
+        return [
+            r.ok.payload.to_bytes()
+            for r in self.session.get(f"{self.prefix}/{key}", payload=payload, timeout=timeout)
+            if r.ok is not None
+        ]
 
     def ask(self, key: str, payload: bytes | None = None, patience: float = 30.0) -> dict:
         """The first reply to a query, asked again until one comes (the world may still be starting)."""

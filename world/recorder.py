@@ -1,7 +1,8 @@
 """The recorder process (``swarm record``): subscribes to a run and writes one ``.rrd`` of all of it.
 
 Design, chosen by measurement: importing and starting rerun costs ~0.7 s and ~80 MB RSS per process here, so
-robots do not load it, and this process writes through ``rerun_bindings`` directly (swarm.recording.rerun_arrow, ~0.1 s).
+robots do not load it, and this process writes through ``rerun_bindings`` directly
+(swarm.recording.rerun_arrow, ~0.1 s).
 Each agent attaches its own planning data (population, waypoint, its imaginary map every k ticks) to its commands;
 the world passes it on, unread, attached to the next ``state`` (no extra message per robot and tick), and this one
 process logs that with the world's ground truth. Debug messages put on ``swarm/<run>/debug/<robot>`` (an outside
@@ -85,21 +86,41 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
     ticks = _TickGaps()
     try:
         try:
-            session = open_session(lambda: agent_config(options.connect, options.zenoh_config),
-                                   retry_for=options.join_timeout, should_stop=lambda: stop["signal"])
+            session = open_session(
+                lambda: agent_config(options.connect, options.zenoh_config),
+                retry_for=options.join_timeout,
+                should_stop=lambda: stop["signal"],
+            )
         except ConnectionError as exc:
             _log(f"cannot reach {options.connect}: {exc}")
             return 3
 
         def on_sample(sample, kind):
             attachment = sample.attachment
-            inbox.put((kind, (str(sample.key_expr), sample.payload.to_bytes(), None if attachment is None else attachment.to_bytes())))
+            inbox.put(
+                (
+                    kind,
+                    (
+                        str(sample.key_expr),
+                        sample.payload.to_bytes(),
+                        None if attachment is None else attachment.to_bytes(),
+                    ),
+                )
+            )
 
         # state carries the agents' debug data as its attachment; debug/<robot> is for agents that publish it apart
-        for key, kind in ((keys.state, "state"), (keys.all_debug, "debug"), (keys.status, "status"), (keys.all_errors, "error")):
+        for key, kind in (
+            (keys.state, "state"),
+            (keys.all_debug, "debug"),
+            (keys.status, "status"),
+            (keys.all_errors, "error"),
+        ):
             entities.append(session.declare_subscriber(key, lambda s, kind=kind: on_sample(s, kind)))
-        entities.append(session.liveliness().declare_subscriber(
-            keys.world_alive, lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True))
+        entities.append(
+            session.liveliness().declare_subscriber(
+                keys.world_alive, lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True
+            )
+        )
         # Present ourselves as soon as we are subscribed (a waiting world may start), then do the rest at a lower
         # CPU priority so the robots and the world it records are not slowed down by it: what arrives meanwhile
         # waits in the inbox.
@@ -116,10 +137,15 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             _log(f"--viewer: no display here (DISPLAY and WAYLAND_DISPLAY unset); writing {options.out} only")
         robots = [r.get("id") for r in info.get("robots", []) if isinstance(r, dict)]
         if options.map_robot is not None and options.map_robot not in robots:
-            _log(f"--map-robot {options.map_robot}: no such robot in run {options.run_id} (robots: {', '.join(map(str, robots[:8]))}); nothing recorded")
+            _log(
+                f"--map-robot {options.map_robot}: no such robot in run {options.run_id} (robots: "
+                f"{', '.join(map(str, robots[:8]))}); nothing recorded"
+            )
             return 2
         try:
-            recorder = RunRecorder(options.out, info, viewer_port=VIEWER_PORT if viewer else None, map_robot=options.map_robot)
+            recorder = RunRecorder(
+                options.out, info, viewer_port=VIEWER_PORT if viewer else None, map_robot=options.map_robot
+            )
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             _log(f"the world's info message is unusable ({type(exc).__name__}: {exc}); nothing recorded")
             return 3
@@ -140,13 +166,15 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
                     continue
                 message = _handle(recorder, kind, payload, keys, rejected, ticks)
                 if message is not None and kind == "status" and message.get("phase") == "ended":
-                    _drain(batch[index + 1:], inbox, recorder, keys, rejected, ticks, message.get("tick"))
+                    _drain(batch[index + 1 :], inbox, recorder, keys, rejected, ticks, message.get("tick"))
                     recorder.log_end(message)
                     return 0
             if world_gone_at is not None and time.monotonic() - world_gone_at > 1.0:
                 _log("the world disappeared; closing the recording")
                 return 3
-            if time.monotonic() - last_flush > (min(options.flush_every, LIVE_FLUSH_EVERY) if viewer else options.flush_every):
+            if time.monotonic() - last_flush > (
+                min(options.flush_every, LIVE_FLUSH_EVERY) if viewer else options.flush_every
+            ):
                 recorder.flush()
                 last_flush = time.monotonic()
         return 130
@@ -154,9 +182,15 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         if recorder is not None:
             recorder.close()
             if ticks.missed:
-                _log(f"missed the state of {ticks.missed} tick(s) (dropped on the way under load); the recording has gaps there")
+                _log(
+                    f"missed the state of {ticks.missed} tick(s) (dropped on the way under load); the "
+                    "recording has gaps there"
+                )
             if rejected:
-                _log(f"skipped {sum(rejected.values())} bad message(s) from {len(rejected)} key(s): {', '.join(sorted(rejected))[:300]}")
+                _log(
+                    f"skipped {sum(rejected.values())} bad message(s) from {len(rejected)} key(s): "
+                    f"{', '.join(sorted(rejected))[:300]}"
+                )
             if recorder.rec.viewer_error:
                 _log(f"the live viewer was lost ({recorder.rec.viewer_error}); {options.out} is complete")
         close_session(session, entities)
@@ -191,7 +225,9 @@ class _TickGaps:
         return None
 
 
-def _handle(recorder, kind: str, payload: tuple, keys: Keys, rejected: dict[str, int], ticks: _TickGaps) -> dict[str, Any] | None:
+def _handle(
+    recorder, kind: str, payload: tuple, keys: Keys, rejected: dict[str, int], ticks: _TickGaps
+) -> dict[str, Any] | None:
     """One received sample: a state is logged with the debug frames it carries."""
     key, data, attachment = payload
     message = _dispatch(recorder, kind, data, key, rejected)
@@ -227,7 +263,9 @@ def _dispatch(recorder, kind: str, payload: bytes, key: str, rejected: dict[str,
             log(message)
         return message
     except (ProtocolError, KeyError, TypeError, ValueError, IndexError) as exc:
-        reason = exc.args[0] if isinstance(exc, ProtocolError) else f"malformed {kind} message ({type(exc).__name__}: {exc})"
+        reason = (
+            exc.args[0] if isinstance(exc, ProtocolError) else f"malformed {kind} message ({type(exc).__name__}: {exc})"
+        )
         _reject(recorder, key, reason, rejected)
         return None
 
@@ -248,8 +286,16 @@ def _take_all(inbox: queue.SimpleQueue) -> list:
             return items
 
 
-def _drain(pending: list, inbox: queue.SimpleQueue, recorder, keys: Keys, rejected: dict[str, int], ticks: _TickGaps,
-           final_tick: Any, patience: float = 0.5) -> None:
+def _drain(
+    pending: list,
+    inbox: queue.SimpleQueue,
+    recorder,
+    keys: Keys,
+    rejected: dict[str, int],
+    ticks: _TickGaps,
+    final_tick: Any,
+    patience: float = 0.5,
+) -> None:
     """Log what came with or is still on its way after the end message: samples of two subscriptions can reach the
     inbox in either order, and the final tick's state was seen arriving after the end status (1 run in 5 of the
     3-robot test lost its last trail row), so wait for it a moment."""
@@ -260,7 +306,9 @@ def _drain(pending: list, inbox: queue.SimpleQueue, recorder, keys: Keys, reject
     while True:
         waiting_for_state = isinstance(final_tick, int) and (ticks.last is None or ticks.last < final_tick)
         try:
-            kind, payload = inbox.get(timeout=max(0.0, deadline - time.monotonic())) if waiting_for_state else inbox.get_nowait()
+            kind, payload = (
+                inbox.get(timeout=max(0.0, deadline - time.monotonic())) if waiting_for_state else inbox.get_nowait()
+            )
         except queue.Empty:
             return
         if kind in ("state", "debug"):

@@ -21,10 +21,10 @@ import numpy as np
 
 from swarm import protocol
 from swarm.config import to_table
-from swarm.process.net import close_session, open_session, stop_signals, world_config
-from swarm.protocol import Keys, ProtocolError, encode
 from swarm.core.scenario import Scenario
 from swarm.core.world import World
+from swarm.process.net import close_session, open_session, stop_signals, world_config
+from swarm.protocol import Keys, ProtocolError, encode
 
 __all__ = ["WorldOptions", "WorldServer"]
 
@@ -46,7 +46,9 @@ class WorldOptions:
     tick_period: float = 0.1  # realtime: seconds per tick
     step_timeout: float = 2.0  # lockstep: seconds to wait for every live robot's command
     join_timeout: float = 30.0  # seconds to wait for every robot to join before starting without the absent ones
-    rejoin_timeout: float | None = None  # seconds a run with no driven robot waits for a lost one's agent (None: join_timeout)
+    rejoin_timeout: float | None = (
+        None  # seconds a run with no driven robot waits for a lost one's agent (None: join_timeout)
+    )
     report: str | None = None
     trajectories: bool = False
     zenoh_config: str | None = None
@@ -116,7 +118,9 @@ class WorldServer:
         self._publishers: dict[str, Any] = {}
         self.recorder_present = False
         self.rejoin_timeout = options.join_timeout if options.rejoin_timeout is None else options.rejoin_timeout
-        self.debug_frames: dict[str, bytes] = {}  # robot -> debug attachment of its accepted command, until the next state
+        self.debug_frames: dict[
+            str, bytes
+        ] = {}  # robot -> debug attachment of its accepted command, until the next state
 
     # -- lifecycle -------------------------------------------------------------------------------------------------
 
@@ -127,19 +131,31 @@ class WorldServer:
         """Run to the end; returns the process exit code."""
         import zenoh
 
-        self.session = open_session(lambda: world_config(self.options.listen, self.options.zenoh_config, self.options.connect))
+        self.session = open_session(
+            lambda: world_config(self.options.listen, self.options.zenoh_config, self.options.connect)
+        )
         entities = []
         outcome = "error"
         try:
             entities.append(self.session.liveliness().declare_token(self.keys.world_alive))
             entities.append(self.session.declare_queryable(self.keys.all_join, lambda q: self.inbox.put(("join", q))))
             entities.append(self.session.declare_subscriber(self.keys.all_cmd, self._on_cmd))
-            entities.append(self.session.liveliness().declare_subscriber(self.keys.all_alive, self._on_alive, history=True))
+            entities.append(
+                self.session.liveliness().declare_subscriber(self.keys.all_alive, self._on_alive, history=True)
+            )
             entities.append(self.session.declare_queryable(self.keys.info, lambda q: self.inbox.put(("info", q))))
             if self.options.wait_for_recorder:
-                entities.append(self.session.liveliness().declare_subscriber(
-                    self.keys.recorder_alive, lambda s: self.inbox.put(("recorder", str(s.key_expr), s.kind == zenoh.SampleKind.PUT)), history=True))
-            self._log(f"listening on {self.options.listen}, run id {self.options.run_id}, {len(self.drivers)} robot(s), {self.options.mode}")
+                entities.append(
+                    self.session.liveliness().declare_subscriber(
+                        self.keys.recorder_alive,
+                        lambda s: self.inbox.put(("recorder", str(s.key_expr), s.kind == zenoh.SampleKind.PUT)),
+                        history=True,
+                    )
+                )
+            self._log(
+                f"listening on {self.options.listen}, run id {self.options.run_id}, {len(self.drivers)} "
+                f"robot(s), {self.options.mode}"
+            )
             outcome = self._run()
             return 0 if outcome in ("caught", "timeout", "incomplete") else 1
         except Exception as exc:  # the world must report, not vanish
@@ -167,8 +183,11 @@ class WorldServer:
             if time.monotonic() >= next_progress:
                 next_progress += PROGRESS_EVERY
                 caught = sum(1 for s in self.world.stats.values() if s.caught)
-                self._log(f"tick {self.world.tick}/{self.scenario.max_ticks}: {caught} of {len(self.drivers)} robot(s) caught, "
-                          f"{sum(s.collisions_obstacle for s in self.world.stats.values())} obstacle collision(s)")
+                self._log(
+                    f"tick {self.world.tick}/{self.scenario.max_ticks}: {caught} of {len(self.drivers)} "
+                    "robot(s) caught, "
+                    f"{sum(s.collisions_obstacle for s in self.world.stats.values())} obstacle collision(s)"
+                )
             if self.stop_reason:
                 return self.stop_reason
             if not self._any_active_robot_driven():
@@ -177,8 +196,10 @@ class WorldServer:
                 if paused_since is None:
                     paused_since = now
                     lost = [r for r, s in self.world.stats.items() if s.status == "lost"]
-                    self._log(f"no robot is driven at tick {self.world.tick} (lost: {', '.join(lost)}); waiting up to "
-                              f"{self.rejoin_timeout:g} s for an agent to rejoin")
+                    self._log(
+                        f"no robot is driven at tick {self.world.tick} (lost: {', '.join(lost)}); waiting up to "
+                        f"{self.rejoin_timeout:g} s for an agent to rejoin"
+                    )
                 if now - paused_since >= self.rejoin_timeout:
                     outcome = "incomplete" if self.world.any_finished else "no_agents"
                     self._log(f"no agent rejoined within {self.rejoin_timeout:g} s; ending the run")
@@ -220,7 +241,9 @@ class WorldServer:
         try:
             if robot == protocol.UNKNOWN_ROBOT:
                 raise ProtocolError(f"a join must be asked on {self.keys.join('<robot id>')}, not on {key[:200]!r}")
-            request = protocol.parse_join_request(query.payload.to_bytes() if query.payload is not None else None, robot)
+            request = protocol.parse_join_request(
+                query.payload.to_bytes() if query.payload is not None else None, robot
+            )
             reply = self._accept_join(robot, request)
         except ProtocolError as exc:
             reply = self._reject(str(exc), robot=robot, key=key)
@@ -291,7 +314,14 @@ class WorldServer:
 
     def _on_cmd(self, sample) -> None:
         attachment = sample.attachment
-        self.inbox.put(("cmd", str(sample.key_expr), _bounded(sample.payload), None if attachment is None else _bounded(attachment)))
+        self.inbox.put(
+            (
+                "cmd",
+                str(sample.key_expr),
+                _bounded(sample.payload),
+                None if attachment is None else _bounded(attachment),
+            )
+        )
 
     def _accept_command(self, key: str, payload: bytes | int, debug: bytes | int | None = None) -> None:
         """Apply a command if it is valid; its attachment (the agent's planning data, unread here) is passed on
@@ -315,18 +345,29 @@ class WorldServer:
             tick, now = command["tick"], self.world.tick
             on_time = tick == now or (self.options.mode == "realtime" and tick == now - 1)
             if not on_time:
-                raise ProtocolError(f"field 'tick' is {tick} but the world is at tick {now} ({'stale' if tick < now else 'future'})")
+                raise ProtocolError(
+                    f"field 'tick' is {tick} but the world is at tick {now} ({'stale' if tick < now else 'future'})"
+                )
             waypoint = np.array(command["waypoint"])
             reach = float(np.hypot(*(waypoint - self.world.robot_positions[i])))
             step = self.world.moving_steps[i]
             if reach > step * (1 + 1e-6) + 1e-9:
-                self._reject(f"waypoint is {reach:.3f} m away, beyond the moving step {step:g} m: clipped to it",
-                             robot=robot, key=key, severity="warning")
+                self._reject(
+                    f"waypoint is {reach:.3f} m away, beyond the moving step {step:g} m: clipped to it",
+                    robot=robot,
+                    key=key,
+                    severity="warning",
+                )
             self.commands[robot] = waypoint
             if "plan_ms" in command:
                 self.timing.plan_ms.append(command["plan_ms"])
             if isinstance(debug, int):
-                self._reject(f"{protocol.too_large(debug, 'debug attachment')}: not passed on", robot=robot, key=key, severity="warning")
+                self._reject(
+                    f"{protocol.too_large(debug, 'debug attachment')}: not passed on",
+                    robot=robot,
+                    key=key,
+                    severity="warning",
+                )
             elif debug is not None:
                 self.debug_frames[robot] = debug
         except ProtocolError as exc:
@@ -346,13 +387,19 @@ class WorldServer:
             if self.world.active[i] and self.drivers[robot].token:
                 observation = self.world.observe(robot)
                 spec = self.scenario.robots[i]
-                self._publish(self.keys.sense(robot), protocol.sense_message(observation, target_id=spec.target, deadline=deadline_s))
+                self._publish(
+                    self.keys.sense(robot),
+                    protocol.sense_message(observation, target_id=spec.target, deadline=deadline_s),
+                )
         published = time.monotonic()
         deadline = started + deadline_s
         if self.options.mode == "lockstep":
             while not self.stop_reason:
-                waiting = [r for i, r in enumerate(self.world.robot_ids)
-                           if self.world.active[i] and self.drivers[r].token and r not in self.commands]
+                waiting = [
+                    r
+                    for i, r in enumerate(self.world.robot_ids)
+                    if self.world.active[i] and self.drivers[r].token and r not in self.commands
+                ]
                 remaining = deadline - time.monotonic()
                 if not waiting or remaining <= 0:
                     break
@@ -397,15 +444,23 @@ class WorldServer:
                     item[1].reply(self.keys.info, encode(self._info_message()))
                 elif kind == "recorder":
                     self.recorder_present = item[2]
-            except Exception as exc:  # noqa: BLE001 - one bad input must never take the world down
+            except Exception as exc:
                 self._log(f"error while handling a {item[0]} message: {type(exc).__name__}: {exc}")
-                self._reject(f"internal error while handling this message: {type(exc).__name__}", robot=protocol.UNKNOWN_ROBOT, key=str(item[1])[:200])
+                self._reject(
+                    f"internal error while handling this message: {type(exc).__name__}",
+                    robot=protocol.UNKNOWN_ROBOT,
+                    key=str(item[1])[:200],
+                )
 
     # -- output ----------------------------------------------------------------------------------------------------
 
     def _publish_state(self, events) -> None:
         frames, self.debug_frames = self.debug_frames, {}
-        self._publish(self.keys.state, self._state_message(events), attachment=protocol.pack_debug_frames(frames) if frames else None)
+        self._publish(
+            self.keys.state,
+            self._state_message(events),
+            attachment=protocol.pack_debug_frames(frames) if frames else None,
+        )
 
     def _publish(self, key: str, message: dict[str, Any], attachment: bytes | None = None) -> None:
         import zenoh
@@ -415,8 +470,10 @@ class WorldServer:
             # errors and the status must reach their reader: block rather than drop under a burst
             block = key == self.keys.status or "/errors/" in key
             publisher = self.session.declare_publisher(
-                key, encoding=zenoh.Encoding.APPLICATION_JSON,
-                congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP)
+                key,
+                encoding=zenoh.Encoding.APPLICATION_JSON,
+                congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
+            )
             self._publishers[key] = publisher
         publisher.put(encode(message), attachment=attachment)
 
@@ -455,8 +512,18 @@ class WorldServer:
             "bounds": list(s.bounds),
             "max_ticks": s.max_ticks,
             "mode": self.options.mode,
-            "robots": [{"id": r.id, "start": list(r.start), "radius": r.radius, "sensor_range": r.sensor_range,
-                        "moving_step": r.moving_step, "target": r.target, "planner": r.planner} for r in s.robots],
+            "robots": [
+                {
+                    "id": r.id,
+                    "start": list(r.start),
+                    "radius": r.radius,
+                    "sensor_range": r.sensor_range,
+                    "moving_step": r.moving_step,
+                    "target": r.target,
+                    "planner": r.planner,
+                }
+                for r in s.robots
+            ],
             "obstacles": [{"id": o.id, "radius": o.radius} for o in s.obstacles],
             "targets": [{"id": t.id} for t in s.targets],
         }
@@ -470,14 +537,25 @@ class WorldServer:
             "tick": w.tick,
             "time": w.time,
             "robots": [
-                {"id": rid, "position": [float(p[0]), float(p[1])], "radius": float(r), "status": w.stats[rid].status,
-                 "clearance": float(c) if np.isfinite(c) else None,
-                 "target_distance": float(d) if np.isfinite(d) else None}
-                for rid, p, r, c, d in zip(w.robot_ids, w.robot_positions, w.robot_radii, w.clearance_now, w.target_distance_now)
+                {
+                    "id": rid,
+                    "position": [float(p[0]), float(p[1])],
+                    "radius": float(r),
+                    "status": w.stats[rid].status,
+                    "clearance": float(c) if np.isfinite(c) else None,
+                    "target_distance": float(d) if np.isfinite(d) else None,
+                }
+                for rid, p, r, c, d in zip(
+                    w.robot_ids, w.robot_positions, w.robot_radii, w.clearance_now, w.target_distance_now
+                )
             ],
             "obstacles": [
-                {"id": oid, "position": [float(p[0]), float(p[1])], "radius": float(r),
-                 "detected_by": [w.robot_ids[k] for k in np.flatnonzero(detected[:, j])]}
+                {
+                    "id": oid,
+                    "position": [float(p[0]), float(p[1])],
+                    "radius": float(r),
+                    "detected_by": [w.robot_ids[k] for k in np.flatnonzero(detected[:, j])],
+                }
                 for j, (oid, p, r) in enumerate(zip(w.obstacle_ids, w.obstacle_positions, w.obstacle_radii))
             ],
             "targets": [
@@ -496,14 +574,23 @@ class WorldServer:
         for rid in w.robot_ids:
             s, d = w.stats[rid], self.drivers[rid]
             entry = {
-                "id": rid, "pid": d.pid, "agent": d.agent, "joins": d.joins, "caught": s.caught, "catch_tick": s.catch_tick,
-                "steps": s.steps, "path_length": s.path_length,
+                "id": rid,
+                "pid": d.pid,
+                "agent": d.agent,
+                "joins": d.joins,
+                "caught": s.caught,
+                "catch_tick": s.catch_tick,
+                "steps": s.steps,
+                "path_length": s.path_length,
                 "collisions": s.collisions_obstacle + s.collisions_robot,
-                "collisions_obstacle": s.collisions_obstacle, "collisions_robot": s.collisions_robot,
+                "collisions_obstacle": s.collisions_obstacle,
+                "collisions_robot": s.collisions_robot,
                 "min_clearance": s.min_clearance if np.isfinite(s.min_clearance) else None,
-                "missed_ticks": s.missed_ticks, "status": s.status, "lost_at": d.lost_at,
+                "missed_ticks": s.missed_ticks,
+                "status": s.status,
+                "lost_at": d.lost_at,
                 "detected": sorted(s.detected),
-            }  # fmt: skip
+            }
             robots.append(entry)
         report = {
             "scenario": self.scenario.name,
@@ -533,7 +620,10 @@ class WorldServer:
 
     def _write_report(self, outcome: str) -> None:
         report = self.report(outcome)
-        summary = ", ".join(f"{r['id']}: {r['status']}" + (f" at tick {r['catch_tick']}" if r["caught"] else "") for r in report["robots"])
+        summary = ", ".join(
+            f"{r['id']}: {r['status']}" + (f" at tick {r['catch_tick']}" if r["caught"] else "")
+            for r in report["robots"]
+        )
         self._log(f"run ended: {outcome} after {report['ticks']} ticks ({summary}); collisions {report['collisions']}")
         if self.options.report:
             path = Path(self.options.report)

@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from swarm.core.scenario import Scenario
 from swarm.core.episode import EpisodeResult, run_episode
+from swarm.core.scenario import Scenario
 
-__all__ = ["run_bench", "summarise", "format_summary", "episode_record"]
+__all__ = ["episode_record", "format_summary", "run_bench", "summarise"]
 
 
 def episode_record(result: EpisodeResult) -> dict[str, Any]:
@@ -54,7 +54,9 @@ def _finite_or_none(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
 
 
-def _one_run(scenario: Scenario, seed: int, keep_trajectories: bool = False) -> tuple[dict[str, Any], np.ndarray, dict[str, np.ndarray]]:
+def _one_run(
+    scenario: Scenario, seed: int, keep_trajectories: bool = False
+) -> tuple[dict[str, Any], np.ndarray, dict[str, np.ndarray]]:
     result = run_episode(scenario, seed, keep_trajectories=keep_trajectories)
     return episode_record(result), np.asarray(result.plan_seconds, dtype=np.float64), result.trajectories
 
@@ -101,9 +103,17 @@ def run_bench(
                 done += 1
                 if progress:
                     progress(done, runs)
-    summary = summarise([r for r in records if r is not None], np.concatenate(plan_times) if plan_times else np.zeros(0))
-    summary.update(scenario=scenario.name, source=scenario.source, base_seed=base, jobs=jobs, dt=scenario.dt,
-                   planners=sorted({r.planner for r in scenario.robots}))
+    summary = summarise(
+        [r for r in records if r is not None], np.concatenate(plan_times) if plan_times else np.zeros(0)
+    )
+    summary.update(
+        scenario=scenario.name,
+        source=scenario.source,
+        base_seed=base,
+        jobs=jobs,
+        dt=scenario.dt,
+        planners=sorted({r.planner for r in scenario.robots}),
+    )
     summary["moving_step"] = sorted({r.moving_step for r in scenario.robots})
     summary["wall_s"] = round(time.perf_counter() - started, 3)
     return summary
@@ -128,7 +138,11 @@ def summarise(records: list[dict[str, Any]], plan_seconds: np.ndarray) -> dict[s
         "collisions": sum(r["collisions"] for r in records),
         "collisions_obstacle": sum(r["collisions_obstacle"] for r in records),
         "collisions_robot": sum(r["collisions_robot"] for r in records),
-        "steps": {"min": stat(caught_steps, np.min), "median": stat(caught_steps, np.median), "max": stat(caught_steps, np.max)},
+        "steps": {
+            "min": stat(caught_steps, np.min),
+            "median": stat(caught_steps, np.median),
+            "max": stat(caught_steps, np.max),
+        },
         "min_clearance": stat(clearances, np.min),
         "path_length": {"median": stat([r["path_length"] for r in records], np.median)},
         "plan_ms": {
@@ -151,7 +165,10 @@ def format_summary(summary: dict[str, Any]) -> str:
         ("scenario", f"{summary['scenario']} (moving step {', '.join(f'{m:g}' for m in summary['moving_step'])} m)"),
         ("runs", f"{summary['runs']} (seeds {summary['base_seed']}..{summary['base_seed'] + summary['runs'] - 1})"),
         ("caught", f"{summary['caught']}/{summary['runs']} ({100 * summary['success_rate']:.1f} %)"),
-        ("collisions", f"{summary['collisions']} (obstacle {summary['collisions_obstacle']}, robot {summary['collisions_robot']})"),
+        (
+            "collisions",
+            f"{summary['collisions']} (obstacle {summary['collisions_obstacle']}, robot {summary['collisions_robot']})",
+        ),
         ("steps min/median/max", f"{num(steps['min'])} / {num(steps['median'], '{:g}')} / {num(steps['max'])}"),
         ("min clearance", f"{num(summary['min_clearance'], '{:.3f}')} m"),
         ("plan ms p50/p99", f"{num(plan['p50'], '{:.3f}')} / {num(plan['p99'], '{:.3f}')}"),
@@ -168,16 +185,36 @@ def format_comparison(summaries: dict[str, dict[str, Any]]) -> str:
     def num(value, fmt="{:.0f}"):
         return "-" if value is None else fmt.format(value)
 
-    header = ["planner", "success", "coll. obstacle", "coll. robot", "steps (median)", "time to catch s", "path m (median)",
-              "min clearance m", "plan ms p50", "plan ms p99"]
+    header = [
+        "planner",
+        "success",
+        "coll. obstacle",
+        "coll. robot",
+        "steps (median)",
+        "time to catch s",
+        "path m (median)",
+        "min clearance m",
+        "plan ms p50",
+        "plan ms p99",
+    ]
     rows = []
     for name, s in summaries.items():
         dt = s.get("dt", 1.0)
         median = s["steps"]["median"]
-        rows.append([name, f"{100 * s['success_rate']:.0f} % ({s['caught']}/{s['runs']})", str(s["collisions_obstacle"]),
-                     str(s["collisions_robot"]), num(median, "{:g}"), num(None if median is None else median * dt, "{:g}"),
-                     num(s["path_length"]["median"], "{:.1f}"), num(s["min_clearance"], "{:.3f}"),
-                     num(s["plan_ms"]["p50"], "{:.3f}"), num(s["plan_ms"]["p99"], "{:.3f}")])
+        rows.append(
+            [
+                name,
+                f"{100 * s['success_rate']:.0f} % ({s['caught']}/{s['runs']})",
+                str(s["collisions_obstacle"]),
+                str(s["collisions_robot"]),
+                num(median, "{:g}"),
+                num(None if median is None else median * dt, "{:g}"),
+                num(s["path_length"]["median"], "{:.1f}"),
+                num(s["min_clearance"], "{:.3f}"),
+                num(s["plan_ms"]["p50"], "{:.3f}"),
+                num(s["plan_ms"]["p99"], "{:.3f}"),
+            ]
+        )
     widths = [max(len(str(x)) for x in col) for col in zip(header, *rows)]
     line = lambda cells: "  ".join(str(c).ljust(w) for c, w in zip(cells, widths))  # noqa: E731
     return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])

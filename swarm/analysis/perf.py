@@ -7,13 +7,13 @@ from typing import Any
 
 import numpy as np
 
+from swarm.core.seeding import robot_rng
 from swarm.planning.observation import Observation, Sensed
 from swarm.planning.planners import make_planner
 from swarm.planning.planners.base import RobotBody
 from swarm.planning.planners.soma import SomaParams
-from swarm.core.seeding import robot_rng
 
-__all__ = ["planner_benchmark", "percentiles_ms"]
+__all__ = ["percentiles_ms", "planner_benchmark"]
 
 
 def percentiles_ms(seconds: list[float] | np.ndarray) -> dict[str, float]:
@@ -57,9 +57,14 @@ def circle_swap_toml(robots: int, ticks: int, radius_m: float = 0.5, step: float
     ring = max(8.0, robots * pitch / (2 * np.pi), step * ticks / 2 + 2.0)
     edge = ring + 5.0
     lines = [
-        'name = "perf-circle"', f"max_ticks = {ticks}", f"bounds = [{-edge}, {-edge}, {edge}, {edge}]",
-        "[robot_defaults]", f"radius = {radius_m}", "sensor_range = 3.0", f"moving_step = {step}",
-    ]  # fmt: skip
+        'name = "perf-circle"',
+        f"max_ticks = {ticks}",
+        f"bounds = [{-edge}, {-edge}, {edge}, {edge}]",
+        "[robot_defaults]",
+        f"radius = {radius_m}",
+        "sensor_range = 3.0",
+        f"moving_step = {step}",
+    ]
     for k in range(robots):
         a = 2 * np.pi * k / robots
         x, y = float(ring * np.cos(a)), float(ring * np.sin(a))
@@ -96,10 +101,30 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[
         python = [sys.executable, "-m", "swarm.cli"]
         launched = time.time()
         children_before = _children_cpu_s()
-        world = _spawn(python + ["world", str(scenario), "--listen", endpoint, "--run-id", "perf", "--report", str(report),
-                                 "--step-timeout", repr(step_timeout), "--join-timeout", "120"])
-        agents = [_spawn(python + ["agent", "--connect", endpoint, "--run-id", "perf", "--robot", f"r{k}", "--join-timeout", "120"])
-                  for k in range(robots)]
+        world = _spawn(
+            python
+            + [
+                "world",
+                str(scenario),
+                "--listen",
+                endpoint,
+                "--run-id",
+                "perf",
+                "--report",
+                str(report),
+                "--step-timeout",
+                repr(step_timeout),
+                "--join-timeout",
+                "120",
+            ]
+        )
+        agents = [
+            _spawn(
+                python
+                + ["agent", "--connect", endpoint, "--run-id", "perf", "--robot", f"r{k}", "--join-timeout", "120"]
+            )
+            for k in range(robots)
+        ]
         peaks: dict[int, float] = {}
         world_peak = 0.0
         try:
@@ -151,7 +176,10 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[
 def _phases(report: dict[str, Any], launched: float) -> dict[str, float | None]:
     """From a world's report: launch (epoch seconds) to the first tick, and the ticking itself."""
     first, per_s = report.get("first_tick_epoch"), report["timing"]["ticks_per_s"]
-    return {"startup_s": (first - launched) if first else None, "ticking_s": (report["ticks"] / per_s) if per_s else None}
+    return {
+        "startup_s": (first - launched) if first else None,
+        "ticking_s": (report["ticks"] / per_s) if per_s else None,
+    }
 
 
 def _children_cpu_s() -> float:
@@ -174,8 +202,9 @@ def _timed_run(scenario: str, workdir: str, record: str | None, map_every: int) 
         command += ["--record", record, "--map-every", str(map_every)]
     cpu_before, launched, started = _children_cpu_s(), time.time(), time.perf_counter()
     try:
-        finished = subprocess.run(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                  text=True, timeout=600)
+        finished = subprocess.run(
+            command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, timeout=600
+        )
     except subprocess.TimeoutExpired:
         raise RuntimeError("a benchmark run did not finish within 600 s") from None
     wall = time.perf_counter() - started
@@ -183,7 +212,12 @@ def _timed_run(scenario: str, workdir: str, record: str | None, map_every: int) 
         last = (finished.stderr.strip().splitlines() or ["no output"])[-1]
         raise RuntimeError(f"swarm run exited with code {finished.returncode}: {last}")
     data = json.loads(report.read_text())
-    return {"wall_s": wall, "cpu_s": _children_cpu_s() - cpu_before, "ticks_per_s": data["timing"]["ticks_per_s"], **_phases(data, launched)}
+    return {
+        "wall_s": wall,
+        "cpu_s": _children_cpu_s() - cpu_before,
+        "ticks_per_s": data["timing"]["ticks_per_s"],
+        **_phases(data, launched),
+    }
 
 
 def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, repeat: int = 3) -> dict[str, Any]:
@@ -200,7 +234,7 @@ def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, rep
             f.write(circle_swap_toml(robots, ticks))
         for k in range(repeat):
             path = os.path.join(tmp, f"run{k}.rrd")
-            for with_recording in ((False, True) if k % 2 == 0 else (True, False)):
+            for with_recording in (False, True) if k % 2 == 0 else (True, False):
                 if with_recording:
                     recorded.append(_timed_run(scenario, tmp, path, map_every))
                     sizes.append(os.path.getsize(path))
@@ -220,6 +254,9 @@ def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, rep
     out["cpu_overhead"] = out["cpu_s_recorded"] / out["cpu_s_plain"] - 1.0
     # each pair ran back to back, so its ratio cancels the drift of a shared machine between pairs
     out["wall_overhead_paired"] = float(np.median([r["wall_s"] / p["wall_s"] for p, r in zip(plain, recorded)])) - 1.0
-    out["wall_s_each"] = {"plain": [round(r["wall_s"], 3) for r in plain], "recorded": [round(r["wall_s"], 3) for r in recorded]}
+    out["wall_s_each"] = {
+        "plain": [round(r["wall_s"], 3) for r in plain],
+        "recorded": [round(r["wall_s"], 3) for r in recorded],
+    }
     out["rrd_mb"] = sizes[-1] / 2**20
     return out

@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarm.planning.planners import Plan, Planner, make_planner
 from swarm.core.scenario import Scenario
 from swarm.core.seeding import robot_rng
 from swarm.core.world import Event, RobotStats, World
+from swarm.planning.planners import Plan, Planner, make_planner
 
 __all__ = ["EpisodeResult", "build_planners", "run_episode"]
 
@@ -50,7 +50,10 @@ class EpisodeResult:
 
 
 def build_planners(scenario: Scenario, seed: int) -> dict[str, Planner]:
-    return {r.id: make_planner(scenario.body(r), r.planner, r.planner_params, robot_rng(seed, r.id)) for r in scenario.robots}
+    return {
+        r.id: make_planner(scenario.body(r), r.planner, r.planner_params, robot_rng(seed, r.id))
+        for r in scenario.robots
+    }
 
 
 def run_episode(

@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["ExprError", "compile_expr", "ALLOWED_FUNCTIONS", "ALLOWED_NAMES"]
+__all__ = ["ALLOWED_FUNCTIONS", "ALLOWED_NAMES", "ExprError", "compile_expr"]
 
 Vectorised = Callable[[np.ndarray], np.ndarray]
 
@@ -110,9 +110,7 @@ def _compile(node: ast.AST) -> Vectorised:
     if isinstance(node, ast.BinOp):
         op = _BINARY.get(type(node.op))
         if op is None:
-            raise ExprError(
-                f"operator {type(node.op).__name__} is not allowed{_where(node)} (allowed: + - * / **)"
-            )
+            raise ExprError(f"operator {type(node.op).__name__} is not allowed{_where(node)} (allowed: + - * / **)")
         if isinstance(node.op, ast.Pow):
             _check_exponent(node.right)
         left, right = _compile(node.left), _compile(node.right)
@@ -123,9 +121,7 @@ def _compile(node: ast.AST) -> Vectorised:
         name = node.func.id
         func = ALLOWED_FUNCTIONS.get(name)
         if func is None:
-            raise ExprError(
-                f"unknown function {name!r}{_where(node)} (allowed: {', '.join(ALLOWED_FUNCTIONS)})"
-            )
+            raise ExprError(f"unknown function {name!r}{_where(node)} (allowed: {', '.join(ALLOWED_FUNCTIONS)})")
         if node.keywords or len(node.args) != 1 or isinstance(node.args[0], ast.Starred):
             raise ExprError(f"{name}() takes exactly one argument{_where(node)}")
         arg = _compile(node.args[0])

@@ -12,7 +12,7 @@ import numpy as np
 
 from swarm.core.expr import compile_expr
 
-__all__ = ["Motion", "StaticMotion", "LinearMotion", "WaypointMotion", "ExprMotion", "RandomWalkMotion", "FleeMotion"]
+__all__ = ["ExprMotion", "FleeMotion", "LinearMotion", "Motion", "RandomWalkMotion", "StaticMotion", "WaypointMotion"]
 
 
 class Motion:
@@ -174,7 +174,9 @@ class FleeMotion(Motion):
         ts = np.asarray(ts, dtype=float)
         return np.broadcast_to(np.asarray(self.start, dtype=float), ts.shape + (2,)).copy()
 
-    def step(self, here: np.ndarray, robots: np.ndarray, dt: float, bounds: tuple[float, float, float, float]) -> np.ndarray:
+    def step(
+        self, here: np.ndarray, robots: np.ndarray, dt: float, bounds: tuple[float, float, float, float]
+    ) -> np.ndarray:
         if robots.size == 0:
             return here
         away = here - robots[int(np.argmin(np.hypot(*(robots - here).T)))]

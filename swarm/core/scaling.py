@@ -19,7 +19,7 @@ import numpy as np
 
 from swarm.core.scenario import RobotSpec, Scenario, ScenarioError
 
-__all__ = ["scale_robots", "GAP"]
+__all__ = ["GAP", "scale_robots"]
 
 GAP = 1.0  # metres of free space kept around every generated start
 
@@ -67,7 +67,12 @@ def _cells_nearest_first(centre: np.ndarray, pitch: float, max_cells: int):
     radius = 0
     produced = 0
     while produced < max_cells:
-        ring = [(i, j) for i in range(-radius, radius + 1) for j in range(-radius, radius + 1) if max(abs(i), abs(j)) == radius]
+        ring = [
+            (i, j)
+            for i in range(-radius, radius + 1)
+            for j in range(-radius, radius + 1)
+            if max(abs(i), abs(j)) == radius
+        ]
         ring.sort(key=lambda ij: (math.hypot(*ij), math.atan2(ij[1], ij[0])))
         for i, j in ring:
             produced += 1

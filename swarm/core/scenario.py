@@ -17,16 +17,24 @@ import numpy as np
 
 from swarm.config import ConfigError, as_identifier, as_number, as_point, build, check_keys
 from swarm.core.expr import ExprError
-from swarm.core.motion import ExprMotion, FleeMotion, LinearMotion, Motion, RandomWalkMotion, StaticMotion, WaypointMotion
+from swarm.core.motion import (
+    ExprMotion,
+    FleeMotion,
+    LinearMotion,
+    Motion,
+    RandomWalkMotion,
+    StaticMotion,
+    WaypointMotion,
+)
 from swarm.planning.planners import planner_class
 from swarm.planning.planners.base import RobotBody
 
 __all__ = [
-    "ScenarioError",
-    "RobotSpec",
     "ObstacleSpec",
-    "TargetSpec",
+    "RobotSpec",
     "Scenario",
+    "ScenarioError",
+    "TargetSpec",
     "load_scenario",
     "parse_scenario",
     "scenario_warnings",
@@ -85,7 +93,9 @@ class Scenario:
         for robot in self.robots:
             if robot.id == robot_id:
                 return robot
-        raise KeyError(f"no robot {robot_id!r} in scenario {self.name!r} (robots: {', '.join(r.id for r in self.robots)})")
+        raise KeyError(
+            f"no robot {robot_id!r} in scenario {self.name!r} (robots: {', '.join(r.id for r in self.robots)})"
+        )
 
     def body(self, robot: RobotSpec) -> RobotBody:
         return RobotBody(robot.id, robot.radius, robot.moving_step, self.dt, self.bounds)
@@ -93,13 +103,18 @@ class Scenario:
     def catch_radius_of(self, robot: RobotSpec) -> float:
         return robot.radius if self.catch_radius is None else self.catch_radius
 
-    def with_planner(self, name: str) -> "Scenario":
+    def with_planner(self, name: str) -> Scenario:
         """Every robot driven by planner ``name``; robots that already use it keep their parameters."""
         cls = planner_class(name)
-        robots = tuple(r if r.planner == name else dataclasses.replace(r, planner=name, planner_params=cls.params_type()) for r in self.robots)
+        robots = tuple(
+            r if r.planner == name else dataclasses.replace(r, planner=name, planner_params=cls.params_type())
+            for r in self.robots
+        )
         return dataclasses.replace(self, robots=robots)
 
-    def with_overrides(self, *, seed: int | None = None, moving_step: float | None = None, max_ticks: int | None = None) -> "Scenario":
+    def with_overrides(
+        self, *, seed: int | None = None, moving_step: float | None = None, max_ticks: int | None = None
+    ) -> Scenario:
         """A copy with CLI overrides applied (``--seed``, ``--moving-step``, ``--max-ticks``)."""
         changes: dict[str, Any] = {}
         if seed is not None:
@@ -115,9 +130,19 @@ class Scenario:
 # parsing
 
 _TOP_KEYS = (
-    "name", "description", "seed", "max_ticks", "dt", "bounds", "end", "catch_radius",
-    "robot_defaults", "robots", "obstacles", "targets",
-)  # fmt: skip
+    "name",
+    "description",
+    "seed",
+    "max_ticks",
+    "dt",
+    "bounds",
+    "end",
+    "catch_radius",
+    "robot_defaults",
+    "robots",
+    "obstacles",
+    "targets",
+)
 _ROBOT_KEYS = ("id", "start", "radius", "sensor_range", "moving_step", "target", "planner")
 _OBSTACLE_KEYS = ("id", "start", "radius", "motion")
 _TARGET_KEYS = ("id", "start", "motion")
@@ -264,17 +289,26 @@ def _robot(
     if sensor_range < 0:
         raise ConfigError(f"{where}.sensor_range", f"must be >= 0, got {sensor_range}")
     moving_step = _positive(need("moving_step"), f"{where}.moving_step")
-    if not (bounds[0] + radius <= start[0] <= bounds[2] - radius and bounds[1] + radius <= start[1] <= bounds[3] - radius):
-        raise ConfigError(f"{where}.start", f"{list(start)} puts the robot (radius {radius}) outside bounds {list(bounds)}")
+    if not (
+        bounds[0] + radius <= start[0] <= bounds[2] - radius and bounds[1] + radius <= start[1] <= bounds[3] - radius
+    ):
+        raise ConfigError(
+            f"{where}.start", f"{list(start)} puts the robot (radius {radius}) outside bounds {list(bounds)}"
+        )
     target = merged.get("target", target_ids[0] if len(target_ids) == 1 else None)
     if target is not None:
         target = as_identifier(target, f"{where}.target")
         if target not in target_ids:
-            raise ConfigError(f"{where}.target", f"no target with id {target!r} (targets: {', '.join(target_ids) or 'none'})")
+            raise ConfigError(
+                f"{where}.target", f"no target with id {target!r} (targets: {', '.join(target_ids) or 'none'})"
+            )
     elif target_ids:
         raise ConfigError(f"{where}.target", f"missing: several targets exist ({', '.join(target_ids)}), name one")
 
-    planner_table = {**_table(defaults.get("planner", {}), "robot_defaults.planner"), **_table(table.get("planner", {}), f"{where}.planner")}
+    planner_table = {
+        **_table(defaults.get("planner", {}), "robot_defaults.planner"),
+        **_table(table.get("planner", {}), f"{where}.planner"),
+    }
     planner_name = planner_table.pop("name", "soma")
     try:
         cls = planner_class(planner_name)
@@ -378,7 +412,7 @@ def _motion(table: Any, start: tuple[float, float], where: str) -> Motion:
         return FleeMotion(start, speed, keep_off)
     for axis in ("x", "y"):
         if axis not in table:
-            raise ConfigError(f"{where}.{axis}", "missing required key (an expression in t, e.g. \"t/10\"; \"0\" for none)")
+            raise ConfigError(f"{where}.{axis}", 'missing required key (an expression in t, e.g. "t/10"; "0" for none)')
     try:
         ExprMotion(start, table["x"], "0")
     except ExprError as exc:
@@ -391,7 +425,11 @@ def _motion(table: Any, start: tuple[float, float], where: str) -> Motion:
 
 def _check_motions(scenario: Scenario) -> None:
     """Every motion must give finite positions over the whole run (catches log(-t), 1/(t-5), overflow)."""
-    times = np.arange(scenario.max_ticks + 1, dtype=float) * scenario.dt if scenario.max_ticks <= 100_000 else np.linspace(0, scenario.max_ticks * scenario.dt, 100_001)
+    times = (
+        np.arange(scenario.max_ticks + 1, dtype=float) * scenario.dt
+        if scenario.max_ticks <= 100_000
+        else np.linspace(0, scenario.max_ticks * scenario.dt, 100_001)
+    )
     for key, bodies in (("obstacles", scenario.obstacles), ("targets", scenario.targets)):
         for i, body in enumerate(bodies):
             positions = body.motion.positions(times)
@@ -424,14 +462,18 @@ def scenario_warnings(scenario: Scenario) -> list[str]:
     for obstacle in scenario.obstacles:
         speed = top_speed(obstacle.motion)
         if speed >= slowest:
-            warnings.append(f"{scenario.source}: obstacle {obstacle.id} reaches {speed:.3g} m/s, not slower than the slowest "
-                            f"robot ({slowest:.3g} m/s): the method assumes robots outrun obstacles (paper, Sect. 2.1)")
+            warnings.append(
+                f"{scenario.source}: obstacle {obstacle.id} reaches {speed:.3g} m/s, not slower than the slowest "
+                f"robot ({slowest:.3g} m/s): the method assumes robots outrun obstacles (paper, Sect. 2.1)"
+            )
     for target in scenario.targets:
         chasers = [r for r in scenario.robots if r.target == target.id]
         if not chasers:
             continue
         speed, fastest = top_speed(target.motion), max(r.moving_step for r in chasers) / scenario.dt
         if speed >= fastest:
-            warnings.append(f"{scenario.source}: target {target.id} reaches {speed:.3g} m/s, not slower than its fastest "
-                            f"robot ({fastest:.3g} m/s): it may never be caught")
+            warnings.append(
+                f"{scenario.source}: target {target.id} reaches {speed:.3g} m/s, not slower than its fastest "
+                f"robot ({fastest:.3g} m/s): it may never be caught"
+            )
     return warnings

@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarm.planning.observation import Observation, Sensed
 from swarm.core.scenario import Scenario
+from swarm.planning.observation import Observation, Sensed
 
-__all__ = ["World", "Event", "RobotStats"]
+__all__ = ["Event", "RobotStats", "World"]
 
 _CHUNK = 512  # ticks of obstacle/target motion sampled at once
 
@@ -77,7 +77,9 @@ class World:
         self._obstacle_chunk = np.zeros((0, len(self.obstacle_ids), 2))
         self._target_chunk = np.zeros((0, len(self.target_ids), 2))
         # targets whose motion depends on the run (they flee robots) are stepped here, not sampled
-        self._stateful_targets = {k: np.array(t.motion.start, dtype=float) for k, t in enumerate(self.scenario.targets) if t.motion.stateful}
+        self._stateful_targets = {
+            k: np.array(t.motion.start, dtype=float) for k, t in enumerate(self.scenario.targets) if t.motion.stateful
+        }
         self._overlap_obstacle = np.zeros((len(self.robot_ids), len(self.obstacle_ids)), dtype=bool)
         self._overlap_robot = np.zeros((len(self.robot_ids),) * 2, dtype=bool)
         self._evaluate()
@@ -165,7 +167,9 @@ class World:
             position=here.copy(),
             target=target,
             obstacles=Sensed(
-                tuple(self.obstacle_ids[k] for k in np.flatnonzero(seen)), obstacles[seen].copy(), self.obstacle_radii[seen].copy()
+                tuple(self.obstacle_ids[k] for k in np.flatnonzero(seen)),
+                obstacles[seen].copy(),
+                self.obstacle_radii[seen].copy(),
             ),
             peers=Sensed(
                 tuple(self.robot_ids[k] for k in np.flatnonzero(peers)),
@@ -209,7 +213,9 @@ class World:
         for k, position in self._stateful_targets.items():
             if not self.target_caught[k]:
                 motion = self.scenario.targets[k].motion
-                self._stateful_targets[k] = motion.step(position, self.robot_positions, self.scenario.dt, self.scenario.bounds)
+                self._stateful_targets[k] = motion.step(
+                    position, self.robot_positions, self.scenario.dt, self.scenario.bounds
+                )
         self.tick += 1
         self._evaluate()
         return self.events
@@ -282,11 +288,21 @@ class World:
                         self.events.append(Event(self.tick, "detect", robot_id, self.obstacle_ids[k]))
             for k in np.flatnonzero(new_obstacle[i]):
                 stats.collisions_obstacle += 1
-                self.events.append(Event(self.tick, "collision", robot_id, self.obstacle_ids[k], f"depth {-gap_obstacle[i, k]:.3f} m"))
+                self.events.append(
+                    Event(self.tick, "collision", robot_id, self.obstacle_ids[k], f"depth {-gap_obstacle[i, k]:.3f} m")
+                )
             for k in np.flatnonzero(new_robot[i]):
                 stats.collisions_robot += 1
                 if i < k:  # one event per pair
-                    self.events.append(Event(self.tick, "collision", robot_id, "robot:" + self.robot_ids[k], f"depth {-gap_robot[i, k]:.3f} m"))
+                    self.events.append(
+                        Event(
+                            self.tick,
+                            "collision",
+                            robot_id,
+                            "robot:" + self.robot_ids[k],
+                            f"depth {-gap_robot[i, k]:.3f} m",
+                        )
+                    )
             if gap_obstacle.shape[1]:
                 stats.min_clearance_obstacle = min(stats.min_clearance_obstacle, float(gap_obstacle[i].min()))
             if n > 1:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MapTerms", "map_cost", "hills", "imaginary_map"]
+__all__ = ["MapTerms", "hills", "imaginary_map", "map_cost"]
 
 REAL = np.float32
 COMPLEX = np.complex64
@@ -72,7 +72,7 @@ class MapTerms:
         keeps_right: np.ndarray | None = None,
         smooth_beyond: float = np.inf,
         guard_weights: np.ndarray | None = None,
-    ) -> "MapTerms":
+    ) -> MapTerms:
         """Terms for candidates within ``reach`` of ``origin`` (absolute coordinates in, relative out).
 
         ``guard_weights`` (per body, default 1) scale the clearance penalty of each guarded body.
@@ -111,7 +111,12 @@ class MapTerms:
         walls = None
         if bounds is not None:
             xmin, ymin, xmax, ymax = bounds
-            rel_walls = (xmin + robot_radius - ox, ymin + robot_radius - oy, xmax - robot_radius - ox, ymax - robot_radius - oy)
+            rel_walls = (
+                xmin + robot_radius - ox,
+                ymin + robot_radius - oy,
+                xmax - robot_radius - ox,
+                ymax - robot_radius - oy,
+            )
             if -rel_walls[0] < reach or -rel_walls[1] < reach or rel_walls[2] < reach or rel_walls[3] < reach:
                 walls = rel_walls
         to_target = complex(float(target[0]) - ox, float(target[1]) - oy)
@@ -135,7 +140,9 @@ class MapTerms:
             reach=contact[exact].astype(REAL)[:, None],
             heights=heights[exact].astype(REAL)[:, None],
             guard_limit=limit[guarded].astype(REAL)[:, None],
-            guard_weight=None if guard_weights is None else np.asarray(guard_weights, dtype=REAL).reshape(-1)[guarded][:, None],
+            guard_weight=None
+            if guard_weights is None
+            else np.asarray(guard_weights, dtype=REAL).reshape(-1)[guarded][:, None],
             guards=guards,
             alpha=REAL(alpha),
             b=REAL(b),
@@ -162,7 +169,11 @@ def _hill_taylor(w: np.ndarray, contact: np.ndarray, heights: np.ndarray, b: flo
     along = heights * inv * inv * (8.0 * g * g * inv - 2.0)  # d2h/drho2
     across = radial / rho  # curvature across the radius
     unit = w / rho
-    return complex((radial * unit).sum()), 0.25 * float((along + across).sum()), 0.25 * complex(((along - across) * unit * unit).sum())
+    return (
+        complex((radial * unit).sum()),
+        0.25 * float((along + across).sum()),
+        0.25 * complex(((along - across) * unit * unit).sum()),
+    )
 
 
 def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
@@ -211,7 +222,9 @@ def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
     return cost
 
 
-def hills(points: np.ndarray, centres: np.ndarray, radii: np.ndarray, c: float | np.ndarray, b: float, robot_radius: float) -> np.ndarray:
+def hills(
+    points: np.ndarray, centres: np.ndarray, radii: np.ndarray, c: float | np.ndarray, b: float, robot_radius: float
+) -> np.ndarray:
     """The obstacle term of eq. (1) alone at absolute (..., 2) points, in float64 (for maps and tests)."""
     points = np.asarray(points, dtype=float)
     centres = np.asarray(centres, dtype=float).reshape(-1, 2)

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Sensed", "Observation", "NOTHING_SENSED"]
+__all__ = ["NOTHING_SENSED", "Observation", "Sensed"]
 
 
 @dataclass(frozen=True)

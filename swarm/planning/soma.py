@@ -23,7 +23,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["SomaSettings", "SomaResult", "soma_minimize", "jump_lengths"]
+__all__ = ["SomaResult", "SomaSettings", "jump_lengths", "soma_minimize"]
 
 Cost = Callable[[np.ndarray], np.ndarray]
 

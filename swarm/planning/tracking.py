@@ -25,8 +25,9 @@ class Recalled:
     still: np.ndarray  # (k,) bool: seen standing still over two sightings (one sighting proves nothing)
 
 
-def _finite_difference(then: int, was: tuple[float, float], tick: int, now: tuple[float, float], dt: float,
-                       max_gap: int) -> tuple[float, float] | None:
+def _finite_difference(
+    then: int, was: tuple[float, float], tick: int, now: tuple[float, float], dt: float, max_gap: int
+) -> tuple[float, float] | None:
     """Velocity between two sightings, or None when they are not 1 … ``max_gap`` ticks apart (no evidence)."""
     if not 0 < tick - then <= max_gap:
         return None
@@ -64,7 +65,11 @@ class BodyMemory:
             body_id = prefix + raw_id
             seen.add(body_id)
             previous = bodies.get(body_id)
-            velocity = None if previous is None else _finite_difference(previous[0], previous[1], tick, (x, y), self.dt, self.max_gap)
+            velocity = (
+                None
+                if previous is None
+                else _finite_difference(previous[0], previous[1], tick, (x, y), self.dt, self.max_gap)
+            )
             bodies[body_id] = (tick, (x, y), velocity or (0.0, 0.0), radius, velocity is not None)
         horizon = max(self.recall, self.max_gap)
         if len(bodies) > len(seen):
@@ -98,7 +103,11 @@ class PointTracker:
 
     def update(self, tick: int, x: float, y: float) -> tuple[float, float]:
         """Record a sighting; the velocity estimate (m/s)."""
-        velocity = None if self._last is None else _finite_difference(self._last[0], self._last[1], tick, (x, y), self.dt, self.max_gap)
+        velocity = (
+            None
+            if self._last is None
+            else _finite_difference(self._last[0], self._last[1], tick, (x, y), self.dt, self.max_gap)
+        )
         self._last = (tick, (x, y))
         return velocity or (0.0, 0.0)
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["RunOptions", "launch", "free_port", "format_report"]
+__all__ = ["RunOptions", "format_report", "free_port", "launch"]
 
 
 @dataclass(frozen=True)
@@ -106,14 +106,32 @@ def launch(options: RunOptions) -> int:
     own_report = options.report is None
     report_path = options.report or os.path.join(tempfile.mkdtemp(prefix="swarm-run-"), "report.json")
     world_cmd = python + [
-        "world", options.scenario, "--listen", endpoint, "--run-id", run_id, "--mode", options.mode,
-        "--tick-period", repr(options.tick_period), "--step-timeout", repr(options.step_timeout),
-        "--join-timeout", repr(options.join_timeout), "--report", report_path,
-    ]  # fmt: skip
+        "world",
+        options.scenario,
+        "--listen",
+        endpoint,
+        "--run-id",
+        run_id,
+        "--mode",
+        options.mode,
+        "--tick-period",
+        repr(options.tick_period),
+        "--step-timeout",
+        repr(options.step_timeout),
+        "--join-timeout",
+        repr(options.join_timeout),
+        "--report",
+        report_path,
+    ]
     if options.planner is not None:
         world_cmd += ["--planner", options.planner]
-    for flag, value in (("--seed", options.seed), ("--moving-step", options.moving_step), ("--robots", options.robots),
-                        ("--max-ticks", options.max_ticks_override), ("--rejoin-timeout", options.rejoin_timeout)):
+    for flag, value in (
+        ("--seed", options.seed),
+        ("--moving-step", options.moving_step),
+        ("--robots", options.robots),
+        ("--max-ticks", options.max_ticks_override),
+        ("--rejoin-timeout", options.rejoin_timeout),
+    ):
         if value is not None:
             world_cmd += [flag, repr(value)]
     if options.trajectories:
@@ -134,18 +152,51 @@ def launch(options: RunOptions) -> int:
         processes.append(world)
         recorder = None
         if options.record:
-            recorder = _spawn(python + ["record", "--connect", endpoint, "--run-id", run_id, "--out", options.record,
-                                        "--join-timeout", repr(options.join_timeout)] + (["--viewer"] if options.viewer else [])
-                               + (["--map-robot", options.map_robot] if options.map_robot else []))
+            recorder = _spawn(
+                python
+                + [
+                    "record",
+                    "--connect",
+                    endpoint,
+                    "--run-id",
+                    run_id,
+                    "--out",
+                    options.record,
+                    "--join-timeout",
+                    repr(options.join_timeout),
+                ]
+                + (["--viewer"] if options.viewer else [])
+                + (["--map-robot", options.map_robot] if options.map_robot else [])
+            )
             processes.append(recorder)
         debug = ["--debug", "--map-every", str(options.map_every)] if options.record else []
         ours = [r for r in options.robot_ids if r not in options.external]
         for robot in ours:
-            processes.append(_spawn(python + ["agent", "--connect", endpoint, "--run-id", run_id, "--robot", robot,
-                                              "--join-timeout", repr(options.join_timeout)] + debug + list(options.extra_agent_args)))
+            processes.append(
+                _spawn(
+                    python
+                    + [
+                        "agent",
+                        "--connect",
+                        endpoint,
+                        "--run-id",
+                        run_id,
+                        "--robot",
+                        robot,
+                        "--join-timeout",
+                        repr(options.join_timeout),
+                    ]
+                    + debug
+                    + list(options.extra_agent_args)
+                )
+            )
         if options.external:
-            print(f"[run] waiting up to {options.join_timeout:g} s for external agents of {', '.join(options.external)}: "
-                  f"--connect {endpoint} --run-id {run_id}", file=sys.stderr, flush=True)
+            print(
+                f"[run] waiting up to {options.join_timeout:g} s for external agents of {', '.join(options.external)}: "
+                f"--connect {endpoint} --run-id {run_id}",
+                file=sys.stderr,
+                flush=True,
+            )
         per_tick = options.step_timeout if options.mode == "lockstep" else options.tick_period
         rejoin = options.join_timeout if options.rejoin_timeout is None else options.rejoin_timeout
         budget = options.join_timeout * 2 + rejoin + options.max_ticks * (per_tick + 0.05) + 60
@@ -187,7 +238,11 @@ def launch(options: RunOptions) -> int:
         if code not in (0, None):
             print(f"[run] the world exited with code {code}: outcome {report.get('outcome')}", file=sys.stderr)
         if not recorded:
-            print(f"[run] the recorder exited with code {recorder.returncode}: {options.record} is not complete (its reason is above)", file=sys.stderr)
+            print(
+                f"[run] the recorder exited with code {recorder.returncode}: {options.record} is not complete "
+                "(its reason is above)",
+                file=sys.stderr,
+            )
             return code or 1
         return code if code is not None else 1
     finally:
@@ -218,10 +273,14 @@ def format_report(report: dict[str, Any]) -> str:
     for r in report["robots"]:
         clearance = "-" if r["min_clearance"] is None else f"{r['min_clearance']:.3f} m"
         caught = f"caught at tick {r['catch_tick']}" if r["caught"] else r["status"]
-        lines.append(f"  {r['id']:<10} pid {r['pid']}  {caught:<20} path {r['path_length']:.1f} m  "
-                     f"clearance {clearance}  missed {r['missed_ticks']}")
+        lines.append(
+            f"  {r['id']:<10} pid {r['pid']}  {caught:<20} path {r['path_length']:.1f} m  "
+            f"clearance {clearance}  missed {r['missed_ticks']}"
+        )
     timing = report.get("timing") or {}
     if timing.get("ticks_per_s"):
         tick_ms = timing["tick_ms"]
-        lines.append(f"  {timing['ticks_per_s']:.1f} ticks/s, tick p50 {tick_ms['p50']:.2f} ms, p99 {tick_ms['p99']:.2f} ms")
+        lines.append(
+            f"  {timing['ticks_per_s']:.1f} ticks/s, tick p50 {tick_ms['p50']:.2f} ms, p99 {tick_ms['p99']:.2f} ms"
+        )
     return "\n".join(lines)

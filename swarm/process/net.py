@@ -12,8 +12,16 @@ import re
 import signal
 import time
 
-__all__ = ["DEFAULT_ENDPOINT", "EndpointError", "check_endpoint", "world_config", "agent_config", "open_session",
-           "close_session", "stop_signals"]
+__all__ = [
+    "DEFAULT_ENDPOINT",
+    "EndpointError",
+    "agent_config",
+    "check_endpoint",
+    "close_session",
+    "open_session",
+    "stop_signals",
+    "world_config",
+]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 LEASE_MS = 1000
@@ -35,7 +43,9 @@ def check_endpoint(endpoint: str) -> str:
     return endpoint
 
 
-def _config(mode: str, *, listen: list[str] | None = None, connect: list[str] | None = None, config_file: str | None = None):
+def _config(
+    mode: str, *, listen: list[str] | None = None, connect: list[str] | None = None, config_file: str | None = None
+):
     import zenoh
 
     config = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()

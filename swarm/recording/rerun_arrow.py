@@ -18,7 +18,7 @@ import numpy as np
 import pyarrow as pa
 import rerun_bindings as bindings
 
-__all__ = ["ARCHETYPES", "Recording", "View", "Container", "blueprint_messages", "component_batches"]
+__all__ = ["ARCHETYPES", "Container", "Recording", "View", "blueprint_messages", "component_batches"]
 
 
 def _fixed(item: pa.DataType, size: int) -> pa.DataType:
@@ -33,20 +33,39 @@ STRIP2 = pa.list_(pa.field("item", VEC2, nullable=False))
 
 # archetype -> field -> (component type, encoding); the component types are rerun's, below "rerun.".
 ARCHETYPES: dict[str, dict[str, tuple[str, str]]] = {
-    "Boxes2D": {"half_sizes": ("components.HalfSize2D", "vec2"), "centers": ("components.Position2D", "vec2"),
-                "colors": ("components.Color", "color")},
-    "Ellipses2D": {"half_sizes": ("components.HalfSize2D", "vec2"), "centers": ("components.Position2D", "vec2"),
-                   "line_radii": ("components.Radius", "f32"), "colors": ("components.Color", "color"),
-                   "labels": ("components.Text", "text")},
-    "Points2D": {"positions": ("components.Position2D", "vec2"), "radii": ("components.Radius", "f32"),
-                 "colors": ("components.Color", "color"), "labels": ("components.Text", "text")},
-    "LineStrips2D": {"strips": ("components.LineStrip2D", "strip2"), "radii": ("components.Radius", "f32"),
-                     "colors": ("components.Color", "color")},
-    "Points3D": {"positions": ("components.Position3D", "vec3"), "radii": ("components.Radius", "f32"),
-                 "colors": ("components.Color", "color")},
-    "Mesh3D": {"vertex_positions": ("components.Position3D", "vec3"),
-               "triangle_indices": ("components.TriangleIndices", "triangle"),
-               "vertex_colors": ("components.Color", "color")},
+    "Boxes2D": {
+        "half_sizes": ("components.HalfSize2D", "vec2"),
+        "centers": ("components.Position2D", "vec2"),
+        "colors": ("components.Color", "color"),
+    },
+    "Ellipses2D": {
+        "half_sizes": ("components.HalfSize2D", "vec2"),
+        "centers": ("components.Position2D", "vec2"),
+        "line_radii": ("components.Radius", "f32"),
+        "colors": ("components.Color", "color"),
+        "labels": ("components.Text", "text"),
+    },
+    "Points2D": {
+        "positions": ("components.Position2D", "vec2"),
+        "radii": ("components.Radius", "f32"),
+        "colors": ("components.Color", "color"),
+        "labels": ("components.Text", "text"),
+    },
+    "LineStrips2D": {
+        "strips": ("components.LineStrip2D", "strip2"),
+        "radii": ("components.Radius", "f32"),
+        "colors": ("components.Color", "color"),
+    },
+    "Points3D": {
+        "positions": ("components.Position3D", "vec3"),
+        "radii": ("components.Radius", "f32"),
+        "colors": ("components.Color", "color"),
+    },
+    "Mesh3D": {
+        "vertex_positions": ("components.Position3D", "vec3"),
+        "triangle_indices": ("components.TriangleIndices", "triangle"),
+        "vertex_colors": ("components.Color", "color"),
+    },
     "Scalars": {"scalars": ("components.Scalar", "f64")},
     "SeriesLines": {"colors": ("components.Color", "color"), "names": ("components.Name", "text")},
     "TextLog": {"text": ("components.Text", "text"), "level": ("components.TextLogLevel", "text")},
@@ -54,13 +73,17 @@ ARCHETYPES: dict[str, dict[str, tuple[str, str]]] = {
 
 BLUEPRINT_ARCHETYPES: dict[str, dict[str, tuple[str, str]]] = {
     "ViewContents": {"query": ("blueprint.components.QueryExpression", "text")},
-    "ViewBlueprint": {"class_identifier": ("blueprint.components.ViewClass", "text"),
-                      "display_name": ("components.Name", "text"),
-                      "space_origin": ("blueprint.components.ViewOrigin", "text")},
-    "ContainerBlueprint": {"container_kind": ("blueprint.components.ContainerKind", "u8"),
-                           "contents": ("blueprint.components.IncludedContent", "text"),
-                           "col_shares": ("blueprint.components.ColumnShare", "f32"),
-                           "row_shares": ("blueprint.components.RowShare", "f32")},
+    "ViewBlueprint": {
+        "class_identifier": ("blueprint.components.ViewClass", "text"),
+        "display_name": ("components.Name", "text"),
+        "space_origin": ("blueprint.components.ViewOrigin", "text"),
+    },
+    "ContainerBlueprint": {
+        "container_kind": ("blueprint.components.ContainerKind", "u8"),
+        "contents": ("blueprint.components.IncludedContent", "text"),
+        "col_shares": ("blueprint.components.ColumnShare", "f32"),
+        "row_shares": ("blueprint.components.RowShare", "f32"),
+    },
     "ViewportBlueprint": {"root_container": ("blueprint.components.RootContainer", "uuid")},
     "PanelBlueprint": {"state": ("blueprint.components.PanelState", "u8")},
 }
@@ -75,7 +98,8 @@ def _descriptor(archetype: str, name: str) -> tuple[bindings.ComponentDescriptor
     if descriptor is None:
         prefix = "rerun.blueprint.archetypes." if blueprint else "rerun.archetypes."
         descriptor = _DESCRIPTORS[(archetype, name)] = bindings.ComponentDescriptor(
-            f"{archetype}:{name}", archetype=prefix + archetype, component_type="rerun." + component_type)
+            f"{archetype}:{name}", archetype=prefix + archetype, component_type="rerun." + component_type
+        )
     return descriptor, encoding
 
 
@@ -89,7 +113,9 @@ def _strings(values) -> pa.Array:
     encoded = [str(v).encode() for v in values]
     offsets = np.zeros(len(encoded) + 1, dtype=np.int32)
     np.cumsum([len(e) for e in encoded], out=offsets[1:])
-    return pa.Array.from_buffers(pa.string(), len(encoded), [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(encoded))])
+    return pa.Array.from_buffers(
+        pa.string(), len(encoded), [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(encoded))]
+    )
 
 
 def _offsets(lengths) -> pa.Array:
@@ -131,7 +157,9 @@ def _encode(encoding: str, values) -> pa.Array:
     if encoding == "strip2":
         strips = [np.asarray(s, dtype=np.float32).reshape(-1, 2) for s in values]
         points = np.concatenate(strips) if strips else np.zeros((0, 2), np.float32)
-        return pa.ListArray.from_arrays(_offsets([len(s) for s in strips]), _vectors(points, np.float32, VEC2), type=STRIP2)
+        return pa.ListArray.from_arrays(
+            _offsets([len(s) for s in strips]), _vectors(points, np.float32, VEC2), type=STRIP2
+        )
     raise ValueError(f"unknown encoding {encoding!r}")
 
 
@@ -151,6 +179,7 @@ def _rows(batch: pa.Array, lengths: Sequence[int]) -> pa.Array:
 @dataclass(frozen=True)
 class View:
     """A view of the blueprint: ``kind`` is rerun's view class ("2D", "3D", "TimeSeries", "TextLog", ...)."""
+
     kind: str
     origin: str
     name: str
@@ -164,6 +193,7 @@ class View:
 @dataclass(frozen=True)
 class Container:
     """A container of views or containers: ``kind`` "horizontal", "vertical", "tabs" or "grid"."""
+
     kind: str
     contents: Sequence[View | Container]
     column_shares: Sequence[float] | None = None
@@ -186,13 +216,20 @@ def blueprint_messages(root: Container, *, collapse_side_panels: bool = True) ->
     def walk(node: View | Container) -> None:
         if isinstance(node, View):
             messages.append((node.path + "/ViewContents", "ViewContents", {"query": ["$origin/**"]}))
-            messages.append((node.path, "ViewBlueprint", {"class_identifier": [node.kind], "display_name": [node.name],
-                                                          "space_origin": [node.origin]}))
+            messages.append(
+                (
+                    node.path,
+                    "ViewBlueprint",
+                    {"class_identifier": [node.kind], "display_name": [node.name], "space_origin": [node.origin]},
+                )
+            )
             return
         for child in node.contents:
             walk(child)
-        fields: dict[str, Any] = {"container_kind": [_CONTAINER_KINDS[node.kind]],
-                                  "contents": [child.path for child in node.contents]}
+        fields: dict[str, Any] = {
+            "container_kind": [_CONTAINER_KINDS[node.kind]],
+            "contents": [child.path for child in node.contents],
+        }
         if node.column_shares is not None:
             fields["col_shares"] = list(node.column_shares)
         if node.row_shares is not None:
@@ -200,7 +237,9 @@ def blueprint_messages(root: Container, *, collapse_side_panels: bool = True) ->
         messages.append((node.path, "ContainerBlueprint", fields))
 
     walk(root)
-    messages.append(("viewport", "ViewportBlueprint", {"root_container": [np.frombuffer(root.id.bytes, dtype=np.uint8)]}))
+    messages.append(
+        ("viewport", "ViewportBlueprint", {"root_container": [np.frombuffer(root.id.bytes, dtype=np.uint8)]})
+    )
     if collapse_side_panels:
         for panel in ("blueprint_panel", "selection_panel"):
             messages.append((panel, "PanelBlueprint", {"state": [_PANEL_COLLAPSED]}))
@@ -208,8 +247,9 @@ def blueprint_messages(root: Container, *, collapse_side_panels: bool = True) ->
 
 
 def _blueprint_storage(application_id: str, root: Container):
-    stream = bindings.new_blueprint(application_id=application_id, make_default=False, make_thread_default=False,
-                                    default_enabled=True)
+    stream = bindings.new_blueprint(
+        application_id=application_id, make_default=False, make_thread_default=False, default_enabled=True
+    )
     bindings.set_time_sequence("blueprint", 0, recording=stream)
     for entity, archetype, fields in blueprint_messages(root):
         bindings.log_arrow_msg(entity, components=component_batches(archetype, fields), static_=False, recording=stream)
@@ -222,8 +262,9 @@ class Recording:
     def __init__(self, application_id: str, recording_id: str | None):
         self.application_id = application_id
         self.viewer_error: str | None = None
-        self.native = bindings.new_recording(application_id=application_id, recording_id=recording_id,
-                                             make_default=False, make_thread_default=False)
+        self.native = bindings.new_recording(
+            application_id=application_id, recording_id=recording_id, make_default=False, make_thread_default=False
+        )
 
     def open(self, path: str, layout: Container | None, *, viewer_port: int | None = None) -> None:
         """Write to ``path``; with ``viewer_port`` also spawn a viewer there and stream to it."""
@@ -236,19 +277,25 @@ class Recording:
 
     def set_time(self, tick: int, dt: float) -> None:
         bindings.set_time_sequence("tick", int(tick), recording=self.native)
-        bindings.set_time_duration_nanos("sim_time", int(round(tick * dt * 1e9)), recording=self.native)
+        bindings.set_time_duration_nanos("sim_time", round(tick * dt * 1e9), recording=self.native)
 
     def log(self, entity: str, archetype: str, *, static: bool = False, **fields) -> None:
-        bindings.log_arrow_msg(entity, components=component_batches(archetype, fields), static_=static,
-                               recording=self.native)
+        bindings.log_arrow_msg(
+            entity, components=component_batches(archetype, fields), static_=static, recording=self.native
+        )
 
-    def send_columns(self, entity: str, archetype: str, ticks: np.ndarray, dt: float, lengths: Sequence[int],
-                     **fields) -> None:
+    def send_columns(
+        self, entity: str, archetype: str, ticks: np.ndarray, dt: float, lengths: Sequence[int], **fields
+    ) -> None:
         """Rows at ``ticks``, row k holding ``lengths[k]`` instances of every field (flattened across rows)."""
         ticks = np.asarray(ticks, dtype=np.int64)
-        timelines = {"tick": _flat(ticks, pa.int64()),
-                     "sim_time": _flat(np.round(ticks * dt * 1e9).astype(np.int64), pa.duration("ns"))}
-        columns = {descriptor: _rows(batch, lengths) for descriptor, batch in component_batches(archetype, fields).items()}
+        timelines = {
+            "tick": _flat(ticks, pa.int64()),
+            "sim_time": _flat(np.round(ticks * dt * 1e9).astype(np.int64), pa.duration("ns")),
+        }
+        columns = {
+            descriptor: _rows(batch, lengths) for descriptor, batch in component_batches(archetype, fields).items()
+        }
         bindings.send_arrow_chunk(entity, timelines=timelines, components=columns, recording=self.native)
 
     def flush(self) -> None:

@@ -10,7 +10,7 @@ import numpy as np
 
 from swarm.planning.observation import Observation
 
-__all__ = ["RobotBody", "Plan", "Planner", "register_planner", "planner_class", "planner_names"]
+__all__ = ["Plan", "Planner", "RobotBody", "planner_class", "planner_names", "register_planner"]
 
 
 @dataclass(frozen=True)

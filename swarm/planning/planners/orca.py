@@ -18,9 +18,9 @@ import numpy as np
 
 from swarm.config import spec
 from swarm.planning.observation import Observation
-from swarm.planning.tracking import SurroundingsMemory
 from swarm.planning.planners.base import Plan, Planner, register_planner
 from swarm.planning.planners.greedy import step_toward
+from swarm.planning.tracking import SurroundingsMemory
 
 __all__ = ["OrcaParams", "OrcaPlanner"]
 
@@ -30,7 +30,9 @@ class OrcaParams:
     time_horizon: float = spec(5.0, exclusive_min=0.0, doc="ticks ahead that collisions with agents are avoided")
     max_neighbors: int = spec(16, min=1)
     margin: float = spec(0.1, min=0.0, doc="added to every radius (m)")
-    perturbation: float = spec(0.01, min=0.0, doc="random nudge of the preferred velocity, as a fraction of the top speed")
+    perturbation: float = spec(
+        0.01, min=0.0, doc="random nudge of the preferred velocity, as a fraction of the top speed"
+    )
 
 
 @register_planner("orca")

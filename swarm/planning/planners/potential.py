@@ -15,8 +15,8 @@ import numpy as np
 
 from swarm.config import spec
 from swarm.planning.observation import Observation
-from swarm.planning.tracking import SurroundingsMemory
 from swarm.planning.planners.base import Plan, Planner, register_planner
+from swarm.planning.tracking import SurroundingsMemory
 
 __all__ = ["PotentialParams", "PotentialPlanner"]
 

@@ -19,9 +19,9 @@ import numpy as np
 from swarm.config import spec
 from swarm.planning.fitness import MapTerms, imaginary_map, map_cost
 from swarm.planning.observation import Observation
+from swarm.planning.planners.base import Plan, Planner, RobotBody, register_planner
 from swarm.planning.soma import SomaSettings, soma_minimize
 from swarm.planning.tracking import PointTracker, Surroundings, SurroundingsMemory
-from swarm.planning.planners.base import Plan, Planner, RobotBody, register_planner
 
 __all__ = ["SomaParams", "SomaPlanner"]
 
@@ -43,16 +43,48 @@ class SomaParams:
     penalty: float = spec(1000.0, min=0.0, doc="cost per metre of clearance below the margin")
     predict: bool = spec(True, doc="use bodies' estimated velocities (else: assume they stand still)")
     inertia: float = spec(0.1, min=0.0, doc="cost per metre of change from the previous move (commits to a side)")
-    smooth_beyond: float = spec(1.5, min=0.0, doc="hills of bodies farther than this (gap, m) are evaluated to second order around the robot (exact Taylor); inf: all exact")
+    smooth_beyond: float = spec(
+        1.5,
+        min=0.0,
+        doc="hills of bodies farther than this (gap, m) are evaluated to second order around the robot (exact "
+        "Taylor); inf: all exact",
+    )
     memory: int = spec(200, min=0, doc="ticks a detected obstacle stays on the map after it left sensor range")
-    keep_right: float = spec(0.3, min=0.0, doc="lean to the right (cost per metre of leftward move) while a peer robot is close: the head-on tie-break")
-    peer_reserve: float = spec(1.0, min=0.0, doc="a peer may move this many of its observed or our own moving steps this tick; the guard keeps the margin beyond")
-    yield_weight: float = spec(0.1, exclusive_min=0.0, max=1.0, doc="with right_of_way: factor on the penalty for coming within reach of a peer we yield to (below 1: squeezed, give way to the peer rather than an obstacle)")
-    right_of_way: bool = spec(True, doc="peers yield by id when held up: a robot held up guards only the current bodies of peers with a greater id (they keep clear of its reach); off: every robot always keeps clear of every peer's reach")
-    held_progress: float = spec(0.8, min=0.0, max=1.0, doc="held up (for right_of_way) while the mean progress per tick toward the target over the trap window is below this fraction of the moving step")
+    keep_right: float = spec(
+        0.3,
+        min=0.0,
+        doc="lean to the right (cost per metre of leftward move) while a peer robot is close: the head-on tie-break",
+    )
+    peer_reserve: float = spec(
+        1.0,
+        min=0.0,
+        doc="a peer may move this many of its observed or our own moving steps this tick; the guard keeps the "
+        "margin beyond",
+    )
+    yield_weight: float = spec(
+        0.1,
+        exclusive_min=0.0,
+        max=1.0,
+        doc="with right_of_way: factor on the penalty for coming within reach of a peer we yield to (below 1: "
+        "squeezed, give way to the peer rather than an obstacle)",
+    )
+    right_of_way: bool = spec(
+        True,
+        doc="peers yield by id when held up: a robot held up guards only the current bodies of peers with a "
+        "greater id (they keep clear of its reach); off: every robot always keeps clear of every peer's reach",
+    )
+    held_progress: float = spec(
+        0.8,
+        min=0.0,
+        max=1.0,
+        doc="held up (for right_of_way) while the mean progress per tick toward the target over the trap "
+        "window is below this fraction of the moving step",
+    )
     # Trap escape (Fig. 3)
     trap_window: int = spec(10, min=2, doc="ticks over which progress toward the target is judged")
-    trap_progress: float = spec(0.05, min=0.0, max=1.0, doc="trapped when the mean progress per tick is below this fraction of the moving step")
+    trap_progress: float = spec(
+        0.05, min=0.0, max=1.0, doc="trapped when the mean progress per tick is below this fraction of the moving step"
+    )
     trap_gain: float = spec(3.0, min=1.0, doc="factor applied to c of the surrounding obstacles when trapped")
     trap_max_gain: float = spec(100.0, min=1.0, doc="cap on the accumulated factor")
     trap_decay: float = spec(0.9, min=0.0, max=1.0, doc="per-tick decay of the factor once free again")
@@ -96,7 +128,9 @@ class SomaPlanner(Planner):
         reserve = weights = None
         if is_peer.any():
             reserve, weights = np.zeros(len(ids)), np.ones(len(ids))
-            reserve[is_peer], weights[is_peer] = self._peer_guards(observation.robot_id, known, predicted, self._trap.held)
+            reserve[is_peer], weights[is_peer] = self._peer_guards(
+                observation.robot_id, known, predicted, self._trap.held
+            )
             predicted = np.where(is_peer[:, None], positions, predicted)
         c = params.c * self._trap.gains(ids)
 
@@ -129,7 +163,9 @@ class SomaPlanner(Planner):
         population = here + result.population.view(result.population.real.dtype).reshape(-1, 2)
         return Plan(waypoint=waypoint, fitness=result.best_cost, population=population, trapped=trapped)
 
-    def _peer_guards(self, robot_id: str, known: Surroundings, predicted: np.ndarray, held: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _peer_guards(
+        self, robot_id: str, known: Surroundings, predicted: np.ndarray, held: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
         """For each sensed peer: how far beyond its current body our waypoint keeps the margin, and the weight
         of that clearance's penalty.
 
@@ -139,9 +175,9 @@ class SomaPlanner(Planner):
         ``held_progress`` of a step per tick toward its target over the trap window: e.g. a knot of robots around
         one target) stops reserving the reach of peers with a greater id — they still reserve its reach, whatever
         it does — and guards only their current bodies, unless one is boxed in (an obstacle or wall, as we know
-        them, closer to it than two moving steps plus the margin) and could not yield. A robot's guard of the reach of a peer with a smaller id is soft
-        (``yield_weight``): squeezed between the two, it gives up room to the peer, who keeps the margin to its
-        current body, rather than to an obstacle, which keeps nothing.
+        them, closer to it than two moving steps plus the margin) and could not yield. A robot's guard of the reach
+        of a peer with a smaller id is soft (``yield_weight``): squeezed between the two, it gives up room to the
+        peer, who keeps the margin to its current body, rather than to an obstacle, which keeps nothing.
         """
         body, params = self.body, self.params
         peers = known.is_peer
@@ -164,7 +200,10 @@ class SomaPlanner(Planner):
             room = gaps.min(axis=1)
         if body.bounds is not None:
             xmin, ymin, xmax, ymax = body.bounds
-            walls = np.minimum.reduce([where[:, 0] - xmin, where[:, 1] - ymin, xmax - where[:, 0], ymax - where[:, 1]]) - size
+            walls = (
+                np.minimum.reduce([where[:, 0] - xmin, where[:, 1] - ymin, xmax - where[:, 0], ymax - where[:, 1]])
+                - size
+            )
             room = np.minimum(room, walls)
         free = yields & (room > 2 * body.moving_step + params.margin)
         return np.where(free, 0.0, reach), weights
@@ -173,8 +212,16 @@ class SomaPlanner(Planner):
         if self._map_inputs is None:
             return None
         m = self._map_inputs
-        return imaginary_map(points, target=m["target"], centres=m["centres"], radii=m["radii"], c=m["c"],
-                             alpha=self.params.alpha, b=self.params.b, robot_radius=self.body.radius)
+        return imaginary_map(
+            points,
+            target=m["target"],
+            centres=m["centres"],
+            radii=m["radii"],
+            c=m["c"],
+            alpha=self.params.alpha,
+            b=self.params.b,
+            robot_radius=self.body.radius,
+        )
 
     def _last_move(self, tick: int, here: np.ndarray) -> np.ndarray | None:
         """The move actually made since the previous tick (None on the first tick or after a gap)."""

@@ -1,0 +1,109 @@
+"""The architecture, written down once and checked: which package may import which, and what gets installed.
+
+Layers, top to bottom; a module may import its own package and the layers below it, never one above. Packages
+separated in one layer are independent of each other. ``world/`` and ``agents/`` are installed as
+``swarm.world`` and ``swarm.agents`` (pyproject.toml), so they are read here under those names.
+"""
+
+from __future__ import annotations
+
+import ast
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+LAYERS: list[tuple[str, ...]] = [
+    ("swarm.cli",),  # the command line: composes everything below
+    ("swarm.world", "swarm.agents", "swarm.analysis"),  # process shells; benches and performance tools
+    ("swarm.process", "swarm.recording"),  # child processes and the Zenoh transport; what a recording shows
+    ("swarm.session",),  # the rules of a run (joining, commands, deadlines, report) for any transport
+    ("swarm.protocol",),  # the wire messages and keys
+    ("swarm.core",),  # world physics, scenarios, motions, expressions, in-process episodes
+    ("swarm.planning",),  # what a robot senses and how it plans (fitness, SOMA, tracking, planners)
+    ("swarm.config", "swarm.defaults"),  # typed configuration tables; every default and exit code
+]
+PURE = ("swarm.config", "swarm.defaults", "swarm.planning", "swarm.core", "swarm.protocol", "swarm.session")
+# third-party packages that only some layers may load (the rest: numpy, msgspec, pyrvo, ... are free)
+ONLY_IN = {
+    "zenoh": ("swarm.process", "swarm.world", "swarm.agents"),
+    "rerun": ("swarm.recording",),
+    "rerun_bindings": ("swarm.recording",),
+    "pyarrow": ("swarm.recording",),
+}
+
+
+def module_name(path: Path) -> str:
+    relative = path.relative_to(ROOT).with_suffix("")
+    parts = list(relative.parts)
+    if parts[0] in ("world", "agents"):
+        parts.insert(0, "swarm")
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def sources() -> list[Path]:
+    return sorted(p for folder in ("swarm", "world", "agents") for p in (ROOT / folder).rglob("*.py"))
+
+
+def imports_of(path: Path) -> list[tuple[int, str]]:
+    """Every module an import statement names (lazy ones inside functions included), with its line."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            assert node.level == 0, f"{path}:{node.lineno}: relative import (write it absolute)"
+            found += [(node.lineno, node.module)] + [(node.lineno, f"{node.module}.{a.name}") for a in node.names]
+    return found
+
+
+def layer_of(module: str) -> int | None:
+    for index, layer in enumerate(LAYERS):
+        if any(module == package or module.startswith(package + ".") for package in layer):
+            return index
+    return None
+
+
+def package_of(module: str) -> str | None:
+    for layer in LAYERS:
+        for package in layer:
+            if module == package or module.startswith(package + "."):
+                return package
+    return None
+
+
+def test_every_module_belongs_to_a_layer():
+    unplaced = [module_name(p) for p in sources() if layer_of(module_name(p)) is None and module_name(p) != "swarm"]
+    assert not unplaced, f"modules outside every layer: {unplaced}"
+
+
+@pytest.mark.parametrize("path", sources(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_imports_respect_the_layers(path):
+    me = module_name(path)
+    mine, my_package = layer_of(me), package_of(me)
+    for line, imported in imports_of(path):
+        top = imported.split(".")[0]
+        where = f"{path.relative_to(ROOT)}:{line} imports {imported}"
+        if top in ONLY_IN:
+            allowed = ONLY_IN[top]
+            assert any(me == p or me.startswith(p + ".") for p in allowed), f"{where}: only {allowed} may"
+            assert not any(me == p or me.startswith(p + ".") for p in PURE), f"{where} (a pure package)"
+        if top != "swarm" or imported == "swarm" or mine is None:
+            continue
+        theirs, their_package = layer_of(imported), package_of(imported)
+        if theirs is None or their_package == my_package:
+            continue
+        assert theirs > mine, f"{where}: {their_package} is not below {my_package}"
+
+
+def test_only_the_swarm_package_is_installed_and_every_package_is_listed():
+    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]
+    listed = set(setuptools["packages"])
+    assert all(name == "swarm" or name.startswith("swarm.") for name in listed)  # no top-level world/agents
+    on_disk = {module_name(p) for p in sources() if p.name == "__init__.py"}
+    assert listed == on_disk
+    assert setuptools["package-dir"] == {"swarm.world": "world", "swarm.agents": "agents"}
