@@ -10,6 +10,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
+from swarm import defaults
+from swarm.defaults import Exit
+
 if TYPE_CHECKING:
     from swarm.core.scenario import Scenario
 
@@ -18,8 +21,6 @@ if TYPE_CHECKING:
 
 __all__ = ["main"]
 
-EXIT_USAGE = 2
-
 
 class UsageError(Exception):
     """A problem with what the user asked for; printed as one line, exit code 2."""
@@ -27,7 +28,7 @@ class UsageError(Exception):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, not usage + traceback-like noise
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.exit(Exit.USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _int_at_least(minimum: int) -> Callable[[str], int]:
@@ -263,7 +264,7 @@ def cmd_perf_record(args: argparse.Namespace) -> int:
 
 
 def _endpoint(text: str) -> str:
-    from swarm.process.net import EndpointError, check_endpoint
+    from swarm.process.endpoints import EndpointError, check_endpoint
 
     try:
         return check_endpoint(text)
@@ -287,24 +288,22 @@ _robot_id = _identifier("robot id")
 
 
 def cmd_world(args: argparse.Namespace) -> int:
+    from swarm.session.world_host import WorldSettings
     from swarm.world.server import WorldOptions, serve_world
 
     scenario = _scenario(args)
     _check_writable(args.report, "report")
-    options = WorldOptions(
-        listen=args.listen,
+    settings = WorldSettings(
         run_id=args.run_id,
         mode=args.mode,
         tick_period=args.tick_period,
         step_timeout=args.step_timeout,
         join_timeout=args.join_timeout,
         rejoin_timeout=args.rejoin_timeout,
-        report=args.report,
-        trajectories=args.trajectories,
-        zenoh_config=args.zenoh_config,
         wait_for_recorder=args.wait_for_recorder,
-        connect=tuple(args.connect),
+        trajectories=args.trajectories,
     )
+    options = WorldOptions(args.listen, settings, args.report, args.zenoh_config, tuple(args.connect))
     try:
         return serve_world(scenario, scenario.seed, options)
     except ConnectionError as exc:
@@ -312,21 +311,18 @@ def cmd_world(args: argparse.Namespace) -> int:
 
 
 def cmd_agent(args: argparse.Namespace) -> int:
-    from swarm.agents.robot import AgentOptions, run_agent
+    from swarm.agents.robot import AgentOptions, run_agent_process
+    from swarm.session.agent import AgentSettings
 
     if args.map_every is not None and not args.debug:
         raise UsageError("--map-every applies to the planning data: add --debug")
-    return run_agent(
-        AgentOptions(
-            connect=args.connect,
-            run_id=args.run_id,
-            robot=args.robot,
-            join_timeout=args.join_timeout,
-            zenoh_config=args.zenoh_config,
-            debug=args.debug,
-            map_every=20 if args.map_every is None else args.map_every,
-        )
+    settings = AgentSettings(
+        run_id=args.run_id,
+        robot=args.robot,
+        debug=args.debug,
+        map_every=defaults.MAP_EVERY if args.map_every is None else args.map_every,
     )
+    return run_agent_process(AgentOptions(args.connect, settings, args.join_timeout, zenoh_config=args.zenoh_config))
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -383,7 +379,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         external=tuple(args.external),
         record=args.record,
         viewer=args.viewer,
-        map_every=20 if args.map_every is None else args.map_every,
+        map_every=defaults.MAP_EVERY if args.map_every is None else args.map_every,
         run_id=args.run_id,
         map_robot=args.map_robot,
     )
@@ -403,16 +399,22 @@ def _add_timing_flags(parser: argparse.ArgumentParser) -> None:
         help="lockstep: each tick waits for every live robot (default); realtime: fixed period",
     )
     parser.add_argument(
-        "--tick-period", type=_positive_float, default=0.1, help="realtime: seconds per tick (default 0.1)"
+        "--tick-period",
+        type=_positive_float,
+        default=defaults.TICK_PERIOD,
+        help=f"realtime: seconds per tick (default {defaults.TICK_PERIOD:g})",
     )
     parser.add_argument(
         "--step-timeout",
         type=_positive_float,
-        default=2.0,
-        help="lockstep: seconds to wait for the commands of a tick (default 2)",
+        default=defaults.STEP_TIMEOUT,
+        help=f"lockstep: seconds to wait for the commands of a tick (default {defaults.STEP_TIMEOUT:g})",
     )
     parser.add_argument(
-        "--join-timeout", type=_positive_float, default=30.0, help="seconds to wait for agents to join (default 30)"
+        "--join-timeout",
+        type=_positive_float,
+        default=defaults.JOIN_TIMEOUT,
+        help=f"seconds to wait for agents to join (default {defaults.JOIN_TIMEOUT:g})",
     )
     parser.add_argument(
         "--rejoin-timeout",
@@ -523,7 +525,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--map-every",
         type=_non_negative_int,
         default=None,
-        help="with --record: log each robot's imaginary map every K ticks (0: never; default 20)",
+        help=f"with --record: log each robot's imaginary map every K ticks (0: never; default {defaults.MAP_EVERY})",
     )
     run.add_argument(
         "--map-robot",
@@ -541,10 +543,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Subscribe to a run and write its ground truth and the robots' planning "
         "data (debug messages) to one .rrd file.",
     )
-    record.add_argument("--connect", type=_endpoint, default="tcp/127.0.0.1:7447")
-    record.add_argument("--run-id", type=_run_id, default="default")
+    record.add_argument("--connect", type=_endpoint, default=defaults.ENDPOINT)
+    record.add_argument("--run-id", type=_run_id, default=defaults.RUN_ID)
     record.add_argument("--out", metavar="PATH", required=True, help="the .rrd file to write")
-    record.add_argument("--join-timeout", type=_positive_float, default=30.0)
+    record.add_argument("--join-timeout", type=_positive_float, default=defaults.JOIN_TIMEOUT)
     record.add_argument("--viewer", action="store_true", help="also stream live to a spawned viewer")
     record.add_argument(
         "--map-robot",
@@ -563,10 +565,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     world.add_argument("scenario", metavar="SCENARIO")
     world.add_argument(
-        "--listen", type=_endpoint, default="tcp/127.0.0.1:7447", help="endpoint (default tcp/127.0.0.1:7447)"
+        "--listen", type=_endpoint, default=defaults.ENDPOINT, help=f"endpoint (default {defaults.ENDPOINT})"
     )
     world.add_argument(
-        "--run-id", type=_run_id, default="default", help="keys live under swarm/<run-id>/ (default 'default')"
+        "--run-id",
+        type=_run_id,
+        default=defaults.RUN_ID,
+        help=f"keys live under swarm/<run-id>/ (default {defaults.RUN_ID!r})",
     )
     world.add_argument("--seed", type=_non_negative_int, default=None)
     world.add_argument(
@@ -596,11 +601,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="one robot's agent process",
         description="Join a run as one robot and drive it with its planner until the run ends.",
     )
-    agent.add_argument("--connect", type=_endpoint, default="tcp/127.0.0.1:7447", help="the world's endpoint")
-    agent.add_argument("--run-id", type=_run_id, default="default")
+    agent.add_argument("--connect", type=_endpoint, default=defaults.ENDPOINT, help="the world's endpoint")
+    agent.add_argument("--run-id", type=_run_id, default=defaults.RUN_ID)
     agent.add_argument("--robot", required=True, help="robot id to drive")
     agent.add_argument(
-        "--join-timeout", type=_positive_float, default=30.0, help="seconds to find the world (default 30)"
+        "--join-timeout",
+        type=_positive_float,
+        default=defaults.JOIN_TIMEOUT,
+        help=f"seconds to find the world (default {defaults.JOIN_TIMEOUT:g})",
     )
     agent.add_argument("--zenoh-config", metavar="FILE", default=None)
     agent.add_argument(
@@ -612,7 +620,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--map-every",
         type=_non_negative_int,
         default=None,
-        help="with --debug: send the imaginary map every K ticks (0: never; default 20)",
+        help=f"with --debug: send the imaginary map every K ticks (0: never; default {defaults.MAP_EVERY})",
     )
     agent.set_defaults(func=cmd_agent)
 
@@ -665,7 +673,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rec.add_argument("--robots", type=_positive_int, default=5)
     rec.add_argument("--ticks", type=_positive_int, default=200)
-    rec.add_argument("--map-every", type=_non_negative_int, default=20)
+    rec.add_argument("--map-every", type=_non_negative_int, default=defaults.MAP_EVERY)
     rec.add_argument("--repeat", type=_positive_int, default=3, help="pairs of runs (plain, recorded), interleaved")
     rec.add_argument("--json", action="store_true")
     rec.set_defaults(func=cmd_perf_record)
@@ -687,10 +695,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not (isinstance(exc, UsageError) or _is_scenario_error(exc)):
             raise
         print(f"swarm {args.verb}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return Exit.USAGE
     except KeyboardInterrupt:
         print(f"swarm {args.verb}: interrupted", file=sys.stderr)
-        return 130
+        return Exit.INTERRUPTED
 
 
 if __name__ == "__main__":

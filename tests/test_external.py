@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from swarm import protocol
+from swarm.protocol import Join, encode
 from tests.procs import ROOT, endpoint, spawn, stop
 from tests.zenoh_tap import Tap
 
@@ -103,7 +103,7 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
             # a second agent may not take over a robot that is driven
             tap_token = tap.declare_token("alive/c")
             time.sleep(0.3)
-            refused = tap.ask("join/c", protocol.encode(protocol.join_request("c", 1, "hostile-test")))
+            refused = tap.ask("join/c", encode(Join(robot="c", pid=1, agent="hostile-test")))
             assert refused["type"] == "error" and "already driven" in refused["reason"]
             sent = 0
             answered_ticks = set()
@@ -122,6 +122,7 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
                     b"\xff\xfegarbage",
                     b"\x00\x01 not json",
                     b"{}",
+                    b'{"v": 2, "type": "cmd", "tick": 1, "waypoint": [0, 0], "token": "t"}',
                     b'{"v": 1, "type": "cmd"}',
                     json.dumps({"v": 1, "type": "cmd", "tick": tick, "waypoint": [x, y], "token": "forged"}).encode(),
                     json.dumps({"v": 1, "type": "cmd", "tick": tick - 5, "waypoint": [x, y], "token": token}).encode(),
@@ -154,11 +155,12 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
         "not UTF-8",
         "not JSON",
         "protocol version",
-        "'tick' is missing",
+        "missing required field `type`",
+        "missing required field `tick`",
         "not robot 'c''s join token",
         "stale",
         "future",
-        "not a number",
+        "payload is not JSON",
         "no robot 'zz'",
     ):
         assert any(fragment in r for r in reasons), fragment

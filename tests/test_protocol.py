@@ -1,4 +1,5 @@
-"""The wire protocol: schemas are the generated ones, real messages validate, hostile payloads are refused."""
+"""The wire protocol: one definition from which code, schemas and doc follow; they agree on every tricky input;
+real messages validate; hostile payloads are refused with a reason."""
 
 import json
 import time
@@ -7,57 +8,159 @@ import jsonschema
 import numpy as np
 import pytest
 
-from swarm import protocol
 from swarm.planning.observation import Observation, Sensed
-from swarm.protocol import ProtocolError, decode, encode, parse_command
+from swarm.protocol import (
+    MAX_PAYLOAD,
+    Cmd,
+    Debug,
+    Join,
+    JoinOk,
+    ProtocolError,
+    Sense,
+    State,
+    Status,
+    decode,
+    encode,
+    pack_debug_frames,
+    pack_f32,
+    unpack_debug_frames,
+)  # fmt: skip
+from swarm.protocol import docs as protocol_docs
+from swarm.protocol.convert import command, debug_data, map_surface, sense_from_observation
+from swarm.protocol.messages import MESSAGE_TYPES
 from tests.procs import ROOT, endpoint, spawn, stop
 from tests.zenoh_tap import Tap
 
-SCHEMA_DIR = ROOT / "docs" / "schemas"
+SCHEMAS = protocol_docs.schemas()
+TYPES = {protocol_docs.tag(kind): kind for kind in MESSAGE_TYPES}
 
 
-def test_committed_schemas_are_the_generated_ones(tmp_path):
-    protocol.write_schemas(str(tmp_path))
-    generated = {p.name: p.read_text() for p in tmp_path.glob("*.json")}
-    committed = {p.name: p.read_text() for p in SCHEMA_DIR.glob("*.json")}
-    assert generated == committed, "run: python -m swarm.protocol docs/schemas"
-    for text in committed.values():
-        jsonschema.Draft202012Validator.check_schema(json.loads(text))
+def test_schemas_and_doc_tables_are_the_generated_ones():
+    assert protocol_docs.main(["--check"]) == 0, "run: python -m swarm.protocol.docs"
+    for schema in SCHEMAS.values():
+        jsonschema.Draft202012Validator.check_schema(schema)
+    doc = (ROOT / "docs" / "protocol.md").read_text()
+    for name in TYPES:
+        assert f"<!-- fields:{name} -->" in doc, f"docs/protocol.md has no field table for {name}"
 
 
-def validate(message: dict) -> None:
-    jsonschema.validate(message, protocol.SCHEMAS[message["type"]], cls=jsonschema.Draft202012Validator)
+def schema_accepts(payload: bytes) -> bool:
+    """What a standard JSON parser and JSON Schema validator say of a payload (NaN and Infinity are not JSON)."""
+    try:
+        message = json.loads(payload, parse_constant=lambda name: (_ for _ in ()).throw(ValueError(name)))
+    except ValueError:
+        return False
+    if not isinstance(message, dict) or message.get("type") not in SCHEMAS:
+        return False
+    return jsonschema.Draft202012Validator(SCHEMAS[message["type"]]).is_valid(message)
 
 
-def test_builders_match_their_schemas():
-    obs = Observation(
-        3,
-        3.0,
-        "r0",
-        np.array([1.0, 2.0]),
-        np.array([5.0, 5.0]),
-        Sensed(("o",), np.array([[2.0, 2.0]]), np.array([0.5])),
-    )
-    validate(protocol.sense_message(obs, target_id="t", deadline=2.0))
-    validate(protocol.command_message(3, [1.1, 2.1], "tok", plan_ms=0.5))
-    validate(protocol.join_request("r0", 12, "x"))
-    validate(protocol.error_message("nope", robot="r0", key="k", tick=None))
+def decoder_accepts(payload: bytes, kind: type) -> bool:
+    try:
+        decode(payload, kind)
+        return True
+    except ProtocolError:
+        return False
+
+
+CMD = {"v": 1, "type": "cmd", "tick": 3, "waypoint": [1.0, 2.0], "token": "t"}
+STATE = {
+    "v": 1, "type": "state", "tick": 2, "time": 2.0,
+    "robots": [{"id": "a", "position": [0, 0], "radius": 0.5, "status": "active", "clearance": 1.0,
+                "target_distance": 3.0}],
+    "obstacles": [{"id": "1", "position": [1, 1], "radius": 0.5, "detected_by": ["a"]}],
+    "targets": [{"id": "t", "position": [3, 3], "caught": False}],
+    "events": [{"kind": "detect", "robot": "a", "other": "1", "detail": ""}],
+}  # fmt: skip
+STATUS = {"v": 1, "type": "status", "phase": "running", "tick": 0, "max_ticks": 10, "joined": ["a"], "robots": ["a"]}
+DEBUG = {"v": 1, "type": "debug", "tick": 4, "robot": "a", "position": [0, 0], "waypoint": [0.1, 0], "plan_ms": 0.4}
+
+
+def edit(message: dict, path: str, value) -> bytes:
+    """``message`` with the field at a dotted path (list indices as numbers) set to ``value`` (raw JSON text)."""
+    copy = json.loads(json.dumps(message))
+    *parents, last = path.split(".")
+    node = copy
+    for part in parents:
+        node = node[int(part)] if part.isdigit() else node[part]
+    node[int(last) if last.isdigit() else last] = "\0RAW\0"
+    return json.dumps(copy).replace('"\\u0000RAW\\u0000"', value).encode()
+
+
+# Every mismatch an outside agent found between code, schema and doc (issue 13), and their neighbours.
+AGREEMENT = [
+    ("v true", CMD, "v", "true", False),
+    ("v 1.0: JSON Schema's const 1 equals 1.0", CMD, "v", "1.0", True),
+    ("v 2", CMD, "v", "2", False),
+    ('v "1"', CMD, "v", '"1"', False),
+    ("tick 5.0: JSON Schema's integer", CMD, "tick", "5.0", True),
+    ("tick 1e2", CMD, "tick", "1e2", True),
+    ("tick 5.5", CMD, "tick", "5.5", False),
+    ("tick -1", CMD, "tick", "-1", False),
+    ("tick of 25 digits", CMD, "tick", "1" * 25, False),
+    ("unknown field with a 25-digit integer is ignored", CMD, "extra", "1" * 25, True),
+    ("unknown object field is ignored", CMD, "extra", '{"deep": [1, {"x": null}]}', True),
+    ("negative plan_ms", CMD, "plan_ms", "-1", False),
+    ("plan_ms 0", CMD, "plan_ms", "0", True),
+    ("plan_ms a string", CMD, "plan_ms", '"x"', False),
+    ("waypoint beyond 1e9", CMD, "waypoint", "[1e10, 0]", False),
+    ("waypoint of three numbers", CMD, "waypoint", "[1, 2, 3]", False),
+    ("waypoint with a bool", CMD, "waypoint", "[true, 0]", False),
+    ("token of 129 characters", CMD, "token", json.dumps("x" * 129), False),
+    ("state robot status outside its enum", STATE, "robots.0.status", '"flying"', False),
+    ("state event kind outside its enum", STATE, "events.0.kind", '"teleport"', False),
+    ("state event kind absent", STATE, "events.0.kind", '"absent"', True),
+    ("state obstacle id with a trailing newline", STATE, "obstacles.0.id", '"1\\n"', False),
+    ("state robot id with a slash", STATE, "robots.0.id", '"a/b"', False),
+    ("state clearance null", STATE, "robots.0.clearance", "null", True),
+    ("status outcome outside its enum", STATUS, "outcome", '"ended"', False),
+    ("status outcome no_agents", STATUS, "outcome", '"no_agents"', True),
+    ("status phase outside its enum", STATUS, "phase", '"paused"', False),
+    ("debug map cell 1e-7 (> 0)", DEBUG, "map", '{"origin": [0, 0], "cell": 1e-7, "cells": 2, "values": [1, 2, 3, 4]}',
+     True),
+    ("debug map cell 0", DEBUG, "map", '{"origin": [0, 0], "cell": 0, "cells": 2, "values": [1, 2, 3, 4]}', False),
+    ("debug map of 121 cells", DEBUG, "map", '{"origin": [0, 0], "cell": 1, "cells": 121, "values": []}', False),
+    ("debug map without values", DEBUG, "map", '{"origin": [0, 0], "cell": 1, "cells": 2}', False),
+    ("debug population of 1001 points", DEBUG, "population", json.dumps([[0, 0]] * 1001), False),
+    ("debug population of 1000 points", DEBUG, "population", json.dumps([[0, 0]] * 1000), True),
+    ("debug both population forms", DEBUG, "population_f32", '"AAAAAAAAAAA="', True),  # alone: fine
+    ("debug trapped 1", DEBUG, "trapped", "1", False),
+    ("debug fitness null", DEBUG, "fitness", "null", True),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("name, base, path, value, accepted", AGREEMENT, ids=[case[0] for case in AGREEMENT])
+def test_the_decoder_and_the_schema_agree(name, base, path, value, accepted):
+    payload = edit(base, path, value)
+    kind = TYPES[base["type"]]
+    assert decoder_accepts(payload, kind) == accepted, name
+    assert schema_accepts(payload) == accepted, name
+
+
+def test_both_population_forms_are_refused_by_schema_and_code():
+    both = {**DEBUG, "population": [[0, 0]], "population_f32": pack_f32(np.zeros(2))}
+    assert not schema_accepts(json.dumps(both).encode())
+    with pytest.raises(ProtocolError, match="not both"):
+        debug_data(decode(json.dumps(both).encode(), Debug), "a")
+
+
+def test_messages_we_build_validate_against_their_schemas():
+    obs = Observation(3, 3.0, "r0", np.array([1.0, 2.0]), np.array([5.0, 5.0]),
+                      Sensed(("o",), np.array([[2.0, 2.0]]), np.array([0.5])))  # fmt: skip
+    for message in (
+        sense_from_observation(obs, target_id="t", deadline=2.0),
+        command(3, [1.1, 2.1], "tok", plan_ms=0.5),
+        command(3, [1.1, 2.1], "tok"),
+        Join(robot="r0", pid=12, agent="x"),
+        Join(robot="r0"),
+    ):
+        assert schema_accepts(encode(message)), message
 
 
 def test_every_message_of_a_real_run_validates(tmp_path):
     where = endpoint()
-    world = spawn(
-        [
-            "world",
-            str(ROOT / "tests" / "scenarios" / "three.toml"),
-            "--listen",
-            where,
-            "--run-id",
-            "tap",
-            "--wait-for-recorder",
-        ],
-        log=tmp_path / "w.log",
-    )
+    world = spawn(["world", str(ROOT / "tests" / "scenarios" / "three.toml"), "--listen", where, "--run-id", "tap",
+                   "--wait-for-recorder"], log=tmp_path / "w.log")  # fmt: skip
     agents = [
         spawn(["agent", "--connect", where, "--run-id", "tap", "--robot", r, "--debug", "--map-every", "5"])
         for r in "abc"
@@ -65,198 +168,129 @@ def test_every_message_of_a_real_run_validates(tmp_path):
     try:
         with Tap(where, "tap") as tap:
             token = tap.declare_token("recorder/alive")  # the world waits for a recorder: be it, so we miss nothing
-            info = tap.ask("info")  # asked again until the world's queryable has propagated
+            info = tap.get("info")
+            while not info:
+                info = tap.get("info")  # asked again until the world's queryable has propagated
             assert world.wait(timeout=120) == 0
             for a in agents:
                 a.wait(timeout=10)
             time.sleep(0.3)
             token.undeclare()
-            messages = tap.decoded()
+            raw = list(tap.messages)
             attachments = list(tap.attachments)
     finally:
         stop(world, *agents)
-    kinds = {m["type"] for _, m in messages}
+    kinds = {json.loads(payload)["type"] for _, payload in raw}
     assert {"sense", "cmd", "state", "status"} <= kinds
-    for _key, message in messages:
-        validate(message)
+    for key, payload in raw:
+        assert schema_accepts(payload), (key, payload[:200])
+        decode(payload, TYPES[json.loads(payload)["type"]])
+    assert schema_accepts(info[0])
     # the planning data rides on each cmd and comes back, unchanged, framed in the attachment of the next state
     sent = [(key.rsplit("/", 1)[-1], data) for key, _, data in attachments if "/cmd/" in key]
-    passed_on = [
-        frame for key, _, data in attachments if key.endswith("/state") for frame in protocol.unpack_debug_frames(data)
-    ]
+    passed_on = [frame for key, _, data in attachments if key.endswith("/state") for frame in unpack_debug_frames(data)]
     assert sent and sorted(passed_on) == sorted(sent)
-    debug = [json.loads(data) for _, data in sent]
-    assert {m["robot"] for m in debug} == set("abc") and any("map" in m for m in debug)
-    for message in debug:
-        validate(message)
-    validate(info)
-    ended = [m for _, m in messages if m["type"] == "status" and m["phase"] == "ended"]
-    assert ended and ended[-1]["outcome"] == "caught"
+    debug = [decode(data, Debug) for _, data in sent]
+    assert {m.robot for m in debug} == set("abc") and any(m.map is not None for m in debug)
+    assert all(schema_accepts(data) for _, data in sent)
+    ended = [decode(p, Status) for _, p in raw if json.loads(p)["type"] == "status"]
+    assert ended[-1].phase == "ended" and ended[-1].outcome == "caught"
 
 
 @pytest.mark.parametrize(
     "payload, reason",
     [
         (None, "empty payload"),
-        (b"x" * (protocol.MAX_PAYLOAD + 1), "exceeds"),
+        (b"x" * (MAX_PAYLOAD + 1), "exceeds the 65536-byte limit"),
         (b"\xff\xfe", "not UTF-8"),
+        (b'{"v": 1, "type": "cmd", "x": "\xff"}', "not UTF-8"),  # even in a field that would be ignored
         (b"{", "not JSON"),
         (b"[1, 2]", "must be a JSON object"),
-        (b'{"type": "cmd"}', "protocol version 1 expected"),
-        (b'{"v": 2, "type": "cmd"}', "protocol version 1 expected"),
+        (b'{"v": 2, "type": "cmd", "tick": 1, "waypoint": [0, 0], "token": "t"}', "protocol version 1 expected"),
         (b'{"v": 1, "type": "sense"}', "'cmd' expected"),
-        (b'{"v": 1, "type": "cmd", "waypoint": [0, 0], "token": "t"}', "'tick' is missing"),
-        (b'{"v": 1, "type": "cmd", "tick": "3", "waypoint": [0, 0], "token": "t"}', "must be an integer"),
-        (b'{"v": 1, "type": "cmd", "tick": true, "waypoint": [0, 0], "token": "t"}', "must be an integer"),
-        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [0], "token": "t"}', "must be [x, y]"),
-        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [NaN, 0], "token": "t"}', "not a number"),
-        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [Infinity, 0], "token": "t"}', "not a number"),
-        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [1e300, 0], "token": "t"}', "finite numbers below"),
-        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": ["a", 0], "token": "t"}', "two numbers"),
-        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [0, 0]}', "'token' is missing"),
-        (b'{"v": 1, "type": "cmd", "tick": 99999999999999999999, "waypoint": [0, 0], "token": "t"}', "out of range"),
-        (
-            b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [1%s, 0], "token": "t"}' % (b"0" * 400),
-            "401 digits is out of range",
-        ),
-        (
-            b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [0, 0], "token": "t", "plan_ms": -1%s}' % (b"0" * 30),
-            "out of range",
-        ),
-        (b"[" * 100000, "exceeds"),
-        (b"[" * 5000 + b"]" * 5000, "not JSON"),  # nesting deeper than the parser allows
+        (b'{"v": 1, "tick": 1, "waypoint": [0, 0], "token": "t"}', "missing required field `type`"),
+        (b'{"v": 1, "type": "cmd", "waypoint": [0, 0], "token": "t"}', "missing required field `tick`"),
+        (b'{"v": 1, "type": "cmd", "tick": "3", "waypoint": [0, 0], "token": "t"}', "Expected `integer`, got `str`"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [0], "token": "t"}', "length 2 - at `$.waypoint`"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [NaN, 0], "token": "t"}', "not JSON"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [1e999, 0], "token": "t"}', "out of range"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [1e300, 0], "token": "t"}', "at `$.waypoint[0]`"),
+        (b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [0, 0]}', "missing required field `token`"),
+        (b'{"v": 1, "type": "cmd", "tick": 99999999999999999999, "waypoint": [0, 0], "token": "t"}', "`$.tick`"),
+        (b"[" * 5000 + b"]" * 5000, "must be a JSON object"),
+        (b'{"x": ' + b"[" * 5000 + b"]" * 5000 + b"}", "not JSON"),  # nesting deeper than the parser allows
     ],
 )
 def test_hostile_commands_are_refused_with_a_reason(payload, reason):
     with pytest.raises(ProtocolError) as info:
-        parse_command(payload)
+        decode(payload, Cmd)
     assert reason in str(info.value)
+    assert len(str(info.value)) <= 400  # a reason quotes at most a little of the bad input
 
 
 def test_floats_round_trip_bit_for_bit():
-    values = [0.1, 1 / 3, 2.0**-1074, 12345.678901234567]
-    assert json.loads(encode({"x": values}))["x"] == values
-    assert decode(encode({"v": 1, "type": "cmd"}), "cmd")["type"] == "cmd"
+    rng = np.random.default_rng(7)
+    values = np.concatenate([rng.uniform(-50, 50, 20000), rng.normal(0, 1e-6, 20000), [0.1, 1 / 3, 2.0**-1074]])
+    for chunk in np.array_split(values, 100):
+        sense = Sense(tick=1, time=1.0, robot="a", position=(0.0, 0.0), target=None, target_id=None,
+                      obstacles=[], peers=[], deadline=None)  # fmt: skip
+        back = decode(encode(sense), Sense)
+        assert back.position == (0.0, 0.0)
+        state = json.dumps({**STATE, "robots": [{**STATE["robots"][0], "clearance": float(v)} for v in chunk]})
+        decoded = decode(state.encode(), State)
+        assert [r.clearance for r in decoded.robots] == chunk.tolist()
+        out = decode(encode(decoded), State)
+        assert np.array_equal([r.clearance for r in out.robots], chunk)
+
+
+def test_a_decoded_message_encodes_back_to_the_same_message():
+    for message in (CMD, STATE, STATUS, DEBUG):
+        kind = TYPES[message["type"]]
+        once = decode(json.dumps(message).encode(), kind)
+        assert decode(encode(once), kind) == once
+
+
+def test_join_ok_carries_the_catch_radius():
+    assert "catch_radius" in SCHEMAS["join_ok"]["$defs"]["RobotConfig"]["required"]
+    assert "catch_radius" in SCHEMAS["info"]["$defs"]["InfoRobot"]["required"]
+    assert JoinOk in MESSAGE_TYPES
 
 
 def test_debug_frames_round_trip_and_broken_framing_is_refused():
     frames = {"a": b'{"x":1}', "robot.2": b"", "c": bytes(range(256))}
-    assert protocol.unpack_debug_frames(protocol.pack_debug_frames(frames)) == list(frames.items())
-    assert protocol.unpack_debug_frames(b"") == []
-    packed = protocol.pack_debug_frames({"a": b"12345"})
+    assert unpack_debug_frames(pack_debug_frames(frames)) == list(frames.items())
+    assert unpack_debug_frames(b"") == []
+    packed = pack_debug_frames({"a": b"12345"})
     for broken, reason in [
         (packed[:3], "truncated frame header"),
         (packed[:-1], "runs past the end"),
-        (protocol.pack_debug_frames({"a b": b"1"}), "no valid robot id"),
+        (pack_debug_frames({"a b": b"1"}), "no valid robot id"),
         (b"\x02\x00\x01\x00\x00\x00\xff\xfe1", "no valid robot id"),
     ]:
         with pytest.raises(ProtocolError, match=reason):
-            protocol.unpack_debug_frames(broken)
-
-
-def test_world_passes_debug_attachments_on_only_with_accepted_commands(tmp_path):
-    """An attachment rides with the state after the tick its command was accepted at; one on a refused command
-    (wrong token) or over the size limit is never passed on, and the run goes on."""
-    where = endpoint()
-    world = spawn(
-        [
-            "world",
-            str(ROOT / "tests" / "scenarios" / "three.toml"),
-            "--listen",
-            where,
-            "--run-id",
-            "att",
-            "--step-timeout",
-            "0.5",
-        ],
-        log=tmp_path / "w.log",
-    )
-    agents = [spawn(["agent", "--connect", where, "--run-id", "att", "--robot", r, "--debug"]) for r in "ab"]
-    try:
-        with Tap(where, "att") as tap:
-            token = tap.join("c", "attacher")["token"]
-            presence = tap.declare_token("alive/c")
-            deadline, answered = time.monotonic() + 60, []
-            while world.poll() is None and time.monotonic() < deadline and len(answered) < 3:
-                sense = tap.newest_sense("c")
-                if sense is None or sense["tick"] in answered:
-                    time.sleep(0.005)
-                    continue
-                tick = sense["tick"]
-                x, y = sense["position"]
-                good = protocol.encode(protocol.command_message(tick, [x + 0.3, y], token))
-                forged = protocol.encode(protocol.command_message(tick, [x + 0.3, y], "not-the-token"))
-                tap.session.put("swarm/att/cmd/c", forged, attachment=b"forged")
-                tap.session.put(
-                    "swarm/att/cmd/c",
-                    good,
-                    attachment=[b"big " * 20_000, b"ours %d" % tick, b"ours %d" % tick][len(answered)],
-                )
-                answered.append(tick)
-            while time.monotonic() < deadline and not any(m["tick"] > answered[-1] for _, m in tap.decoded("state")):
-                time.sleep(0.005)  # our last command is applied before c leaves
-            presence.undeclare()
-            assert world.wait(timeout=60) == 0, (tmp_path / "w.log").read_text()[-2000:]
-            frames = [
-                (json.loads(state)["tick"], robot, data)
-                for key, state, attachment in tap.attachments
-                if key.endswith("/state")
-                for robot, data in protocol.unpack_debug_frames(attachment)
-            ]
-            warnings = [
-                m["reason"] for _, m in tap.decoded("error") if m["robot"] == "c" and m["severity"] == "warning"
-            ]
-    finally:
-        stop(world, *agents)
-    ours = [(tick, data) for tick, robot, data in frames if robot == "c"]
-    assert ours == [(t + 1, b"ours %d" % t) for t in answered[1:]]  # with the state after the tick it was planned for
-    assert any("debug attachment of 80000 bytes exceeds" in w for w in warnings)
-    assert {robot for _, robot, _ in frames} == {"a", "b", "c"}  # the agents' own data went on as usual
+            unpack_debug_frames(broken)
 
 
 def test_debug_arrays_packed_or_plain_read_the_same_and_bad_packing_is_refused():
     population = np.array([[1.25, -2.5], [3.0, 4.125]])
     values = np.arange(9.0).reshape(3, 3)
-    base = {
-        "v": 1,
-        "type": "debug",
-        "tick": 4,
-        "robot": "r0",
-        "position": [0.0, 0.0],
-        "waypoint": [0.1, 0.0],
-        "plan_ms": 0.4,
-    }
-    packed = {
-        **base,
-        "population_f32": protocol.packed_f32(population),
-        "map": protocol.map_surface([0.0, 0.0], 0.5, values),
-    }
-    plain = {
-        **base,
-        "population": population.tolist(),
-        "map": {"origin": [0.0, 0.0], "cell": 0.5, "cells": 3, "values": values.ravel().tolist()},
-    }
+    surface = json.loads(encode(map_surface([0.0, 0.0], 0.5, values)))
+    packed = {**DEBUG, "robot": "r0", "population_f32": pack_f32(population), "map": surface}
+    plain = {**DEBUG, "robot": "r0", "population": population.tolist(),
+             "map": {"origin": [0.0, 0.0], "cell": 0.5, "cells": 3, "values": values.ravel().tolist()}}  # fmt: skip
     for message in (packed, plain):
-        validate(message)
-        parsed = protocol.parse_debug(encode(message), "r0")
-        assert np.array_equal(parsed["population"], population) and np.array_equal(
-            parsed["map"]["values"], values.ravel()
-        )
-    nan = protocol.packed_f32(np.array([1.0, np.nan]))
+        assert schema_accepts(json.dumps(message).encode())
+        data = debug_data(decode(json.dumps(message).encode(), Debug), "r0")
+        assert np.array_equal(data.population, population) and np.array_equal(data.map.values, values.ravel())
+    nan = pack_f32(np.array([1.0, np.nan]))
     for broken, reason in [
         ({**packed, "population": [[1, 2]]}, "not both"),
-        ({**base, "population_f32": "***"}, "not valid base64"),
-        ({**base, "population_f32": 12}, "must be a base64 string"),
-        ({**base, "population_f32": protocol.packed_f32(np.zeros(3))[:-4] + "AAA="}, "float32 values expected"),
-        ({**base, "population_f32": nan}, "finite numbers"),
-        (
-            {**base, "map": {**packed["map"], "values_f32": protocol.packed_f32(np.zeros(8))}},
-            "9 float32 values expected",
-        ),
-        (
-            {**base, "map": {"origin": [0, 0], "cell": 0.5, "cells": 3}},
-            r"'map.values' \(or 'map.values_f32'\) is missing",
-        ),
+        ({**packed, "robot": "r1"}, "the key is for 'r0'"),
+        ({**packed, "population_f32": "***"}, "invalid message"),  # not base64: refused by the field's pattern
+        ({**packed, "population_f32": pack_f32(np.zeros(3))[:-4] + "AAA="}, "float32 values expected"),
+        ({**packed, "population_f32": nan}, "finite numbers"),
+        ({**packed, "map": {**surface, "values_f32": pack_f32(np.zeros(8))}}, "9 float32 values expected"),
+        ({**plain, "map": {**plain["map"], "values": [1.0, 2.0]}}, "must hold 9 numbers"),
     ]:
         with pytest.raises(ProtocolError, match=reason):
-            protocol.parse_debug(encode(broken), "r0")
+            debug_data(decode(json.dumps(broken).encode(), Debug), "r0")

@@ -273,6 +273,7 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
 
     from swarm.protocol import Keys, encode, pack_debug_frames
     from swarm.recording.run import RunRecorder
+    from swarm.session.transport import Sample
 
     info = {
         "run_id": "fuzz",
@@ -342,7 +343,7 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
 
     def handle(kind, payload, attachment=None):
         key = keys.debug("a") if kind == "debug" else keys.state
-        return _handle(recorder, kind, (key, payload, attachment), keys, rejected, ticks)
+        return _handle(recorder, kind, Sample(key, payload, attachment), keys, rejected, ticks)
 
     state_0 = encode(good_state)
     for k, payload in enumerate(hostile):

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 import zenoh
 
-from swarm import protocol
+from swarm.protocol import Join, encode
+from swarm.protocol.convert import command
 from tests.procs import ROOT, SWARM, alive, children_of, endpoint, spawn, stop, wait_for_text
 from tests.zenoh_tap import Tap
 
@@ -186,7 +187,7 @@ def test_fuzzing_every_world_key_changes_nothing(tmp_path):
                 payload = [
                     rng.bytes(20),
                     b"{}",
-                    protocol.encode(protocol.join_request("c", 1, "x")),
+                    encode(Join(robot="c", pid=1, agent="x")),
                     b'{"v":1,"type":"join","robot":"q"}',
                 ][k % 4]
                 query_answers += len(tap.get(key, payload, timeout=2.0))
@@ -316,10 +317,7 @@ def test_wildcard_queries_get_a_reason_and_do_not_hurt_the_world(tmp_path):
             assert (
                 answer["type"] == "error" and "a join must be asked on swarm/wild/join/<robot id>" in answer["reason"]
             )
-            assert (
-                json.loads(tap.get("join/a", protocol.encode(protocol.join_request("a", 1, "t")))[0])["type"]
-                == "join_ok"
-            )
+            assert json.loads(tap.get("join/a", encode(Join(robot="a", pid=1, agent="t")))[0])["type"] == "join_ok"
             assert world.poll() is None
     finally:
         stop(world)
@@ -346,7 +344,7 @@ def _drive_by_hand(tap, token: str, robot: str, ticks: int) -> None:
         sense = tap.newest_sense(robot)
         if sense is not None and sense["tick"] not in answered:
             answered.add(sense["tick"])
-            tap.put(f"cmd/{robot}", protocol.encode(protocol.command_message(sense["tick"], sense["position"], token)))
+            tap.put(f"cmd/{robot}", encode(command(sense["tick"], sense["position"], token)))
         time.sleep(0.005)
     assert len(answered) >= ticks, "the world never sent sense messages to the hand-driven agent"
 

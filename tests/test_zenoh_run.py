@@ -191,7 +191,8 @@ def test_circle_swap_8_over_zenoh_has_no_collision(tmp_path):
 
 
 def test_realtime_mode_keeps_its_period_and_applies_late_commands(tmp_path):
-    from swarm import protocol
+    from swarm.protocol import encode
+    from swarm.protocol.convert import command
     from tests.zenoh_tap import Tap
 
     where = endpoint()
@@ -232,7 +233,7 @@ def test_realtime_mode_keeps_its_period_and_applies_late_commands(tmp_path):
                 x, y = sense["position"]
                 # always one tick late: in realtime mode the world applies it at the next tick
                 late = max(sense["tick"] - 1, 0)
-                tap.put("cmd/c", protocol.encode(protocol.command_message(late, [x + 0.3, y], token)))
+                tap.put("cmd/c", encode(command(late, [x + 0.3, y], token)))
             assert world.wait(timeout=60) == 0
             errors = [m for _, m in tap.decoded("error") if m["robot"] == "c" and m["severity"] == "error"]
             presence.undeclare()

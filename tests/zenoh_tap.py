@@ -6,8 +6,8 @@ import json
 import threading
 import time
 
-from swarm import protocol
-from swarm.process.net import agent_config
+from swarm.process.zenoh_transport import ZenohTransport, agent_config
+from swarm.protocol import Join, encode
 
 
 class Tap:
@@ -19,9 +19,8 @@ class Tap:
         self.session = None
 
     def __enter__(self) -> Tap:
-        from swarm.process.net import open_session
-
-        self.session = open_session(lambda: agent_config(self.endpoint), retry_for=30)
+        self.transport = ZenohTransport.open(lambda: agent_config(self.endpoint), retry_for=30)
+        self.session = self.transport.session
         self._subscriber = self.session.declare_subscriber(f"{self.prefix}/**", self._on)  # kept: dropping undeclares
         return self
 
@@ -51,7 +50,7 @@ class Tap:
 
     def join(self, robot: str, agent: str = "test") -> dict:
         """Join as ``robot``, like an agent; returns the join_ok message."""
-        welcome = self.ask(f"join/{robot}", protocol.encode(protocol.join_request(robot, 1, agent)))
+        welcome = self.ask(f"join/{robot}", encode(Join(robot=robot, pid=1, agent=agent)))
         assert welcome["type"] == "join_ok", welcome
         return welcome
 

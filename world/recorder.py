@@ -18,14 +18,17 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from swarm import protocol
-from swarm.process.net import agent_config, close_session, open_session, stop_signals
-from swarm.protocol import Keys, ProtocolError
+import msgspec
+
+from swarm import defaults
+from swarm.defaults import Exit
+from swarm.process.signals import stop_signals
+from swarm.process.zenoh_transport import ZenohTransport, agent_config
+from swarm.protocol import Debug, Error, Info, Keys, ProtocolError, State, Status, decode, unpack_debug_frames
+from swarm.protocol.codec import MAX_WORLD_PAYLOAD
+from swarm.protocol.convert import debug_data
 
 __all__ = ["RecorderOptions", "run_recorder"]
-
-VIEWER_PORT = 9876  # rerun's default: a viewer the user already has open there is reused
-LIVE_FLUSH_EVERY = 0.2  # seconds: rows reach a live viewer in batches this long (the file alone: flush_every)
 
 
 @dataclass(frozen=True)
@@ -33,10 +36,10 @@ class RecorderOptions:
     connect: str
     run_id: str
     out: str
-    join_timeout: float = 30.0
+    join_timeout: float = defaults.JOIN_TIMEOUT
     viewer: bool = False
-    flush_every: float = 1.0  # seconds between flushes (a killed recorder loses at most this much)
-    batch_every: float = 0.1  # seconds between looks at the inbox
+    flush_every: float = defaults.FLUSH_EVERY  # seconds between flushes (a killed recorder loses at most this)
+    batch_every: float = defaults.BATCH_EVERY  # seconds between looks at the inbox
     zenoh_config: str | None = None
     map_robot: str | None = None  # whose imaginary map the 3-D view shows (None: the first robot)
 
@@ -51,15 +54,14 @@ def _display_available() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def _fetch_info(session, keys: Keys, timeout: float) -> dict[str, Any] | None:
+def _fetch_info(transport: ZenohTransport, keys: Keys, timeout: float) -> Info | None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        for reply in session.get(keys.info, timeout=1.0):
-            if reply.ok is not None:
-                try:
-                    return protocol.decode(reply.ok.payload.to_bytes(), "info")
-                except ProtocolError:
-                    return None
+        for reply in transport.get(keys.info, None, timeout=1.0):
+            try:
+                return decode(reply, Info)
+            except ProtocolError:
+                return None
         time.sleep(0.2)
     return None
 
@@ -77,87 +79,62 @@ def run_recorder(options: RecorderOptions) -> int:
 
 
 def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop: dict) -> int:
-    import zenoh
-
-    session = None
-    entities: list[Any] = []
+    transport = None
     recorder = None
     rejected: dict[str, int] = {}
     ticks = _TickGaps()
     try:
         try:
-            session = open_session(
+            transport = ZenohTransport.open(
                 lambda: agent_config(options.connect, options.zenoh_config),
                 retry_for=options.join_timeout,
                 should_stop=lambda: stop["signal"],
             )
         except ConnectionError as exc:
             _log(f"cannot reach {options.connect}: {exc}")
-            return 3
-
-        def on_sample(sample, kind):
-            attachment = sample.attachment
-            inbox.put(
-                (
-                    kind,
-                    (
-                        str(sample.key_expr),
-                        sample.payload.to_bytes(),
-                        None if attachment is None else attachment.to_bytes(),
-                    ),
-                )
-            )
+            return Exit.UNREACHABLE
 
         # state carries the agents' debug data as its attachment; debug/<robot> is for agents that publish it apart
-        for key, kind in (
-            (keys.state, "state"),
-            (keys.all_debug, "debug"),
-            (keys.status, "status"),
-            (keys.all_errors, "error"),
-        ):
-            entities.append(session.declare_subscriber(key, lambda s, kind=kind: on_sample(s, kind)))
-        entities.append(
-            session.liveliness().declare_subscriber(
-                keys.world_alive, lambda s: inbox.put(("world", s.kind == zenoh.SampleKind.PUT)), history=True
-            )
-        )
+        for key, kind in ((keys.state, "state"), (keys.every("debug"), "debug"), (keys.status, "status"),
+                          (keys.every("errors"), "error")):  # fmt: skip
+            transport.subscribe(key, lambda sample, kind=kind: inbox.put((kind, sample)), limit=MAX_WORLD_PAYLOAD)
+        transport.watch_tokens(keys.world_alive, lambda key, present: inbox.put(("world", present)))
         # Present ourselves as soon as we are subscribed (a waiting world may start), then do the rest at a lower
         # CPU priority so the robots and the world it records are not slowed down by it: what arrives meanwhile
         # waits in the inbox.
-        entities.append(session.liveliness().declare_token(keys.recorder_alive))
+        transport.declare_token(keys.recorder_alive)
         _lower_priority()
-        info = _fetch_info(session, keys, options.join_timeout)
+        info = _fetch_info(transport, keys, options.join_timeout)
         if info is None:
             _log(f"no world answered for run {options.run_id!r} within {options.join_timeout:g} s")
-            return 3
+            return Exit.UNREACHABLE
         from swarm.recording.run import RunRecorder
 
         viewer = options.viewer and _display_available()
         if options.viewer and not viewer:
             _log(f"--viewer: no display here (DISPLAY and WAYLAND_DISPLAY unset); writing {options.out} only")
-        robots = [r.get("id") for r in info.get("robots", []) if isinstance(r, dict)]
+        robots = [r.id for r in info.robots]
         if options.map_robot is not None and options.map_robot not in robots:
             _log(
-                f"--map-robot {options.map_robot}: no such robot in run {options.run_id} (robots: "
-                f"{', '.join(map(str, robots[:8]))}); nothing recorded"
+                f"--map-robot {options.map_robot}: no such robot in run {options.run_id} "
+                f"(robots: {', '.join(robots[:8])}); nothing recorded"
             )
-            return 2
+            return Exit.USAGE
         try:
             recorder = RunRecorder(
-                options.out, info, viewer_port=VIEWER_PORT if viewer else None, map_robot=options.map_robot
+                options.out,
+                _plain(info),
+                viewer_port=defaults.VIEWER_PORT if viewer else None,
+                map_robot=options.map_robot,
             )
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
-            _log(f"the world's info message is unusable ({type(exc).__name__}: {exc}); nothing recorded")
-            return 3
         except (OSError, RuntimeError) as exc:  # rerun reports a file it cannot create as a RuntimeError
             _log(f"cannot write recording {options.out}: {exc}")
-            return 3
+            return Exit.UNREACHABLE
         _log(f"recording run {options.run_id} to {options.out}")
         world_gone_at = None
         last_flush = time.monotonic()
         while not stop["signal"]:
-            # Work in batches: what arrived in the last batch_every seconds, in one go. Woken per message, this
-            # process took 12 % more CPU (0.59 against 0.52 CPU-s for a 600-tick, 5-robot run, median of 4).
+            # Work in batches: what arrived in the last batch_every seconds, in one go (docs/recording.md).
             time.sleep(options.batch_every)
             batch = _take_all(inbox)
             for index, (kind, payload) in enumerate(batch):
@@ -168,23 +145,22 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
                 if message is not None and kind == "status" and message.get("phase") == "ended":
                     _drain(batch[index + 1 :], inbox, recorder, keys, rejected, ticks, message.get("tick"))
                     recorder.log_end(message)
-                    return 0
-            if world_gone_at is not None and time.monotonic() - world_gone_at > 1.0:
+                    return Exit.OK
+            if world_gone_at is not None and time.monotonic() - world_gone_at > defaults.WORLD_GRACE:
                 _log("the world disappeared; closing the recording")
-                return 3
-            if time.monotonic() - last_flush > (
-                min(options.flush_every, LIVE_FLUSH_EVERY) if viewer else options.flush_every
-            ):
+                return Exit.UNREACHABLE
+            flush_every = min(options.flush_every, defaults.LIVE_FLUSH_EVERY) if viewer else options.flush_every
+            if time.monotonic() - last_flush > flush_every:
                 recorder.flush()
                 last_flush = time.monotonic()
-        return 130
+        return Exit.INTERRUPTED
     finally:
         if recorder is not None:
             recorder.close()
             if ticks.missed:
                 _log(
-                    f"missed the state of {ticks.missed} tick(s) (dropped on the way under load); the "
-                    "recording has gaps there"
+                    f"missed the state of {ticks.missed} tick(s) (dropped on the way under load); "
+                    "the recording has gaps there"
                 )
             if rejected:
                 _log(
@@ -193,7 +169,12 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
                 )
             if recorder.rec.viewer_error:
                 _log(f"the live viewer was lost ({recorder.rec.viewer_error}); {options.out} is complete")
-        close_session(session, entities)
+        if transport is not None:
+            transport.close()
+
+
+def _plain(message: Any) -> Any:
+    return msgspec.to_builtins(message, enc_hook=int)
 
 
 def _lower_priority(niceness: int = 10) -> None:
@@ -225,48 +206,53 @@ class _TickGaps:
         return None
 
 
-def _handle(
-    recorder, kind: str, payload: tuple, keys: Keys, rejected: dict[str, int], ticks: _TickGaps
-) -> dict[str, Any] | None:
+def _handle(recorder, kind: str, sample, keys: Keys, rejected: dict[str, int], ticks: _TickGaps) -> dict | None:
     """One received sample: a state is logged with the debug frames it carries."""
-    key, data, attachment = payload
-    message = _dispatch(recorder, kind, data, key, rejected)
+    message = _dispatch(recorder, kind, sample.payload, sample.key, keys, rejected)
     if kind != "state":
         return message
     if message is not None:
         gap = ticks.gap(message["tick"])
         if gap is not None:
             recorder.log_gap(*gap)
-    if attachment:
+    if isinstance(sample.attachment, bytes) and sample.attachment:
         try:
-            frames = protocol.unpack_debug_frames(attachment)
+            frames = unpack_debug_frames(sample.attachment)
         except ProtocolError as exc:
-            _reject(recorder, f"{key} (attachment)", exc.args[0], rejected)
+            _reject(recorder, f"{sample.key} (attachment)", exc.args[0], rejected)
             return message
         for robot, frame in frames:
-            _dispatch(recorder, "debug", frame, keys.debug(robot), rejected)
+            _dispatch(recorder, "debug", frame, keys.debug(robot), keys, rejected)
     return message
 
 
-def _dispatch(recorder, kind: str, payload: bytes, key: str, rejected: dict[str, int]) -> dict[str, Any] | None:
+_TYPES = {"state": State, "status": Status, "error": Error, "debug": Debug}
+
+
+def _dispatch(recorder, kind: str, payload, key: str, keys: Keys, rejected: dict[str, int]) -> dict | None:
     """Decode one message and log it; None if it was unreadable. A bad message is skipped and said once per
     source in a line (and in the recording's event log): it never stops the recording."""
     try:
+        if isinstance(payload, int):
+            raise ProtocolError(f"payload of {payload} bytes is over the limit")
+        message = decode(payload, _TYPES[kind])
         if kind == "debug":
-            message = protocol.parse_debug(payload, key.rsplit("/", 1)[-1])
-        elif kind == "state":
-            message = protocol.parse_state(payload)
+            data = debug_data(message, keys.robot_of(key, "debug"))
+            plain = {
+                "robot": data.robot, "tick": data.tick, "position": data.position, "waypoint": data.waypoint,
+                "plan_ms": data.plan_ms, "fitness": data.fitness, "trapped": data.trapped,
+                "population": data.population,
+                "map": None if data.map is None else {"origin": data.map.origin, "cell": data.map.cell,
+                                                      "cells": data.map.cells, "values": data.map.values},
+            }  # fmt: skip
         else:
-            message = protocol.decode(payload, kind)
+            plain = _plain(message)
         log = {"state": recorder.log_state, "debug": recorder.log_debug, "error": recorder.log_error}.get(kind)
         if log is not None:
-            log(message)
-        return message
-    except (ProtocolError, KeyError, TypeError, ValueError, IndexError) as exc:
-        reason = (
-            exc.args[0] if isinstance(exc, ProtocolError) else f"malformed {kind} message ({type(exc).__name__}: {exc})"
-        )
-        _reject(recorder, key, reason, rejected)
+            log(plain)
+        return plain
+    except ProtocolError as exc:
+        _reject(recorder, key, exc.args[0], rejected)
         return None
 
 

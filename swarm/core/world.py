@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -21,10 +22,39 @@ __all__ = ["Event", "RobotStats", "World"]
 _CHUNK = 512  # ticks of obstacle/target motion sampled at once
 
 
+class RobotStatus(StrEnum):
+    ACTIVE = "active"  # in the run, moving
+    CAUGHT = "caught"  # caught its target
+    DONE = "done"  # its target was caught by a teammate
+    LOST = "lost"  # its agent went away; it may rejoin
+    ABSENT = "absent"  # no agent joined it before the start
+
+
+class EventKind(StrEnum):
+    DETECT = "detect"  # a robot senses an obstacle for the first time
+    COLLISION = "collision"  # a robot's disc starts to overlap an obstacle or another robot
+    CATCH = "catch"
+    HOLD = "hold"  # a robot had no (usable) command for the tick and held its position
+    LOST = "lost"
+    ABSENT = "absent"
+    REJOIN = "rejoin"
+
+
+class Outcome(StrEnum):
+    """How a run ended. The world decides the first three; the process running it the others."""
+
+    CAUGHT = "caught"  # the end rule was met
+    TIMEOUT = "timeout"  # max ticks reached
+    INCOMPLETE = "incomplete"  # nobody left to move (finished, absent, or lost for good), end rule not met
+    NO_AGENTS = "no_agents"  # nobody joined, or every robot left was lost before any robot finished
+    INTERRUPTED = "interrupted"  # SIGTERM or SIGINT
+    ERROR = "error"  # a fault of the world process itself
+
+
 @dataclass(frozen=True)
 class Event:
     tick: int
-    kind: str  # detect | collision | catch | hold | lost | rejoin
+    kind: EventKind
     robot: str
     other: str = ""
     detail: str = ""
@@ -43,7 +73,7 @@ class RobotStats:
     caught: bool = False
     catch_tick: int | None = None
     detected: set[str] = field(default_factory=set)
-    status: str = "active"  # active | caught | done | lost
+    status: RobotStatus = RobotStatus.ACTIVE
 
 
 class World:
@@ -101,27 +131,27 @@ class World:
         return self.outcome is not None
 
     @property
-    def outcome(self) -> str | None:
+    def outcome(self) -> Outcome | None:
         """``caught`` when the end rule is met, ``timeout`` at max_ticks, ``incomplete`` when no robot is left in the
         run (all finished or absent) but the end rule is not met. A lost robot keeps the run open: its agent may
         rejoin (the world process decides how long to wait for it)."""
         if self._end_rule_met():
-            return "caught"
+            return Outcome.CAUGHT
         if self.tick >= self.scenario.max_ticks:
-            return "timeout"
+            return Outcome.TIMEOUT
         if not self.active.any() and not self.awaiting_rejoin:
-            return "incomplete"
+            return Outcome.INCOMPLETE
         return None
 
     @property
     def awaiting_rejoin(self) -> bool:
         """Some robot is lost (its agent went away) and could still come back."""
-        return any(s.status == "lost" for s in self.stats.values())
+        return any(s.status == RobotStatus.LOST for s in self.stats.values())
 
     @property
     def any_finished(self) -> bool:
         """Some robot's target was caught (by itself or a teammate)."""
-        return any(s.status in ("caught", "done") for s in self.stats.values())
+        return any(s.status in (RobotStatus.CAUGHT, RobotStatus.DONE) for s in self.stats.values())
 
     def _end_rule_met(self) -> bool:
         if not len(self.target_ids):
@@ -195,14 +225,14 @@ class World:
             waypoint = commands.get(robot_id)
             if waypoint is None:
                 stats.missed_ticks += 1
-                self.events.append(Event(self.tick + 1, "hold", robot_id, detail="no command"))
+                self.events.append(Event(self.tick + 1, EventKind.HOLD, robot_id, detail="no command"))
                 continue
             here = previous[i]
             move = np.asarray(waypoint, dtype=float) - here
             length = float(np.hypot(move[0], move[1]))
             if not np.isfinite(length):
                 stats.missed_ticks += 1
-                self.events.append(Event(self.tick + 1, "hold", robot_id, detail="non-finite waypoint"))
+                self.events.append(Event(self.tick + 1, EventKind.HOLD, robot_id, detail="non-finite waypoint"))
                 continue
             if length > self.moving_steps[i]:
                 move *= self.moving_steps[i] / length
@@ -220,22 +250,23 @@ class World:
         self._evaluate()
         return self.events
 
-    def remove_robot(self, robot_id: str, status: str = "lost") -> None:
+    def remove_robot(self, robot_id: str, status: RobotStatus = RobotStatus.LOST) -> None:
         """Take a robot out of the run (its process died); its body stays where it was as an obstacle."""
         i = self._index[robot_id]
+        status = RobotStatus(status)
         if self.active[i]:
             self.active[i] = False
             self.stats[robot_id].status = status
-            self._interim.append(Event(self.tick, status, robot_id))
+            self._interim.append(Event(self.tick, EventKind(status), robot_id))
 
     def rejoin_robot(self, robot_id: str) -> None:
         """A lost robot's agent came back: the robot continues from where its body is now."""
         i = self._index[robot_id]
         stats = self.stats[robot_id]
-        if not self.active[i] and stats.status in ("lost", "absent") and not self.done:
+        if not self.active[i] and stats.status in (RobotStatus.LOST, RobotStatus.ABSENT) and not self.done:
             self.active[i] = True
-            stats.status = "active"
-            self._interim.append(Event(self.tick, "rejoin", robot_id))
+            stats.status = RobotStatus.ACTIVE
+            self._interim.append(Event(self.tick, EventKind.REJOIN, robot_id))
 
     def take_interim_events(self) -> list[Event]:
         """Events since the last step (lost, absent, rejoined robots), for a state published before the next step;
@@ -285,11 +316,17 @@ class World:
                 for k in np.flatnonzero(self._detected_obstacles[i]):
                     if self.obstacle_ids[k] not in stats.detected:
                         stats.detected.add(self.obstacle_ids[k])
-                        self.events.append(Event(self.tick, "detect", robot_id, self.obstacle_ids[k]))
+                        self.events.append(Event(self.tick, EventKind.DETECT, robot_id, self.obstacle_ids[k]))
             for k in np.flatnonzero(new_obstacle[i]):
                 stats.collisions_obstacle += 1
                 self.events.append(
-                    Event(self.tick, "collision", robot_id, self.obstacle_ids[k], f"depth {-gap_obstacle[i, k]:.3f} m")
+                    Event(
+                        self.tick,
+                        EventKind.COLLISION,
+                        robot_id,
+                        self.obstacle_ids[k],
+                        f"depth {-gap_obstacle[i, k]:.3f} m",
+                    )
                 )
             for k in np.flatnonzero(new_robot[i]):
                 stats.collisions_robot += 1
@@ -297,7 +334,7 @@ class World:
                     self.events.append(
                         Event(
                             self.tick,
-                            "collision",
+                            EventKind.COLLISION,
                             robot_id,
                             "robot:" + self.robot_ids[k],
                             f"depth {-gap_robot[i, k]:.3f} m",
@@ -316,15 +353,15 @@ class World:
             if np.hypot(*(robots[i] - targets[t])) <= self.catch_radii[i]:
                 self.target_caught[t] = True
                 stats = self.stats[robot_id]
-                stats.caught, stats.catch_tick, stats.status = True, self.tick, "caught"
-                self.events.append(Event(self.tick, "catch", robot_id, self.target_ids[t]))
+                stats.caught, stats.catch_tick, stats.status = True, self.tick, RobotStatus.CAUGHT
+                self.events.append(Event(self.tick, EventKind.CATCH, robot_id, self.target_ids[t]))
         # Robots whose target is caught (by themselves or a teammate) are done and stop.
         for i, robot_id in enumerate(self.robot_ids):
             t = self.robot_target[i]
             if self.active[i] and t >= 0 and self.target_caught[t]:
                 self.active[i] = False
-                if self.stats[robot_id].status == "active":
-                    self.stats[robot_id].status = "done"
+                if self.stats[robot_id].status == RobotStatus.ACTIVE:
+                    self.stats[robot_id].status = RobotStatus.DONE
         if self._end_rule_met():
             self.active[:] = False
 

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from swarm import defaults
+
 __all__ = ["RunOptions", "format_report", "free_port", "launch"]
 
 
@@ -38,16 +40,16 @@ class RunOptions:
     max_ticks_override: int | None = None
     report: str | None = None
     listen: str | None = None
-    tick_period: float = 0.1
-    step_timeout: float = 2.0
-    join_timeout: float = 30.0
+    tick_period: float = defaults.TICK_PERIOD
+    step_timeout: float = defaults.STEP_TIMEOUT
+    join_timeout: float = defaults.JOIN_TIMEOUT
     rejoin_timeout: float | None = None
     trajectories: bool = False
     external: tuple[str, ...] = ()
     record: str | None = None
     run_id: str | None = None
     viewer: bool = False
-    map_every: int = 20
+    map_every: int = defaults.MAP_EVERY
     map_robot: str | None = None
     extra_world_args: tuple[str, ...] = ()
     extra_agent_args: tuple[str, ...] = ()

@@ -1,0 +1,132 @@
+"""The Zenoh transport: sessions set up as measured on this kind of machine (explicit endpoints, multicast
+scouting off, a 1 s link lease so a hung peer is noticed in about a second) and the :class:`Transport` the loops
+use. With the shells, the only code that imports zenoh."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+
+import zenoh
+
+from swarm import defaults
+from swarm.protocol import MAX_PAYLOAD
+from swarm.session.transport import Query, Sample
+
+__all__ = ["ZenohTransport", "agent_config", "world_config"]
+
+
+def _config(
+    mode: str, *, listen: list[str] | None = None, connect: list[str] | None = None, config_file: str | None = None
+) -> zenoh.Config:
+    config = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()
+    config.insert_json5("mode", json.dumps(mode))
+    if listen:
+        config.insert_json5("listen/endpoints", json.dumps(listen))
+    if connect:
+        config.insert_json5("connect/endpoints", json.dumps(connect))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("transport/link/tx/lease", str(defaults.LEASE_MS))
+    return config
+
+
+def world_config(listen: str, config_file: str | None = None, connect: tuple[str, ...] = ()) -> zenoh.Config:
+    return _config("peer", listen=[listen], connect=list(connect) or None, config_file=config_file)
+
+
+def agent_config(connect: str, config_file: str | None = None) -> zenoh.Config:
+    return _config("client", connect=[connect], config_file=config_file)
+
+
+def _bounded(data, limit: int = MAX_PAYLOAD) -> bytes | int:
+    """The bytes of a received payload or attachment, or only its size when it is over the limit (an oversized
+    input is refused without being copied out of Zenoh's buffer)."""
+    size = len(data)
+    return data.to_bytes() if size <= limit else size
+
+
+class ZenohTransport:
+    """One Zenoh session and everything declared on it; :meth:`close` undeclares all of it (a callback still
+    declared at interpreter exit can hang the process), so every shell closes it in a ``finally``."""
+
+    def __init__(self, session: zenoh.Session):
+        self.session = session
+        self._entities: list = []
+        self._publishers: dict[str, zenoh.Publisher] = {}
+
+    @classmethod
+    def open(
+        cls,
+        config_factory: Callable[[], zenoh.Config],
+        *,
+        retry_for: float = 0.0,
+        should_stop: Callable[[], bool] = lambda: False,
+    ) -> ZenohTransport:
+        """Open a session; a client whose endpoint is not up yet fails at once, so retry for ``retry_for`` s."""
+        deadline = time.monotonic() + retry_for
+        delay = 0.05
+        while True:
+            try:
+                return cls(zenoh.open(config_factory()))
+            except zenoh.ZError as exc:
+                if time.monotonic() >= deadline or should_stop():
+                    raise ConnectionError(str(exc).split(" at ")[0]) from None
+                time.sleep(delay)
+                delay = min(delay * 2, 0.5)
+
+    def publisher(self, key: str, *, reliable: bool = False) -> Callable[[bytes, bytes | None], None]:
+        publisher = self._publishers.get(key)
+        if publisher is None:
+            congestion = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
+            publisher = self.session.declare_publisher(
+                key, encoding=zenoh.Encoding.APPLICATION_JSON, congestion_control=congestion
+            )
+            self._publishers[key] = publisher
+            self._entities.append(publisher)
+        put = publisher.put
+        return lambda payload, attachment=None: put(payload, attachment=attachment)
+
+    def send(self, key: str, payload: bytes, attachment: bytes | None, reliable: bool) -> None:
+        """Put on ``key`` through a publisher kept for it (the world's ``send``)."""
+        self.publisher(key, reliable=reliable)(payload, attachment)
+
+    def subscribe(self, key_expr: str, on_sample: Callable[[Sample], None], *, limit: int = MAX_PAYLOAD) -> None:
+        """Samples over ``limit`` bytes arrive as their size only."""
+
+        def receive(sample: zenoh.Sample) -> None:
+            attachment = None if sample.attachment is None else _bounded(sample.attachment, limit)
+            on_sample(Sample(str(sample.key_expr), _bounded(sample.payload, limit), attachment))
+
+        self._entities.append(self.session.declare_subscriber(key_expr, receive))
+
+    def serve(self, key_expr: str, on_query: Callable[[Query], None]) -> None:
+        def receive(query: zenoh.Query) -> None:
+            key = str(query.key_expr)
+            payload = None if query.payload is None else _bounded(query.payload)
+            on_query(Query(key, payload, lambda data: query.reply(key, data)))
+
+        self._entities.append(self.session.declare_queryable(key_expr, receive))
+
+    def get(self, key: str, payload: bytes | None, timeout: float) -> list[bytes]:
+        return [r.ok.payload.to_bytes() for r in self.session.get(key, payload=payload, timeout=timeout) if r.ok]
+
+    def declare_token(self, key: str):
+        token = self.session.liveliness().declare_token(key)
+        self._entities.append(token)
+        return token
+
+    def watch_tokens(self, key_expr: str, on_change: Callable[[str, bool], None]) -> None:
+        def receive(sample: zenoh.Sample) -> None:
+            on_change(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+
+        self._entities.append(self.session.liveliness().declare_subscriber(key_expr, receive, history=True))
+
+    def close(self) -> None:
+        for entity in reversed(self._entities):
+            try:
+                entity.undeclare()
+            except zenoh.ZError:
+                pass
+        self._entities.clear()
+        self.session.close()

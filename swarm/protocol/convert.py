@@ -1,0 +1,236 @@
+"""Messages from and to the core's objects: what a robot senses, its command and planning data, the world's state.
+
+The world and the agents build every message here, so a field is filled in one place; floats go out in their
+shortest exact form and come back as the same bits, which keeps Zenoh runs identical to in-process ones.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from msgspec import UNSET
+
+from swarm.core.world import Event as WorldEvent
+from swarm.core.world import World
+from swarm.planning.observation import Observation, Sensed
+from swarm.protocol.codec import ProtocolError, pack_f32, unpack_f32
+from swarm.protocol.messages import (
+    MAX_POPULATION,
+    Body,
+    Cmd,
+    Debug,
+    DebugMap,
+    Event,
+    ObstacleState,
+    RobotState,
+    Sense,
+    State,
+    TargetState,
+)
+
+__all__ = [
+    "DebugData",
+    "command",
+    "debug_data",
+    "debug_from_plan",
+    "map_grid",
+    "map_surface",
+    "observation_from_sense",
+    "sense_from_observation",
+    "state_from_world",
+]
+
+
+def _point(p: Sequence[float]) -> tuple[float, float]:
+    return (float(p[0]), float(p[1]))
+
+
+def _bodies(sensed: Sensed) -> list[Body]:
+    return [
+        Body(id=body_id, position=(float(p[0]), float(p[1])), radius=float(r))
+        for body_id, p, r in zip(sensed.ids, sensed.positions.tolist(), sensed.radii.tolist())
+    ]
+
+
+def sense_from_observation(observation: Observation, *, target_id: str | None, deadline: float | None) -> Sense:
+    return Sense(
+        tick=observation.tick,
+        time=observation.time,
+        robot=observation.robot_id,
+        position=_point(observation.position),
+        target=None if observation.target is None else _point(observation.target),
+        target_id=target_id,
+        obstacles=_bodies(observation.obstacles),
+        peers=_bodies(observation.peers),
+        deadline=deadline,
+    )
+
+
+def _sensed(bodies: list[Body]) -> Sensed:
+    if not bodies:
+        return Sensed()
+    return Sensed(
+        tuple(b.id for b in bodies),
+        np.array([b.position for b in bodies], dtype=float),
+        np.array([b.radius for b in bodies], dtype=float),
+    )
+
+
+def observation_from_sense(sense: Sense) -> Observation:
+    return Observation(
+        tick=int(sense.tick),
+        time=sense.time,
+        robot_id=sense.robot,
+        position=np.array(sense.position, dtype=float),
+        target=None if sense.target is None else np.array(sense.target, dtype=float),
+        obstacles=_sensed(sense.obstacles),
+        peers=_sensed(sense.peers),
+    )
+
+
+def command(tick: int, waypoint: Sequence[float], token: str, *, plan_ms: float | None = None) -> Cmd:
+    return Cmd(tick=int(tick), waypoint=_point(waypoint), token=token, plan_ms=UNSET if plan_ms is None else plan_ms)
+
+
+# -- planning data ---------------------------------------------------------------------------------------------------
+
+
+def map_grid(centre: Sequence[float], half_width: float, cells: int) -> tuple[np.ndarray, tuple[float, float], float]:
+    """The (cells, cells, 2) grid of points a debug map covers, its origin (lower-left) and cell size."""
+    cell = 2 * half_width / (cells - 1)
+    origin = (float(centre[0]) - half_width, float(centre[1]) - half_width)
+    axis = np.arange(cells) * cell
+    gx, gy = np.meshgrid(origin[0] + axis, origin[1] + axis, indexing="xy")
+    return np.stack([gx, gy], axis=-1), origin, cell
+
+
+def map_surface(origin: Sequence[float], cell: float, values: np.ndarray) -> DebugMap:
+    """An n × n grid of fitness values (row-major from the lower-left, x fastest), packed."""
+    return DebugMap(origin=_point(origin), cell=float(cell), cells=int(values.shape[0]), values_f32=pack_f32(values))
+
+
+def debug_from_plan(observation: Observation, plan: Any, plan_ms: float, surface: DebugMap | None = None) -> Debug:
+    """One tick's planning data: the final population (packed: an agent pays ~2 µs for it, against ~45 µs for
+    80 numbers as JSON text), the waypoint and its fitness, and every few ticks the robot's imaginary map."""
+    population = np.zeros((0, 2)) if plan.population is None else plan.population
+    return Debug(
+        tick=observation.tick,
+        robot=observation.robot_id,
+        position=_point(observation.position),
+        waypoint=_point(plan.waypoint),
+        fitness=float(plan.fitness) if math.isfinite(plan.fitness) else None,
+        trapped=bool(plan.trapped),
+        population_f32=pack_f32(population),
+        plan_ms=float(plan_ms),
+        map=UNSET if surface is None else surface,
+    )
+
+
+@dataclass(frozen=True)
+class DebugMapData:
+    origin: tuple[float, float]
+    cell: float
+    cells: int
+    values: np.ndarray  # (cells * cells,) float64
+
+
+@dataclass(frozen=True)
+class DebugData:
+    """A debug message checked against its key and unpacked, as a recorder draws it."""
+
+    robot: str
+    tick: int
+    position: tuple[float, float]
+    waypoint: tuple[float, float]
+    plan_ms: float
+    fitness: float | None
+    trapped: bool
+    population: np.ndarray  # (n, 2) float64
+    map: DebugMapData | None
+
+
+def debug_data(debug: Debug, robot_from_key: str) -> DebugData:
+    """The rules a schema cannot state: the robot is the key's, the map holds cells² values."""
+    if debug.robot != robot_from_key:
+        raise ProtocolError(f"field 'robot' is {debug.robot!r} but the key is for {robot_from_key!r}")
+    if debug.population_f32 is not UNSET:
+        population = unpack_f32(debug.population_f32, "population_f32", limit=2 * MAX_POPULATION).reshape(-1, 2)
+    elif debug.population is not UNSET:
+        population = np.array(debug.population, dtype=float).reshape(-1, 2)
+    else:
+        population = np.zeros((0, 2))
+    surface = None
+    if debug.map is not UNSET:
+        m = debug.map
+        count = int(m.cells) ** 2
+        if m.values_f32 is not UNSET:
+            values = unpack_f32(m.values_f32, "map.values_f32", count=count)
+        else:
+            if len(m.values) != count:
+                raise ProtocolError(f"field 'map.values' must hold {count} numbers (cells²)")
+            values = np.array(m.values, dtype=float)
+        surface = DebugMapData(m.origin, m.cell, int(m.cells), values)
+    return DebugData(
+        robot=debug.robot,
+        tick=int(debug.tick),
+        position=debug.position,
+        waypoint=debug.waypoint,
+        plan_ms=debug.plan_ms,
+        fitness=None if debug.fitness is UNSET else debug.fitness,
+        trapped=debug.trapped is True,
+        population=population,
+        map=surface,
+    )
+
+
+# -- ground truth ----------------------------------------------------------------------------------------------------
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def state_from_world(world: World, events: list[WorldEvent]) -> State:
+    detected = world.detected_obstacle_mask()
+    robot_ids = world.robot_ids
+    return State(
+        tick=world.tick,
+        time=world.time,
+        robots=[
+            RobotState(
+                id=rid,
+                position=(p[0], p[1]),
+                radius=r,
+                status=world.stats[rid].status,
+                clearance=_finite_or_none(c),
+                target_distance=_finite_or_none(d),
+            )
+            for rid, p, r, c, d in zip(
+                robot_ids,
+                world.robot_positions.tolist(),
+                world.robot_radii.tolist(),
+                world.clearance_now.tolist(),
+                world.target_distance_now.tolist(),
+            )
+        ],
+        obstacles=[
+            ObstacleState(
+                id=oid,
+                position=(p[0], p[1]),
+                radius=r,
+                detected_by=[robot_ids[k] for k in np.flatnonzero(detected[:, j])],
+            )
+            for j, (oid, p, r) in enumerate(
+                zip(world.obstacle_ids, world.obstacle_positions.tolist(), world.obstacle_radii.tolist())
+            )
+        ],
+        targets=[
+            TargetState(id=tid, position=(p[0], p[1]), caught=bool(c))
+            for tid, p, c in zip(world.target_ids, world.target_positions.tolist(), world.target_caught.tolist())
+        ],
+        events=[Event(kind=e.kind, robot=e.robot, other=e.other, detail=e.detail) for e in events],
+    )

@@ -1,0 +1,235 @@
+"""The rules of driving one robot, agent side: ask to join, build the planner the world's configuration names,
+and answer every ``sense`` with a ``cmd`` (and, with ``debug``, the planning data attached). No I/O of its own:
+:func:`run_agent` moves its messages over a transport."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+import zlib
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from swarm import defaults
+from swarm.config import ConfigError, build
+from swarm.core.seeding import robot_rng
+from swarm.core.world import Outcome
+from swarm.defaults import Exit
+from swarm.planning.planners import Planner, make_planner, planner_class
+from swarm.planning.planners.base import RobotBody
+from swarm.protocol import Error, Join, JoinOk, Keys, Phase, ProtocolError, Sense, Status, decode, encode
+from swarm.protocol.codec import MAX_PAYLOAD, MAX_WORLD_PAYLOAD
+from swarm.protocol.convert import command, debug_from_plan, map_grid, map_surface, observation_from_sense
+from swarm.protocol.messages import DebugMap
+from swarm.session.transport import Inbox, Transport
+
+__all__ = ["AgentCore", "AgentSettings", "JoinRefused", "run_agent"]
+
+
+class JoinRefused(Exception):
+    """The world will not let us drive the robot (or its configuration is unusable here)."""
+
+
+@dataclass(frozen=True)
+class AgentSettings:
+    run_id: str
+    robot: str
+    debug: bool = False  # attach planning data to each command (the world passes it on to recorders)
+    map_every: int = defaults.MAP_EVERY  # with debug: the imaginary map every this many ticks (0: never)
+    map_half_width: float = defaults.MAP_HALF_WIDTH
+    map_cells: int = defaults.MAP_CELLS
+    name: str = "swarm-agent"  # how the report names this agent
+
+
+def _number_or_text(value: Any) -> Any:
+    return float(value) if value in ("inf", "-inf") else value
+
+
+def planner_from(join: JoinOk) -> Planner:
+    """The planner the scenario configured for this robot, seeded as the in-process run seeds it."""
+    table = {k: _number_or_text(v) for k, v in join.robot.planner.items()}
+    name = table.pop("name", None)
+    try:
+        params = build(planner_class(str(name)).params_type, table, "planner")
+    except (KeyError, ConfigError) as exc:
+        raise JoinRefused(f"the world's planner configuration is unusable here: {exc}") from None
+    robot = join.robot
+    body = RobotBody(robot.id, robot.radius, robot.moving_step, join.dt, tuple(join.bounds))
+    return make_planner(body, str(name), params, robot_rng(int(join.seed), robot.id))
+
+
+class AgentCore:
+    def __init__(self, settings: AgentSettings, *, pid: int | None = None):
+        self.settings = settings
+        self.pid = os.getpid() if pid is None else pid
+        self.join: JoinOk | None = None
+        self.planner: Planner | None = None
+        self.last_tick = -1
+        every = settings.map_every
+        # each robot draws its map at a phase of its own, so a swarm's maps do not all fall on one tick
+        self._map_phase = zlib.crc32(settings.robot.encode()) % every if every else 0
+
+    def join_request(self) -> bytes:
+        return encode(Join(robot=self.settings.robot, pid=self.pid, agent=self.settings.name))
+
+    def accept_join_reply(self, payload: bytes) -> JoinOk:
+        """The world's answer to our join: a join_ok (we drive the robot now) or JoinRefused with the reason."""
+        try:
+            answer = decode(payload, JoinOk)
+        except ProtocolError as exc:
+            try:
+                refusal = decode(payload, Error)
+            except ProtocolError:
+                raise JoinRefused(f"unreadable join reply: {exc}") from None
+            raise JoinRefused(f"join refused: {refusal.reason}") from None
+        if answer.robot.id != self.settings.robot or answer.run_id != self.settings.run_id:
+            raise JoinRefused(f"the join reply is for robot {answer.robot.id!r} of run {answer.run_id!r}")
+        self.planner = planner_from(answer)
+        self.join = answer
+        return answer
+
+    def on_sense(self, payload: bytes) -> tuple[bytes, bytes | None] | None:
+        """The command for a sense message (and its planning data), or None for one that is unreadable or not
+        newer than the last one answered."""
+        sense = decode(payload, Sense)
+        if sense.robot != self.settings.robot or int(sense.tick) <= self.last_tick:
+            return None
+        observation = observation_from_sense(sense)
+        self.last_tick = observation.tick
+        started = time.perf_counter()
+        plan = self.planner.plan(observation)
+        plan_ms = (time.perf_counter() - started) * 1e3
+        cmd = encode(command(observation.tick, plan.waypoint, self.join.token, plan_ms=plan_ms))
+        if not self.settings.debug:
+            return cmd, None
+        debug = encode(debug_from_plan(observation, plan, plan_ms, self._surface(observation)))
+        return cmd, debug if len(debug) <= MAX_PAYLOAD else None
+
+    def _surface(self, observation) -> DebugMap | None:
+        s = self.settings
+        if not s.map_every or (observation.tick + self._map_phase) % s.map_every:
+            return None
+        points, origin, cell = map_grid(observation.position, s.map_half_width, s.map_cells)
+        values = self.planner.map_values(points)
+        if values is None:
+            return None
+        return map_surface(origin, cell, values.reshape(s.map_cells, s.map_cells))
+
+    @staticmethod
+    def ended(payload: bytes) -> Outcome | None:
+        """The outcome if this status message says the run has ended."""
+        try:
+            status = decode(payload, Status)
+        except ProtocolError:
+            return None
+        return status.outcome if status.phase == Phase.ENDED else None
+
+
+# -- the loop --------------------------------------------------------------------------------------------------------
+
+
+class _Stop(Exception):
+    def __init__(self, code: Exit, message: str):
+        super().__init__(message)
+        self.code, self.message = code, message
+
+
+def _log_as(robot: str) -> Callable[[str], None]:
+    return lambda text: print(f"[agent {robot}] {text}", file=sys.stderr, flush=True)
+
+
+def run_agent(
+    core: AgentCore,
+    transport: Transport,
+    inbox: Inbox,
+    *,
+    join_timeout: float = defaults.JOIN_TIMEOUT,
+    world_grace: float = defaults.WORLD_GRACE,
+    log: Callable[[str], None] | None = None,
+) -> Exit:
+    """Join, then plan for every sense until the run ends (or the world goes away); the process's exit code.
+    A ``("stop", None)`` put into the inbox (a signal) ends it with Exit.INTERRUPTED."""
+    settings = core.settings
+    log = log or _log_as(settings.robot)
+    keys = Keys(settings.run_id)
+    try:
+        transport.watch_tokens(keys.world_alive, lambda key, present: inbox.put(("world", present)))
+        transport.subscribe(keys.status, lambda s: inbox.put(("status", s.payload)), limit=MAX_WORLD_PAYLOAD)
+        join = _join(core, transport, inbox, keys, join_timeout)
+        on_sense = lambda s: inbox.put(("sense", s.payload))  # noqa: E731
+        transport.subscribe(keys.sense(settings.robot), on_sense, limit=MAX_WORLD_PAYLOAD)
+        transport.declare_token(keys.alive(settings.robot))
+        put_command = transport.publisher(keys.cmd(settings.robot))
+        log(f"joined run {settings.run_id} at tick {join.tick} (pid {core.pid})")
+        return _loop(core, inbox, put_command, world_grace, log)
+    except _Stop as stop:
+        if stop.code != Exit.OK:
+            log(stop.message)
+        return stop.code
+
+
+def _join(core: AgentCore, transport: Transport, inbox: Inbox, keys: Keys, timeout: float) -> JoinOk:
+    """Ask the world for our robot until it answers or the join timeout passes (the world may start later)."""
+    deadline = inbox.clock() + timeout
+    request = core.join_request()
+    while True:
+        _stop_if_asked(inbox)
+        for reply in transport.get(keys.join(core.settings.robot), request, timeout=1.0):
+            try:
+                return core.accept_join_reply(reply)
+            except JoinRefused as exc:
+                raise _Stop(Exit.REFUSED, str(exc)) from None
+        if inbox.clock() >= deadline:
+            raise _Stop(Exit.UNREACHABLE, f"no world answered for run {keys.run_id!r} within {timeout:g} s")
+        time.sleep(0.2)
+
+
+def _stop_if_asked(inbox: Inbox) -> None:
+    kept = []
+    while (item := inbox.get(0)) is not None:
+        if item[0] == "stop":
+            raise _Stop(Exit.INTERRUPTED, "interrupted")
+        kept.append(item)
+    for item in kept:
+        inbox.put(item)
+
+
+def _loop(core: AgentCore, inbox: Inbox, put_command, world_grace: float, log: Callable[[str], None]) -> Exit:
+    world_gone_at: float | None = None
+    backlog: deque = deque()
+    while True:
+        item = backlog.popleft() if backlog else inbox.get(0.25)
+        kind, value = item if item is not None else ("idle", None)
+        if kind == "stop":
+            raise _Stop(Exit.INTERRUPTED, "interrupted")
+        if kind == "world":
+            world_gone_at = None if value else inbox.clock()
+        elif kind == "status":
+            outcome = core.ended(value)
+            if outcome is not None:
+                log(f"run ended: {outcome}")
+                return Exit.OK
+        elif kind == "sense":
+            value = _newest_sense(inbox, value, backlog)
+            try:
+                answer = core.on_sense(value)
+            except ProtocolError as exc:
+                log(f"ignored an unreadable sense message: {exc}")
+                continue
+            if answer is not None:
+                put_command(*answer)
+        if world_gone_at is not None and inbox.clock() - world_gone_at > world_grace:
+            raise _Stop(Exit.UNREACHABLE, "the world disappeared (its session ended); exiting")
+
+
+def _newest_sense(inbox: Inbox, payload: bytes, backlog: deque) -> bytes:
+    """If several sense messages queued up (we were slow), only the newest matters; other items wait their turn."""
+    while (item := inbox.get(0)) is not None:
+        if item[0] == "sense":
+            payload = item[1]
+        else:
+            backlog.append(item)
+    return payload

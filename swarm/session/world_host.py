@@ -1,0 +1,515 @@
+"""The rules of a run, world side: who may join and drive which robot, which commands count, when a tick ends,
+what is published and what the report says. No I/O of its own: messages leave through the ``send`` it is given,
+time comes from its ``clock``, and :func:`swarm.session.world_loop.run_world` feeds it what arrives. The world
+process runs it over Zenoh; tests run it over :class:`swarm.session.transport.MemoryNetwork`.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from msgspec import UNSET
+
+from swarm import defaults
+from swarm.config import to_table
+from swarm.core.report import collision_totals, percentiles, robot_record
+from swarm.core.scenario import Scenario
+from swarm.core.world import Outcome, RobotStatus, World
+from swarm.protocol import (
+    UNKNOWN_ROBOT,
+    Error,
+    Info,
+    InfoObstacle,
+    InfoRobot,
+    InfoTarget,
+    Join,
+    JoinOk,
+    Keys,
+    Mode,
+    Phase,
+    ProtocolError,
+    RobotConfig,
+    Severity,
+    Status,
+    decode,
+    encode,
+    pack_debug_frames,
+    too_large,
+)
+from swarm.protocol.convert import sense_from_observation, state_from_world
+from swarm.protocol.messages import Cmd
+from swarm.session.events import CommandArrived, InfoAsked, JoinAsked, LivelinessChanged, RecorderSeen, StopAsked
+
+__all__ = ["Driver", "Send", "WorldHost", "WorldSettings"]
+
+Send = Callable[[str, bytes, bytes | None, bool], None]  # key, payload, attachment, reliable
+STEP_TOLERANCE = 1e-6  # relative: a waypoint this little beyond the moving step is rounding, not a request to clip
+
+
+@dataclass(frozen=True)
+class WorldSettings:
+    run_id: str
+    mode: Mode = Mode.LOCKSTEP
+    tick_period: float = defaults.TICK_PERIOD
+    step_timeout: float = defaults.STEP_TIMEOUT
+    join_timeout: float = defaults.JOIN_TIMEOUT
+    rejoin_timeout: float | None = None  # None: the join timeout
+    wait_for_recorder: bool = False  # do not start before a recorder's liveliness token is present
+    trajectories: bool = False  # keep every robot's path for the report
+
+    @property
+    def tick_deadline(self) -> float:
+        """Seconds from a tick's sense messages to its step at the latest."""
+        return self.step_timeout if self.mode == Mode.LOCKSTEP else self.tick_period
+
+
+@dataclass
+class Driver:
+    """Who drives a robot: the agent that joined, its token and pid."""
+
+    token: str | None = None
+    pid: int | None = None
+    agent: str = ""
+    alive: bool = False  # its liveliness token is present
+    joins: int = 0
+    lost_at: list[float] = field(default_factory=list)  # wall-clock times (epoch s) the world noticed it gone
+
+
+@dataclass
+class _Timing:
+    tick_s: list[float] = field(default_factory=list)
+    wait_s: list[float] = field(default_factory=list)
+    step_s: list[float] = field(default_factory=list)
+    publish_s: list[float] = field(default_factory=list)
+    plan_ms: list[float] = field(default_factory=list)
+
+    def summary(self) -> dict[str, Any]:
+        total = sum(self.tick_s)
+        return {
+            "ticks_per_s": len(self.tick_s) / total if total > 0 else None,
+            "tick_ms": percentiles(self.tick_s, 1e3),
+            "wait_ms": percentiles(self.wait_s, 1e3),
+            "step_ms": percentiles(self.step_s, 1e3),
+            "publish_ms": percentiles(self.publish_s, 1e3),
+            "agent_plan_ms": percentiles(self.plan_ms),
+        }
+
+
+def _log_to_stderr(text: str) -> None:
+    print(f"[world] {text}", file=sys.stderr, flush=True)
+
+
+def _planner_table(params: Any) -> dict[str, Any]:
+    """A planner's parameters as JSON values: infinities travel as the strings "inf" / "-inf" (JSON has none)."""
+    table = to_table(params)
+    return {k: (str(v) if isinstance(v, float) and not np.isfinite(v) else v) for k, v in table.items()}
+
+
+class WorldHost:
+    def __init__(
+        self,
+        scenario: Scenario,
+        seed: int,
+        settings: WorldSettings,
+        send: Send,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        log: Callable[[str], None] = _log_to_stderr,
+        new_token: Callable[[], str] = lambda: secrets.token_hex(16),
+    ):
+        self.scenario, self.seed, self.settings = scenario, seed, settings
+        self.keys = Keys(settings.run_id)
+        self.world = World(scenario)
+        self.drivers = {rid: Driver() for rid in self.world.robot_ids}
+        self.phase = Phase.WAITING
+        self.outcome: Outcome | None = None
+        self.errors_sent = 0
+        self.warnings_sent = 0
+        self.recorder_present = False
+        self.timing = _Timing()
+        self._send, self._clock, self._log, self._new_token = send, clock, log, new_token
+        self.rejoin_timeout = settings.join_timeout if settings.rejoin_timeout is None else settings.rejoin_timeout
+        self.started = clock()
+        self.first_tick_at: float | None = None  # seconds from start-up to the first tick
+        self.first_tick_epoch: float | None = None
+        self.trails: list[np.ndarray] = [self.world.robot_positions.copy()]
+        self._stop: Outcome | None = None
+        self._join_deadline = self.started + settings.join_timeout
+        self._next_status = self.started
+        self._next_progress = self.started + defaults.PROGRESS_EVERY
+        self._paused_since: float | None = None
+        self._driven = 0  # active robots with a joined agent: the run ticks while there is one
+        self._tick_open = False
+        self._pending: set[str] = set()  # lockstep: driven robots whose command for the open tick has not come
+        self._commands: dict[str, np.ndarray] = {}
+        self._tick_started = self._deadline = self._published_at = 0.0
+        self._debug_frames: dict[str, bytes] = {}  # robot -> debug attachment of its accepted command
+        self._status_pub = lambda payload: send(self.keys.status, payload, None, True)
+
+    # -- inputs ----------------------------------------------------------------------------------------------------
+
+    def handle(self, event: Any) -> None:
+        if isinstance(event, CommandArrived):
+            self._on_command(event)
+        elif isinstance(event, JoinAsked):
+            event.reply(self._on_join(event))
+        elif isinstance(event, LivelinessChanged):
+            self._on_liveliness(event)
+        elif isinstance(event, InfoAsked):
+            event.reply(encode(self.info_message()))
+        elif isinstance(event, RecorderSeen):
+            self.recorder_present = event.present
+        elif isinstance(event, StopAsked):
+            self._stop = Outcome(event.reason)
+        else:
+            raise TypeError(f"unknown event {type(event).__name__}")
+
+    def _on_join(self, event: JoinAsked) -> bytes:
+        robot = self.keys.robot_of(event.key, "join")
+        try:
+            if robot == UNKNOWN_ROBOT:
+                raise ProtocolError(
+                    f"a join must be asked on {self.keys.join('<robot id>')}, not on {event.key[:200]!r}"
+                )
+            if isinstance(event.payload, int):
+                raise ProtocolError(too_large(event.payload))
+            request = decode(event.payload, Join)
+            if request.robot != robot:
+                raise ProtocolError(f"field 'robot' is {request.robot!r} but the key names {robot!r}")
+            return encode(self._accept_join(robot, request))
+        except ProtocolError as exc:
+            return encode(self._reject(str(exc), robot=robot, key=event.key))
+
+    def _accept_join(self, robot: str, request: Join) -> JoinOk:
+        if robot not in self.drivers:
+            raise ProtocolError(f"no robot {robot!r} in this run (robots: {', '.join(list(self.drivers)[:20])})")
+        if self.phase == Phase.ENDED:
+            raise ProtocolError("the run has ended")
+        driver, stats = self.drivers[robot], self.world.stats[robot]
+        if driver.token and driver.alive:
+            raise ProtocolError(f"robot {robot!r} is already driven by an agent (pid {driver.pid})")
+        if stats.status in (RobotStatus.CAUGHT, RobotStatus.DONE):
+            raise ProtocolError(f"robot {robot!r} has finished ({stats.status})")
+        if stats.status in (RobotStatus.LOST, RobotStatus.ABSENT):
+            self.world.rejoin_robot(robot)
+            self._log(f"{robot} rejoined (pid {request.pid or '?'}) at tick {self.world.tick}")
+        driver.token = self._new_token()
+        driver.pid = None if request.pid is None or request.pid is UNSET else int(request.pid)
+        driver.agent = request.agent
+        driver.joins += 1
+        self._recount()
+        spec = self.scenario.robot(robot)
+        return JoinOk(
+            run_id=self.settings.run_id,
+            token=driver.token,
+            seed=self.seed,
+            tick=self.world.tick,
+            dt=self.scenario.dt,
+            bounds=self.scenario.bounds,
+            max_ticks=self.scenario.max_ticks,
+            mode=self.settings.mode,
+            step_timeout=self.settings.step_timeout,
+            tick_period=self.settings.tick_period,
+            robot=RobotConfig(
+                id=spec.id,
+                start=spec.start,
+                radius=spec.radius,
+                sensor_range=spec.sensor_range,
+                moving_step=spec.moving_step,
+                target=spec.target,
+                catch_radius=self.scenario.catch_radius_of(spec),
+                planner={"name": spec.planner, **_planner_table(spec.planner_params)},
+            ),
+        )
+
+    def _on_liveliness(self, event: LivelinessChanged) -> None:
+        robot = self.keys.robot_of(event.key, "alive")
+        driver = self.drivers.get(robot)
+        if driver is None:
+            return
+        driver.alive = event.present
+        if not event.present and driver.token:
+            driver.token = None  # its commands are no longer accepted; a restarted agent must join again
+            driver.lost_at.append(time.time())
+            self._pending.discard(robot)
+            if self.world.active[self.world.index_of(robot)]:
+                self.world.remove_robot(robot, RobotStatus.LOST)
+                self._log(f"{robot} lost (its agent's session ended) at tick {self.world.tick}")
+            self._recount()
+
+    def _on_command(self, event: CommandArrived) -> None:
+        """Apply a command if it is valid. Its attachment (the agent's planning data, unread here) goes out with the
+        next ``state`` only if the command itself was accepted."""
+        robot = self.keys.robot_of(event.key, "cmd")
+        try:
+            if robot not in self.drivers:
+                raise ProtocolError(f"no robot {robot!r} in this run")
+            if isinstance(event.payload, int):
+                raise ProtocolError(too_large(event.payload))
+            command = decode(event.payload, Cmd)
+            driver = self.drivers[robot]
+            if not driver.token or not secrets.compare_digest(command.token, driver.token):
+                raise ProtocolError(f"field 'token' is not robot {robot!r}'s join token: join first")
+            i = self.world.index_of(robot)
+            if not self.world.active[i]:
+                raise ProtocolError(f"robot {robot!r} is {self.world.stats[robot].status}; commands are ignored")
+            if self.phase != Phase.RUNNING:
+                raise ProtocolError("the run has not started yet")
+            tick, now = int(command.tick), self.world.tick
+            on_time = tick == now or (self.settings.mode == Mode.REALTIME and tick == now - 1)
+            if not on_time:
+                when = "stale" if tick < now else "future"
+                raise ProtocolError(f"field 'tick' is {tick} but the world is at tick {now} ({when})")
+            waypoint = np.array(command.waypoint)
+            reach = float(np.hypot(*(waypoint - self.world.robot_positions[i])))
+            step = self.world.moving_steps[i]
+            if reach > step * (1 + STEP_TOLERANCE) + 1e-9:
+                self._reject(
+                    f"waypoint is {reach:.3f} m away, beyond the moving step {step:g} m: clipped to it",
+                    robot=robot,
+                    key=event.key,
+                    severity=Severity.WARNING,
+                )
+            self._commands[robot] = waypoint
+            self._pending.discard(robot)
+            if isinstance(command.plan_ms, float | int):
+                self.timing.plan_ms.append(float(command.plan_ms))
+            if isinstance(event.attachment, int):
+                reason = f"{too_large(event.attachment, 'debug attachment')}: not passed on"
+                self._reject(reason, robot=robot, key=event.key, severity=Severity.WARNING)
+            elif event.attachment is not None:
+                self._debug_frames[robot] = event.attachment
+        except ProtocolError as exc:
+            self._reject(str(exc), robot=robot, key=event.key)
+
+    # -- time ------------------------------------------------------------------------------------------------------
+
+    def advance(self) -> float | None:
+        """Do everything that is due now; the clock time at which something is due next, or None once ended."""
+        while True:
+            now = self._clock()
+            if self.phase == Phase.ENDED:
+                return None
+            if self._stop is not None:
+                self._end(self._stop)
+            elif self.phase == Phase.WAITING:
+                due = self._wait_for_joins(now)
+                if due is not None:
+                    return due
+            elif self._tick_open:
+                if not self._tick_done(now):
+                    return self._deadline
+                self._close_tick(now)
+            elif self.world.done:
+                self._end(self.world.outcome)
+            elif not self._driven:
+                due = self._pause(now)
+                if due is not None:
+                    return due
+            else:
+                self._open_tick(now)
+
+    def _wait_for_joins(self, now: float) -> float | None:
+        recorder_ready = self.recorder_present or not self.settings.wait_for_recorder
+        if recorder_ready and all(d.token and d.alive for d in self.drivers.values()):
+            self._start()
+            return None
+        if now >= self._join_deadline:
+            absent = [rid for rid, d in self.drivers.items() if not (d.token and d.alive)]
+            if len(absent) == len(self.drivers):
+                self._log(f"no agent joined within {self.settings.join_timeout:g} s")
+                self._end(Outcome.NO_AGENTS)
+                return None
+            self._log(f"starting without {', '.join(absent[:20])}: not joined within {self.settings.join_timeout:g} s")
+            for rid in absent:
+                self.world.remove_robot(rid, RobotStatus.ABSENT)
+            self._start()
+            return None
+        if now >= self._next_status:
+            self._status_pub(encode(self.status_message()))
+            self._next_status = now + defaults.STATUS_EVERY
+        return min(self._join_deadline, self._next_status)
+
+    def _start(self) -> None:
+        self.phase = Phase.RUNNING
+        self._recount()
+        self._log(f"running: {sum(1 for d in self.drivers.values() if d.token)} of {len(self.drivers)} robot(s) joined")
+        self._status_pub(encode(self.status_message()))
+        self._publish_state(self.world.events + self.world.take_interim_events())  # tick 0, before any move
+
+    def _pause(self, now: float) -> float | None:
+        """Nobody left to move but a lost robot's agent may come back: no tick passes until one does."""
+        if self._paused_since is None:
+            self._paused_since = now
+            lost = [r for r, s in self.world.stats.items() if s.status == RobotStatus.LOST]
+            self._log(
+                f"no robot is driven at tick {self.world.tick} (lost: {', '.join(lost[:20])}); "
+                f"waiting up to {self.rejoin_timeout:g} s for an agent to rejoin"
+            )
+        if now - self._paused_since >= self.rejoin_timeout:
+            self._log(f"no agent rejoined within {self.rejoin_timeout:g} s; ending the run")
+            self._end(Outcome.INCOMPLETE if self.world.any_finished else Outcome.NO_AGENTS)
+            return None
+        return self._paused_since + self.rejoin_timeout
+
+    def _open_tick(self, now: float) -> None:
+        self._paused_since = None
+        if self.first_tick_at is None:
+            self.first_tick_at = now - self.started
+            self.first_tick_epoch = time.time()
+        if now >= self._next_progress:
+            self._next_progress = now + defaults.PROGRESS_EVERY
+            caught = sum(1 for s in self.world.stats.values() if s.caught)
+            self._log(
+                f"tick {self.world.tick}/{self.scenario.max_ticks}: {caught} of {len(self.drivers)} robot(s) caught, "
+                f"{collision_totals(self.world.stats)['obstacle']} obstacle collision(s)"
+            )
+        self._tick_open = True
+        self._tick_started = now
+        self._commands = {}
+        self._pending = set()
+        deadline = self.settings.tick_deadline
+        for i, robot in enumerate(self.world.robot_ids):
+            if self.world.active[i] and self.drivers[robot].token:
+                sense = sense_from_observation(
+                    self.world.observe(robot), target_id=self.scenario.robots[i].target, deadline=deadline
+                )
+                self._send(self.keys.sense(robot), encode(sense), None, False)
+                self._pending.add(robot)
+        self._published_at = self._clock()
+        self._deadline = self._published_at + deadline
+
+    def _tick_done(self, now: float) -> bool:
+        if not self._driven:
+            return True  # the last driven robot was lost during the tick
+        if self.settings.mode == Mode.LOCKSTEP and not self._pending:
+            return True
+        return now >= self._deadline
+
+    def _close_tick(self, now: float) -> None:
+        self._tick_open = False
+        if not self._driven:
+            return  # not stepped: the run pauses at this tick (its sense goes out again after a rejoin)
+        events = self.world.step(self._commands)
+        stepped = self._clock()
+        if self.settings.trajectories:
+            self.trails.append(self.world.robot_positions.copy())
+        self._publish_state(events)
+        self._recount()
+        self.timing.publish_s.append((self._published_at - self._tick_started) + (self._clock() - stepped))
+        self.timing.wait_s.append(now - self._published_at)
+        self.timing.step_s.append(stepped - now)
+        self.timing.tick_s.append(self._clock() - self._tick_started)
+
+    def _recount(self) -> None:
+        active, drivers = self.world.active, self.drivers
+        self._driven = sum(1 for i, r in enumerate(self.world.robot_ids) if active[i] and drivers[r].token)
+
+    def _end(self, outcome: Outcome) -> None:
+        self.phase = Phase.ENDED
+        self.outcome = Outcome(outcome)
+        self._tick_open = False
+        self._status_pub(encode(self.status_message()))
+
+    # -- output ----------------------------------------------------------------------------------------------------
+
+    def _publish_state(self, events) -> None:
+        frames, self._debug_frames = self._debug_frames, {}
+        attachment = pack_debug_frames(frames) if frames else None
+        self._send(self.keys.state, encode(state_from_world(self.world, events)), attachment, False)
+
+    def _reject(self, reason: str, *, robot: str, key: str, severity: Severity = Severity.ERROR) -> Error:
+        message = Error(
+            severity=severity, robot=robot[:64], key=str(key)[:256], tick=self.world.tick, reason=reason[:512]
+        )
+        if severity == Severity.ERROR:
+            self.errors_sent += 1
+        else:
+            self.warnings_sent += 1
+        self._send(self.keys.errors(robot), encode(message), None, True)
+        return message
+
+    def fail(self) -> Outcome:
+        """End the run as an error (the process running it hit a fault of its own)."""
+        if self.phase != Phase.ENDED:
+            self._end(Outcome.ERROR)
+        return Outcome.ERROR
+
+    def internal_error(self, kind: str, *, key: str) -> Error:
+        """Said on the errors key when handling an input failed on a fault of ours (the input is dropped)."""
+        return self._reject(f"internal error while handling this input: {kind}", robot=UNKNOWN_ROBOT, key=key)
+
+    def status_message(self) -> Status:
+        return Status(
+            phase=self.phase,
+            tick=self.world.tick,
+            max_ticks=self.scenario.max_ticks,
+            joined=sorted(r for r, d in self.drivers.items() if d.token),
+            robots=sorted(self.drivers),
+            outcome=self.outcome if self.phase == Phase.ENDED else UNSET,
+        )
+
+    def info_message(self) -> Info:
+        s = self.scenario
+        return Info(
+            run_id=self.settings.run_id,
+            scenario=s.name,
+            seed=self.seed,
+            dt=s.dt,
+            bounds=s.bounds,
+            max_ticks=s.max_ticks,
+            mode=self.settings.mode,
+            robots=[
+                InfoRobot(
+                    id=r.id,
+                    start=r.start,
+                    radius=r.radius,
+                    sensor_range=r.sensor_range,
+                    moving_step=r.moving_step,
+                    target=r.target,
+                    catch_radius=s.catch_radius_of(r),
+                    planner=r.planner,
+                )
+                for r in s.robots
+            ],
+            obstacles=[InfoObstacle(id=o.id, radius=o.radius) for o in s.obstacles],
+            targets=[InfoTarget(id=t.id) for t in s.targets],
+        )
+
+    def report(self) -> dict[str, Any]:
+        """The run's report (``--report``): outcome, every robot's record and agent, collisions, timing."""
+        w = self.world
+        robots = []
+        for rid in w.robot_ids:
+            d = self.drivers[rid]
+            record = {"id": rid, "pid": d.pid, "agent": d.agent, "joins": d.joins, "lost_at": d.lost_at}
+            robots.append(record | robot_record(w.stats[rid]))
+        report = {
+            "scenario": self.scenario.name,
+            "source": self.scenario.source,
+            "run_id": self.settings.run_id,
+            "seed": self.seed,
+            "mode": str(self.settings.mode),
+            "ticks": w.tick,
+            "outcome": str(self.outcome or Outcome.ERROR),
+            "world_pid": os.getpid(),
+            "robots": robots,
+            "collisions": collision_totals(w.stats),
+            "errors_sent": self.errors_sent,
+            "warnings_sent": self.warnings_sent,
+            "startup_s": self.first_tick_at,
+            "first_tick_epoch": self.first_tick_epoch,
+            "wall_s": self._clock() - self.started,
+            "timing": self.timing.summary(),
+        }
+        if self.settings.trajectories:
+            stacked = np.stack(self.trails)
+            report["trajectories"] = {rid: stacked[:, i].tolist() for i, rid in enumerate(w.robot_ids)}
+        return report

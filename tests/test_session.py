@@ -1,0 +1,223 @@
+"""The rules of a run — joining, commands, deadlines, pausing, the report — on the in-memory transport: the same
+world loop and agent rules as the processes, without sockets or processes, on a virtual clock."""
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+from swarm.core.scenario import load_scenario
+from swarm.protocol import Cmd, Join, JoinOk, Keys, Mode, State, Status, decode, encode, unpack_debug_frames
+from swarm.protocol.convert import command
+from swarm.protocol.messages import Error
+from swarm.session.world_host import WorldSettings
+from tests.golden_trajectories import GOLDEN, digest, load
+from tests.memory_run import MemoryRun
+from tests.procs import ROOT
+
+THREE = load_scenario(ROOT / "tests" / "scenarios" / "three.toml")
+PAPER = load_scenario(ROOT / "scenarios" / "paper.toml")
+GOLDEN_CASES = load()
+
+
+def settings(**changes) -> WorldSettings:
+    return WorldSettings(**{"run_id": "mem", "trajectories": True, **changes})
+
+
+@pytest.mark.parametrize("name", ["paper", "three", "pursuit", "crowd", "circle-swap-8"])
+def test_a_lockstep_run_in_memory_is_the_in_process_run(name):
+    path = ROOT / ("tests/scenarios" if name == "three" else "scenarios") / f"{name}.toml"
+    scenario = load_scenario(path)
+    run = MemoryRun(scenario, settings())
+    run.agents(*(r.id for r in scenario.robots))
+    outcome = run.run()
+    report = run.host.report()
+    golden = GOLDEN_CASES[f"{name}/soma/seed=default"]
+    paths = {rid: np.array(p) for rid, p in report["trajectories"].items()}
+    assert {"ticks": report["ticks"], "outcome": outcome, "sha256": digest(paths)} == golden
+    assert report["timing"]["tick_ms"] is not None and all(r["missed_ticks"] == 0 for r in report["robots"])
+
+
+def test_joins_are_refused_with_reasons_and_the_first_agent_keeps_its_robot():
+    run = MemoryRun(THREE, settings())
+    agents = run.agents("a", "b", "c")
+    replies = []
+    ask = lambda key, payload: run.network.query(f"swarm/mem/{key}", payload, replies.append)  # noqa: E731
+    run.run_until(lambda: all(a.token for a in agents.values()))
+    ask("join/a", encode(Join(robot="a")))  # driven by a live agent
+    ask("join/zz", encode(Join(robot="zz")))  # no such robot
+    ask("join/b", encode(Join(robot="c")))  # the key and the payload disagree
+    ask("join/*", encode(Join(robot="a")))  # a wildcard key
+    ask("join/a", b"garbage")
+    run.run_until(lambda: len(replies) >= 5)
+    reasons = [decode(r, Error).reason for r in replies]
+    assert "already driven by an agent" in reasons[0]
+    assert "no robot 'zz' in this run" in reasons[1]
+    assert "field 'robot' is 'c' but the key names 'b'" in reasons[2]
+    assert "a join must be asked on swarm/mem/join/<robot id>" in reasons[3]
+    assert "payload is not JSON" in reasons[4]
+    assert run.run() == "caught"
+    assert [r["pid"] for r in run.host.report()["robots"]] == [100, 101, 102]
+
+
+def test_commands_that_break_a_rule_are_answered_and_change_nothing():
+    run = MemoryRun(THREE, settings(step_timeout=0.5))
+    run.agents("a", "b")
+    hand = run.network.transport()
+    welcome = []
+    run.network.query("swarm/mem/join/c", encode(Join(robot="c")), welcome.append)
+    run.run_until(lambda: welcome)
+    token = decode(welcome[0], JoinOk).token
+    hand.declare_token("swarm/mem/alive/c")
+    run.run_until(lambda: run.host.phase == "running" and run.host.world.tick >= 2)
+    tick = run.host.world.tick
+    here = run.host.world.robot_positions[2].copy()
+    put = lambda key, payload: run.network.put(f"swarm/mem/{key}", payload)  # noqa: E731
+    bad = {
+        "stale": encode(command(tick - 1, here, token)),
+        "future": encode(command(tick + 1, here, token)),
+        "not robot 'c''s join token": encode(command(tick, here, "forged")),
+        "not UTF-8": b"\xff",
+        "'cmd' expected": encode(Join(robot="c")),
+        "no robot '_' in this run": None,
+    }
+    for payload in bad.values():
+        if payload is not None:
+            put("cmd/c", payload)
+    put("cmd/*", encode(command(tick, here, token)))  # a wildcard key names no robot
+    run.network.put("swarm/*/cmd/c", encode(command(tick, here, token)))  # nor does a wildcard run id
+    run.run_until(lambda: run.host.world.tick > tick)
+    errors = [e.reason for e in run.errors() if e.severity == "error"]
+    for reason in bad:
+        assert any(reason in e for e in errors), (reason, errors)
+    assert sum("no robot '_'" in e for e in errors) == 2
+    assert np.array_equal(run.host.world.robot_positions[2], here)  # c held: nothing moved it
+    assert run.host.world.stats["c"].missed_ticks >= 1
+
+
+def documented_reasons() -> list[re.Pattern]:
+    """The reasons of docs/protocol.md's table as patterns: its placeholders (N, K, X, …) match anything."""
+    doc = (ROOT / "docs" / "protocol.md").read_text()
+    table = doc[doc.index("## What is rejected") : doc.index("## Messages")]
+    patterns = []
+    for row in table.splitlines():
+        if not row.startswith("| `"):
+            continue
+        for cell in re.findall(r"`([^`|]+)`", row.split(" | ")[0]):
+            text = re.escape(cell.strip())
+            for placeholder in ("'X'", "N", "K", "X", "Y", "D", "S", "…", "<field>", "<run>"):
+                text = re.sub(rf"(?<![A-Za-z]){re.escape(re.escape(placeholder))}(?![A-Za-z])", ".*", text)
+            patterns.append(re.compile(text))
+    return patterns
+
+
+def test_every_reason_the_world_gives_is_in_the_docs_table():
+    patterns = documented_reasons()
+    run = MemoryRun(THREE, settings(step_timeout=0.5))
+    run.agents("a", "b")
+    hostile = [b"{", b"\xff", b"[]", encode(command(0, (0, 0), "t")), encode(Join(robot="a")), b"x" * 70000,
+               b'{"v":1,"type":"cmd","tick":-1,"waypoint":[0,0],"token":"t"}',
+               b'{"v":3,"type":"cmd","tick":1,"waypoint":[0,0],"token":"t"}']  # fmt: skip
+    for payload in hostile:  # before the start
+        run.network.put("swarm/mem/cmd/a", payload)
+    run.network.put("swarm/mem/cmd/zz", encode(command(0, (0, 0), "t")))
+    run.run_until(lambda: run.host.world.tick >= 1)
+    for payload in hostile:  # while running
+        run.network.put("swarm/mem/cmd/a", payload)
+    run.run_until(lambda: run.host.world.tick >= 3)
+    replies = []
+    for key in ("join/a", "join/zz", "join/*"):
+        run.network.query(f"swarm/mem/{key}", encode(Join(robot="a")), replies.append)
+    run.run_until(lambda: len(replies) == 3)
+    reasons = {e.reason for e in run.errors()} | {decode(r, Error).reason for r in replies}
+    assert len(reasons) >= 10
+    for reason in reasons:
+        assert any(p.match(reason) for p in patterns), f"not in docs/protocol.md's table: {reason}"
+
+
+def test_lockstep_waits_for_a_silent_agent_until_the_step_timeout_then_it_holds():
+    run = MemoryRun(THREE, settings(step_timeout=0.5, trajectories=False))
+    agents = run.agents("a", "b", "c")
+    agents["b"].silent = True
+    run.run_until(lambda: run.host.phase == "running")
+    started, tick = run.inbox.clock(), run.host.world.tick
+    run.run_until(lambda: run.host.world.tick >= tick + 3)
+    assert run.inbox.clock() - started == pytest.approx(3 * 0.5, abs=0.01)  # virtual seconds: the deadline, exactly
+    assert run.host.world.stats["b"].missed_ticks == 3 and run.host.world.stats["a"].missed_ticks == 0
+
+
+def test_realtime_applies_a_late_command_at_the_next_tick():
+    run = MemoryRun(PAPER, settings(mode=Mode.REALTIME, tick_period=0.1, trajectories=False))
+    run.inbox.max_wait = 0.01  # virtual time in small steps: the command below arrives during tick 3
+    welcome = []
+    run.network.query("swarm/mem/join/r0", encode(Join(robot="r0")), welcome.append)
+    run.run_until(lambda: welcome)
+    token = decode(welcome[0], JoinOk).token
+    run.network.transport().declare_token("swarm/mem/alive/r0")
+    run.run_until(lambda: run.host.world.tick == 3)
+    start = run.host.world.robot_positions[0].copy()
+    late = command(2, start + [0.2, 0.0], token)  # planned for tick 2, arriving during tick 3
+    run.network.put("swarm/mem/cmd/r0", encode(late))
+    run.run_until(lambda: run.host.world.tick == 4)
+    assert np.allclose(run.host.world.robot_positions[0], start + [0.2, 0.0])
+    assert not [e for e in run.errors() if e.severity == "error"]
+
+
+def test_the_last_robot_lost_pauses_the_run_and_its_rejoined_agent_finishes_it():
+    run = MemoryRun(PAPER, settings(rejoin_timeout=5.0))
+    run.inbox.max_wait = 0.5  # let virtual time pass in steps the test can watch
+    first = run.agents("r0")["r0"]
+    run.run_until(lambda: run.host.world.tick == 50)
+    first.leave()
+    run.run_until(lambda: run.host.world.stats["r0"].status == "lost")
+    paused_at, now = run.host.world.tick, run.inbox.clock()
+    run.run_until(lambda: run.inbox.clock() >= now + 3.0)  # 3 virtual seconds: no tick passes
+    assert run.host.world.tick == paused_at and run.host.phase == "running"
+    run.agents("r0")
+    assert run.run() == "caught"
+    report = run.host.report()
+    assert report["robots"][0]["joins"] == 2 and report["robots"][0]["caught"]
+    assert any("waiting up to 5 s for an agent to rejoin" in line for line in run.logs)
+
+
+@pytest.mark.parametrize("others_caught, outcome", [(False, "no_agents"), (True, "incomplete")])
+def test_a_robot_lost_for_good_ends_the_run_after_the_rejoin_timeout(others_caught, outcome):
+    scenario = THREE if others_caught else PAPER
+    run = MemoryRun(scenario, settings(rejoin_timeout=2.0))
+    agents = run.agents(*(r.id for r in scenario.robots))
+    victim = scenario.robots[-1].id
+    run.run_until(lambda: run.host.world.tick == 5)
+    agents[victim].leave()
+    run.run_until(lambda: run.host.world.stats[victim].status == "lost")
+    lost_at = run.inbox.clock()
+    assert run.run() == outcome
+    assert run.inbox.clock() - lost_at >= 2.0
+    status = decode(run.puts_on("status")[-1].payload, Status)
+    assert status.phase == "ended" and status.outcome == outcome
+
+
+def test_debug_attachments_ride_only_on_accepted_commands():
+    run = MemoryRun(THREE, settings(step_timeout=0.5))
+    run.agents("a", "b", debug=True)
+    welcome = []
+    run.network.query("swarm/mem/join/c", encode(Join(robot="c")), welcome.append)
+    run.run_until(lambda: welcome)
+    token = decode(welcome[0], JoinOk).token
+    run.network.transport().declare_token("swarm/mem/alive/c")
+    run.run_until(lambda: run.host.world.tick == 2)
+    here = run.host.world.robot_positions[2]
+    run.network.put("swarm/mem/cmd/c", encode(command(2, here, "forged")), b"forged")
+    run.network.put("swarm/mem/cmd/c", encode(command(2, here, token)), b"ours")
+    run.run_until(lambda: run.host.world.tick == 3)
+    state = run.puts_on("state")[-1]
+    frames = dict(unpack_debug_frames(state.attachment))
+    assert decode(state.payload, State).tick == 3
+    assert frames["c"] == b"ours" and set(frames) == {"a", "b", "c"}
+    assert json.loads(frames["a"])["type"] == "debug"
+
+
+def test_commands_decode_as_the_world_reads_them():
+    cmd = decode(encode(command(7, (1.0, 2.0), "t", plan_ms=0.5)), Cmd)
+    assert cmd.tick == 7 and cmd.plan_ms == 0.5 and Keys("mem").robot_of("swarm/mem/cmd/a", "cmd") == "a"
+    assert GOLDEN.name == "trajectories.json"
