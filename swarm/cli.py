@@ -148,7 +148,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.record:
         import numpy as np
 
-        from swarm.recording.run import record_bench
+        from swarm.recording.bench import record_bench
 
         longest = max((r["steps"] for r in summary["per_run"]), default=0)
         times = np.arange(longest + 1) * scenario.dt

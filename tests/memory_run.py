@@ -74,8 +74,10 @@ class MemoryRun:
         self.loop = WorldLoop(self.host, self.world_transport, self.inbox, self.logs.append)
 
     def agents(self, *robots: str, debug: bool = False) -> dict[str, MemoryAgent]:
-        return {r: MemoryAgent(self.network, self.settings.run_id, r, debug=debug, pid=100 + k)
-                for k, r in enumerate(robots)}  # fmt: skip
+        return {
+            r: MemoryAgent(self.network, self.settings.run_id, r, debug=debug, pid=100 + k)
+            for k, r in enumerate(robots)
+        }
 
     def run(self):
         """To the end; the outcome."""

@@ -30,8 +30,8 @@ PURE = ("swarm.config", "swarm.defaults", "swarm.planning", "swarm.core", "swarm
 ONLY_IN = {
     "zenoh": ("swarm.process", "swarm.world", "swarm.agents"),
     "rerun": ("swarm.recording",),
-    "rerun_bindings": ("swarm.recording",),
-    "pyarrow": ("swarm.recording",),
+    "rerun_bindings": (),  # rerun's private native module: the public SDK only
+    "pyarrow": (),
 }
 
 

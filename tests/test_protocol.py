@@ -24,7 +24,7 @@ from swarm.protocol import (
     pack_debug_frames,
     pack_f32,
     unpack_debug_frames,
-)  # fmt: skip
+)
 from swarm.protocol import docs as protocol_docs
 from swarm.protocol.convert import command, debug_data, map_surface, sense_from_observation
 from swarm.protocol.messages import MESSAGE_TYPES
@@ -65,13 +65,17 @@ def decoder_accepts(payload: bytes, kind: type) -> bool:
 
 CMD = {"v": 1, "type": "cmd", "tick": 3, "waypoint": [1.0, 2.0], "token": "t"}
 STATE = {
-    "v": 1, "type": "state", "tick": 2, "time": 2.0,
-    "robots": [{"id": "a", "position": [0, 0], "radius": 0.5, "status": "active", "clearance": 1.0,
-                "target_distance": 3.0}],
+    "v": 1,
+    "type": "state",
+    "tick": 2,
+    "time": 2.0,
+    "robots": [
+        {"id": "a", "position": [0, 0], "radius": 0.5, "status": "active", "clearance": 1.0, "target_distance": 3.0}
+    ],
     "obstacles": [{"id": "1", "position": [1, 1], "radius": 0.5, "detected_by": ["a"]}],
     "targets": [{"id": "t", "position": [3, 3], "caught": False}],
     "events": [{"kind": "detect", "robot": "a", "other": "1", "detail": ""}],
-}  # fmt: skip
+}
 STATUS = {"v": 1, "type": "status", "phase": "running", "tick": 0, "max_ticks": 10, "joined": ["a"], "robots": ["a"]}
 DEBUG = {"v": 1, "type": "debug", "tick": 4, "robot": "a", "position": [0, 0], "waypoint": [0.1, 0], "plan_ms": 0.4}
 
@@ -116,8 +120,13 @@ AGREEMENT = [
     ("status outcome outside its enum", STATUS, "outcome", '"ended"', False),
     ("status outcome no_agents", STATUS, "outcome", '"no_agents"', True),
     ("status phase outside its enum", STATUS, "phase", '"paused"', False),
-    ("debug map cell 1e-7 (> 0)", DEBUG, "map", '{"origin": [0, 0], "cell": 1e-7, "cells": 2, "values": [1, 2, 3, 4]}',
-     True),
+    (
+        "debug map cell 1e-7 (> 0)",
+        DEBUG,
+        "map",
+        '{"origin": [0, 0], "cell": 1e-7, "cells": 2, "values": [1, 2, 3, 4]}',
+        True,
+    ),
     ("debug map cell 0", DEBUG, "map", '{"origin": [0, 0], "cell": 0, "cells": 2, "values": [1, 2, 3, 4]}', False),
     ("debug map of 121 cells", DEBUG, "map", '{"origin": [0, 0], "cell": 1, "cells": 121, "values": []}', False),
     ("debug map without values", DEBUG, "map", '{"origin": [0, 0], "cell": 1, "cells": 2}', False),
@@ -126,7 +135,7 @@ AGREEMENT = [
     ("debug both population forms", DEBUG, "population_f32", '"AAAAAAAAAAA="', True),  # alone: fine
     ("debug trapped 1", DEBUG, "trapped", "1", False),
     ("debug fitness null", DEBUG, "fitness", "null", True),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize("name, base, path, value, accepted", AGREEMENT, ids=[case[0] for case in AGREEMENT])
@@ -145,8 +154,14 @@ def test_both_population_forms_are_refused_by_schema_and_code():
 
 
 def test_messages_we_build_validate_against_their_schemas():
-    obs = Observation(3, 3.0, "r0", np.array([1.0, 2.0]), np.array([5.0, 5.0]),
-                      Sensed(("o",), np.array([[2.0, 2.0]]), np.array([0.5])))  # fmt: skip
+    obs = Observation(
+        3,
+        3.0,
+        "r0",
+        np.array([1.0, 2.0]),
+        np.array([5.0, 5.0]),
+        Sensed(("o",), np.array([[2.0, 2.0]]), np.array([0.5])),
+    )
     for message in (
         sense_from_observation(obs, target_id="t", deadline=2.0),
         command(3, [1.1, 2.1], "tok", plan_ms=0.5),
@@ -159,8 +174,18 @@ def test_messages_we_build_validate_against_their_schemas():
 
 def test_every_message_of_a_real_run_validates(tmp_path):
     where = endpoint()
-    world = spawn(["world", str(ROOT / "tests" / "scenarios" / "three.toml"), "--listen", where, "--run-id", "tap",
-                   "--wait-for-recorder"], log=tmp_path / "w.log")  # fmt: skip
+    world = spawn(
+        [
+            "world",
+            str(ROOT / "tests" / "scenarios" / "three.toml"),
+            "--listen",
+            where,
+            "--run-id",
+            "tap",
+            "--wait-for-recorder",
+        ],
+        log=tmp_path / "w.log",
+    )
     agents = [
         spawn(["agent", "--connect", where, "--run-id", "tap", "--robot", r, "--debug", "--map-every", "5"])
         for r in "abc"
@@ -232,8 +257,17 @@ def test_floats_round_trip_bit_for_bit():
     rng = np.random.default_rng(7)
     values = np.concatenate([rng.uniform(-50, 50, 20000), rng.normal(0, 1e-6, 20000), [0.1, 1 / 3, 2.0**-1074]])
     for chunk in np.array_split(values, 100):
-        sense = Sense(tick=1, time=1.0, robot="a", position=(0.0, 0.0), target=None, target_id=None,
-                      obstacles=[], peers=[], deadline=None)  # fmt: skip
+        sense = Sense(
+            tick=1,
+            time=1.0,
+            robot="a",
+            position=(0.0, 0.0),
+            target=None,
+            target_id=None,
+            obstacles=[],
+            peers=[],
+            deadline=None,
+        )
         back = decode(encode(sense), Sense)
         assert back.position == (0.0, 0.0)
         state = json.dumps({**STATE, "robots": [{**STATE["robots"][0], "clearance": float(v)} for v in chunk]})
@@ -276,8 +310,12 @@ def test_debug_arrays_packed_or_plain_read_the_same_and_bad_packing_is_refused()
     values = np.arange(9.0).reshape(3, 3)
     surface = json.loads(encode(map_surface([0.0, 0.0], 0.5, values)))
     packed = {**DEBUG, "robot": "r0", "population_f32": pack_f32(population), "map": surface}
-    plain = {**DEBUG, "robot": "r0", "population": population.tolist(),
-             "map": {"origin": [0.0, 0.0], "cell": 0.5, "cells": 3, "values": values.ravel().tolist()}}  # fmt: skip
+    plain = {
+        **DEBUG,
+        "robot": "r0",
+        "population": population.tolist(),
+        "map": {"origin": [0.0, 0.0], "cell": 0.5, "cells": 3, "values": values.ravel().tolist()},
+    }
     for message in (packed, plain):
         assert schema_accepts(json.dumps(message).encode())
         data = debug_data(decode(json.dumps(message).encode(), Debug), "r0")

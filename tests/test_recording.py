@@ -28,6 +28,59 @@ def read(path):
     return rr.chunk.RrdReader(str(path)).stream().collect().reader(index="tick", contents="/**").to_pandas()
 
 
+def rerun_cli(home, *args) -> subprocess.CompletedProcess:
+    """The rerun CLI from the wheel (not whatever ``rerun`` is on PATH), its analytics files kept out of $HOME."""
+    from swarm.recording.stream import rerun_executable
+
+    env = {**os.environ, "HOME": str(home), "XDG_CONFIG_HOME": str(home), "XDG_DATA_HOME": str(home)}
+    return subprocess.run([rerun_executable(), *args], capture_output=True, text=True, timeout=60, env=env)
+
+
+def make_info(run_id, bounds, robots=("a",), targets=()):
+    from swarm.protocol import Info, InfoRobot, InfoTarget, Mode
+
+    return Info(
+        run_id=run_id,
+        scenario="test",
+        seed=0,
+        dt=1.0,
+        bounds=bounds,
+        max_ticks=1000,
+        mode=Mode.LOCKSTEP,
+        robots=[
+            InfoRobot(
+                id=r,
+                start=(0.0, 0.0),
+                radius=0.5,
+                sensor_range=3.0,
+                moving_step=0.3,
+                target=None,
+                catch_radius=0.5,
+                planner="soma",
+            )
+            for r in robots
+        ],
+        obstacles=[],
+        targets=[InfoTarget(id=t) for t in targets],
+    )
+
+
+def make_state(tick, robots, targets=()):
+    from swarm.protocol import RobotState, State, TargetState
+
+    return State(
+        tick=tick,
+        time=float(tick),
+        obstacles=[],
+        events=[],
+        robots=[
+            RobotState(id=r, position=p, radius=0.5, status="active", clearance=None, target_distance=None)
+            for r, p in robots
+        ],
+        targets=[TargetState(id=t, position=p, caught=False) for t, p in targets],
+    )
+
+
 def trail_rows(frame, entity):
     """The rows of a path logged in pieces (``entity``/0, /1, …): (tick, piece, strip) for every row, in tick order."""
     pieces = sorted(
@@ -99,27 +152,12 @@ def test_a_long_path_is_logged_in_pieces_that_join_up(tmp_path):
     the pieces shown (each at its latest row) are exactly the path so far."""
     from swarm.recording.run import TRAIL_PIECE, RunRecorder
 
-    info = {
-        "run_id": "long",
-        "dt": 1.0,
-        "bounds": [0, 0, 300, 10],
-        "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
-        "obstacles": [],
-        "targets": [{"id": "t"}],
-    }
+    info = make_info("long", (0, 0, 300, 10), targets=("t",))
     ticks = 2 * TRAIL_PIECE + 10
     path = np.stack([np.arange(ticks + 1) * 0.3, np.sin(np.arange(ticks + 1))], axis=1)
     recorder = RunRecorder(str(tmp_path / "long.rrd"), info)
     for tick, (x, y) in enumerate(path):
-        recorder.log_state(
-            {
-                "tick": tick,
-                "obstacles": [],
-                "events": [],
-                "targets": [{"id": "t", "position": (0.0, 0.0)}],
-                "robots": [{"id": "a", "position": (float(x), float(y)), "radius": 0.5}],
-            }
-        )
+        recorder.log_state(make_state(tick, [("a", (float(x), float(y)))], [("t", (0.0, 0.0))]))
     recorder.close()
     rows = trail_rows(read(tmp_path / "long.rrd"), "/world/robots/a/trail")
     assert [tick for tick, _, _ in rows] == list(range(ticks + 1))
@@ -129,29 +167,14 @@ def test_a_long_path_is_logged_in_pieces_that_join_up(tmp_path):
 
 
 def test_map_triangles_are_static_and_a_changed_grid_is_said_not_torn(tmp_path):
+    from swarm.protocol.convert import DebugData, DebugMapData
     from swarm.recording.run import RunRecorder
 
-    info = {
-        "run_id": "m",
-        "dt": 1.0,
-        "bounds": [0, 0, 10, 10],
-        "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
-        "obstacles": [],
-        "targets": [],
-    }
+    info = make_info("m", (0, 0, 10, 10))
     recorder = RunRecorder(str(tmp_path / "m.rrd"), info)
     for tick, n in enumerate([3, 3, 4, 4, 3]):
-        recorder.log_debug(
-            {
-                "robot": "a",
-                "tick": tick,
-                "position": (1.0, 1.0),
-                "waypoint": (1.0, 1.0),
-                "plan_ms": 0.1,
-                "population": np.zeros((0, 2)),
-                "map": {"origin": (0.0, 0.0), "cell": 0.5, "cells": n, "values": np.arange(n * n, dtype=float)},
-            }
-        )
+        surface = DebugMapData((0.0, 0.0), 0.5, n, np.arange(n * n, dtype=float))
+        recorder.log_debug(DebugData("a", tick, (1.0, 1.0), (1.0, 1.0), 0.1, None, False, np.zeros((0, 2)), surface))
     recorder.close()
     frame = read(tmp_path / "m.rrd")
     assert frame["/map/a:Mesh3D:vertex_positions"].notna().tolist() == [True, True, False, False, True]
@@ -160,14 +183,41 @@ def test_map_triangles_are_static_and_a_changed_grid_is_said_not_torn(tmp_path):
     assert events.str.contains("changed its map grid from 3 to 4").sum() == 1
 
 
-def test_the_3d_view_shows_the_chosen_robots_map():
-    from swarm.recording.run import layout
+def blueprint_of(path) -> dict[str, list]:
+    """The blueprint stored in a recording: every component's values, by column name."""
+    reader = rr.chunk.RrdReader(str(path))
+    (store,) = reader.blueprints()
+    table = reader.stream(store=store).collect().reader(index="blueprint").to_arrow_table()
+    return {name: [v for v in table.column(name).to_pylist() if v is not None] for name in table.column_names}
 
-    def views(node):
-        return [node] if not hasattr(node, "contents") else [v for child in node.contents for v in views(child)]
 
-    assert [v.origin for v in views(layout(["a", "b"])) if v.kind == "3D"] == ["/map/a"]
-    assert [v.origin for v in views(layout(["a", "b"], map_robot="b")) if v.kind == "3D"] == ["/map/b"]
+@pytest.mark.parametrize("map_robot, shown", [(None, "a"), ("b", "b")])
+def test_the_blueprint_has_every_view_and_the_3d_one_shows_the_chosen_robots_map(tmp_path, map_robot, shown):
+    from swarm.recording.run import RunRecorder
+
+    RunRecorder(
+        str(tmp_path / "bp.rrd"), make_info("bp", (0, 0, 10, 10), robots=("a", "b")), map_robot=map_robot
+    ).close()
+    blueprint = blueprint_of(tmp_path / "bp.rrd")
+    views = {}
+    for name, values in blueprint.items():
+        if name.endswith("ViewBlueprint:class_identifier"):
+            entity = name.split(":")[0]
+            views[blueprint[f"{entity}:ViewBlueprint:space_origin"][0][0]] = values[0][0]
+    assert views == {
+        "/world": "2D",
+        f"/map/{shown}": "3D",
+        "/metrics/distance_to_target": "TimeSeries",
+        "/metrics/clearance": "TimeSeries",
+        "/metrics/plan_ms": "TimeSeries",
+        "/events": "TextLog",
+    }
+    eye = next(v for k, v in blueprint.items() if k.endswith("EyeControls3D:position"))[0][0]
+    target = next(v for k, v in blueprint.items() if k.endswith("EyeControls3D:look_target"))[0][0]
+    # the eye stands back from the whole 12 x 12 m map (drawn around the robot), above it
+    assert np.linalg.norm(np.subtract(eye, target)) > 12 and eye[2] > target[2]
+    kinds = sorted(v[0][0] for k, v in blueprint.items() if k.endswith("ContainerBlueprint:container_kind"))
+    assert kinds == sorted(["horizontal", "vertical", "tabs"]) or len(kinds) == 3
 
 
 def test_a_map_robot_the_run_does_not_have_is_one_line(tmp_path):
@@ -208,9 +258,8 @@ def test_recording_is_readable_by_the_rerun_cli(tmp_path):
         assert run.wait(timeout=120) == 0
     finally:
         stop(run)
-    env = {**os.environ, "HOME": str(tmp_path)}
-    result = subprocess.run(["rerun", "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60, env=env)
-    assert result.returncode == 0, result.stderr[-1000:]
+    result = rerun_cli(tmp_path, "rrd", "verify", str(rrd))
+    assert result.returncode == 0 and "1 file verified" in result.stderr, result.stderr[-1000:]
 
 
 def test_bench_record_has_fig7_and_fig8(tmp_path):
@@ -254,14 +303,9 @@ def test_viewer_without_a_display_still_writes_the_whole_file(tmp_path):
     finally:
         stop(run)
     assert "--viewer: no display here" in log.read_text()
-    result = subprocess.run(
-        ["rerun", "rrd", "verify", str(rrd)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env={**env, "HOME": str(tmp_path)},
-    )
-    assert result.returncode == 0, result.stderr[-1000:]
+    result = rerun_cli(tmp_path, "rrd", "verify", str(rrd))
+    assert result.returncode == 0 and "1 file verified" in result.stderr, result.stderr[-1000:]
+    assert trail_rows(read(rrd), "/world/robots/r0/trail")[-1][0] == 15  # every tick, to the last
 
 
 def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp_path, capsys):
@@ -275,14 +319,7 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
     from swarm.recording.run import RunRecorder
     from swarm.session.transport import Sample
 
-    info = {
-        "run_id": "fuzz",
-        "dt": 1.0,
-        "bounds": [0, 0, 10, 10],
-        "robots": [{"id": "a", "radius": 0.5, "sensor_range": 3.0}],
-        "obstacles": [{"id": "o", "radius": 1.0}],
-        "targets": [{"id": "t"}],
-    }
+    info = make_info("fuzz", (0, 0, 10, 10), targets=("t",))
     good_state = {
         "v": 1,
         "type": "state",

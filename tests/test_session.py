@@ -116,9 +116,16 @@ def test_every_reason_the_world_gives_is_in_the_docs_table():
     patterns = documented_reasons()
     run = MemoryRun(THREE, settings(step_timeout=0.5))
     run.agents("a", "b")
-    hostile = [b"{", b"\xff", b"[]", encode(command(0, (0, 0), "t")), encode(Join(robot="a")), b"x" * 70000,
-               b'{"v":1,"type":"cmd","tick":-1,"waypoint":[0,0],"token":"t"}',
-               b'{"v":3,"type":"cmd","tick":1,"waypoint":[0,0],"token":"t"}']  # fmt: skip
+    hostile = [
+        b"{",
+        b"\xff",
+        b"[]",
+        encode(command(0, (0, 0), "t")),
+        encode(Join(robot="a")),
+        b"x" * 70000,
+        b'{"v":1,"type":"cmd","tick":-1,"waypoint":[0,0],"token":"t"}',
+        b'{"v":3,"type":"cmd","tick":1,"waypoint":[0,0],"token":"t"}',
+    ]
     for payload in hostile:  # before the start
         run.network.put("swarm/mem/cmd/a", payload)
     run.network.put("swarm/mem/cmd/zz", encode(command(0, (0, 0), "t")))

@@ -1,30 +1,29 @@
 """The recorder process (``swarm record``): subscribes to a run and writes one ``.rrd`` of all of it.
 
-Design, chosen by measurement: importing and starting rerun costs ~0.7 s and ~80 MB RSS per process here, so
-robots do not load it, and this process writes through ``rerun_bindings`` directly
-(swarm.recording.rerun_arrow, ~0.1 s).
-Each agent attaches its own planning data (population, waypoint, its imaginary map every k ticks) to its commands;
-the world passes it on, unread, attached to the next ``state`` (no extra message per robot and tick), and this one
-process logs that with the world's ground truth. Debug messages put on ``swarm/<run>/debug/<robot>`` (an outside
-agent's other option) are recorded the same way. A robot pays nothing when recording is off.
+The robots never load rerun (it costs a process ~0.35 s and tens of MB). Each agent attaches its planning data
+(population, waypoint, its imaginary map every k ticks) to its commands; the world passes it on, unread, attached
+to the next ``state`` (no extra message per robot and tick), and this one process logs that with the world's
+ground truth. Debug messages put on ``swarm/<run>/debug/<robot>`` (an outside agent's other option) are recorded
+the same way. Rerun is imported on a thread while this process connects and waits for the world, so its import
+costs no wall time.
 """
 
 from __future__ import annotations
 
+import importlib
 import os
 import queue
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any
-
-import msgspec
 
 from swarm import defaults
 from swarm.defaults import Exit
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, agent_config
-from swarm.protocol import Debug, Error, Info, Keys, ProtocolError, State, Status, decode, unpack_debug_frames
+from swarm.protocol import Debug, Error, Info, Keys, Phase, ProtocolError, State, Status, decode, unpack_debug_frames
 from swarm.protocol.codec import MAX_WORLD_PAYLOAD
 from swarm.protocol.convert import debug_data
 
@@ -78,7 +77,16 @@ def run_recorder(options: RecorderOptions) -> int:
         return _record(options, keys, inbox, stop)
 
 
+def _import_in_background(module: str) -> threading.Thread:
+    """Import ``module`` on a thread: the import overlaps the waits for the network (it holds the GIL only while it
+    runs Python code)."""
+    thread = threading.Thread(target=importlib.import_module, args=(module,), daemon=True, name=f"import {module}")
+    thread.start()
+    return thread
+
+
 def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop: dict) -> int:
+    importing = _import_in_background("swarm.recording.run")
     transport = None
     recorder = None
     rejected: dict[str, int] = {}
@@ -95,8 +103,12 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             return Exit.UNREACHABLE
 
         # state carries the agents' debug data as its attachment; debug/<robot> is for agents that publish it apart
-        for key, kind in ((keys.state, "state"), (keys.every("debug"), "debug"), (keys.status, "status"),
-                          (keys.every("errors"), "error")):  # fmt: skip
+        for key, kind in (
+            (keys.state, "state"),
+            (keys.every("debug"), "debug"),
+            (keys.status, "status"),
+            (keys.every("errors"), "error"),
+        ):
             transport.subscribe(key, lambda sample, kind=kind: inbox.put((kind, sample)), limit=MAX_WORLD_PAYLOAD)
         transport.watch_tokens(keys.world_alive, lambda key, present: inbox.put(("world", present)))
         # Present ourselves as soon as we are subscribed (a waiting world may start), then do the rest at a lower
@@ -108,6 +120,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         if info is None:
             _log(f"no world answered for run {options.run_id!r} within {options.join_timeout:g} s")
             return Exit.UNREACHABLE
+        importing.join()
         from swarm.recording.run import RunRecorder
 
         viewer = options.viewer and _display_available()
@@ -122,10 +135,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             return Exit.USAGE
         try:
             recorder = RunRecorder(
-                options.out,
-                _plain(info),
-                viewer_port=defaults.VIEWER_PORT if viewer else None,
-                map_robot=options.map_robot,
+                options.out, info, viewer_port=defaults.VIEWER_PORT if viewer else None, map_robot=options.map_robot
             )
         except (OSError, RuntimeError) as exc:  # rerun reports a file it cannot create as a RuntimeError
             _log(f"cannot write recording {options.out}: {exc}")
@@ -142,8 +152,8 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
                     world_gone_at = None if payload else time.monotonic()
                     continue
                 message = _handle(recorder, kind, payload, keys, rejected, ticks)
-                if message is not None and kind == "status" and message.get("phase") == "ended":
-                    _drain(batch[index + 1 :], inbox, recorder, keys, rejected, ticks, message.get("tick"))
+                if message is not None and kind == "status" and message.phase == Phase.ENDED:
+                    _drain(batch[index + 1 :], inbox, recorder, keys, rejected, ticks, int(message.tick))
                     recorder.log_end(message)
                     return Exit.OK
             if world_gone_at is not None and time.monotonic() - world_gone_at > defaults.WORLD_GRACE:
@@ -167,14 +177,10 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
                     f"skipped {sum(rejected.values())} bad message(s) from {len(rejected)} key(s): "
                     f"{', '.join(sorted(rejected))[:300]}"
                 )
-            if recorder.rec.viewer_error:
-                _log(f"the live viewer was lost ({recorder.rec.viewer_error}); {options.out} is complete")
+            if recorder.viewer_error:
+                _log(f"the live view failed ({recorder.viewer_error}); {options.out} is complete")
         if transport is not None:
             transport.close()
-
-
-def _plain(message: Any) -> Any:
-    return msgspec.to_builtins(message, enc_hook=int)
 
 
 def _lower_priority(niceness: int = 10) -> None:
@@ -206,13 +212,13 @@ class _TickGaps:
         return None
 
 
-def _handle(recorder, kind: str, sample, keys: Keys, rejected: dict[str, int], ticks: _TickGaps) -> dict | None:
+def _handle(recorder, kind: str, sample, keys: Keys, rejected: dict[str, int], ticks: _TickGaps):
     """One received sample: a state is logged with the debug frames it carries."""
     message = _dispatch(recorder, kind, sample.payload, sample.key, keys, rejected)
     if kind != "state":
         return message
     if message is not None:
-        gap = ticks.gap(message["tick"])
+        gap = ticks.gap(int(message.tick))
         if gap is not None:
             recorder.log_gap(*gap)
     if isinstance(sample.attachment, bytes) and sample.attachment:
@@ -229,7 +235,7 @@ def _handle(recorder, kind: str, sample, keys: Keys, rejected: dict[str, int], t
 _TYPES = {"state": State, "status": Status, "error": Error, "debug": Debug}
 
 
-def _dispatch(recorder, kind: str, payload, key: str, keys: Keys, rejected: dict[str, int]) -> dict | None:
+def _dispatch(recorder, kind: str, payload, key: str, keys: Keys, rejected: dict[str, int]):
     """Decode one message and log it; None if it was unreadable. A bad message is skipped and said once per
     source in a line (and in the recording's event log): it never stops the recording."""
     try:
@@ -237,20 +243,12 @@ def _dispatch(recorder, kind: str, payload, key: str, keys: Keys, rejected: dict
             raise ProtocolError(f"payload of {payload} bytes is over the limit")
         message = decode(payload, _TYPES[kind])
         if kind == "debug":
-            data = debug_data(message, keys.robot_of(key, "debug"))
-            plain = {
-                "robot": data.robot, "tick": data.tick, "position": data.position, "waypoint": data.waypoint,
-                "plan_ms": data.plan_ms, "fitness": data.fitness, "trapped": data.trapped,
-                "population": data.population,
-                "map": None if data.map is None else {"origin": data.map.origin, "cell": data.map.cell,
-                                                      "cells": data.map.cells, "values": data.map.values},
-            }  # fmt: skip
-        else:
-            plain = _plain(message)
-        log = {"state": recorder.log_state, "debug": recorder.log_debug, "error": recorder.log_error}.get(kind)
-        if log is not None:
-            log(plain)
-        return plain
+            recorder.log_debug(debug_data(message, keys.robot_of(key, "debug")))
+        elif kind == "state":
+            recorder.log_state(message)
+        elif kind == "error":
+            recorder.log_error(message)
+        return message
     except ProtocolError as exc:
         _reject(recorder, key, exc.args[0], rejected)
         return None
