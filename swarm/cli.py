@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from swarm.core.scenario import Scenario
 
 # Imports of the core happen in the verbs that need them: every agent, world and recorder process starts through
-# here, and the scenario module with numpy and the planners costs ~50 ms of CPU at each start (measured).
+# here, and a verb should not pay for the modules of the others.
 
 __all__ = ["main"]
 
@@ -326,6 +326,9 @@ def cmd_agent(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
+    from swarm.process.preload import preload
+
+    preload("swarm.recording.run", "warm_up")  # rerun loads while the recorder connects and waits for the world
     from swarm.world.recorder import RecorderOptions, run_recorder
 
     _check_writable(args.out, "recording")
@@ -704,8 +707,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 if __name__ == "__main__":
     code = main()
     if sys.argv[1:2] == ["record"]:
-        # The recording and the Zenoh session are closed by now: skip the interpreter's teardown (numpy, pyarrow,
-        # rerun; 30-40 ms measured), which a `swarm run --record` would otherwise wait for at its end.
+        # The recording and the Zenoh session are closed by now: skip the interpreter's teardown of numpy, pyarrow
+        # and rerun, which a `swarm run --record` would otherwise wait for at its end.
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)

@@ -1,6 +1,8 @@
 import json
 import subprocess
 
+import pytest
+
 from tests.conftest import ROOT, SCENARIOS, swarm_command
 
 
@@ -8,10 +10,42 @@ def run(*args, timeout=120):
     return subprocess.run(swarm_command() + list(args), capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
-def test_every_verb_has_help():
-    for verb in (["bench"], ["validate"], ["perf"], ["perf", "planner"]):
+def verbs() -> list[list[str]]:
+    """Every verb of the CLI, sub-verbs included, read from the parser itself."""
+    import argparse
+
+    from swarm.cli import build_parser
+
+    def walk(parser, prefix):
+        found = []
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, child in action.choices.items():
+                    found.append([*prefix, name])
+                    found += walk(child, [*prefix, name])
+        return found
+
+    return walk(build_parser(), [])
+
+
+def test_every_verb_has_help_that_names_each_of_its_options():
+    import argparse
+
+    from swarm.cli import build_parser
+
+    names = verbs()
+    assert {"bench", "validate", "run", "record", "world", "agent", "floor", "perf"} <= {v[0] for v in names}
+    assert {("perf", "planner"), ("perf", "tick"), ("perf", "record")} <= {tuple(v) for v in names if len(v) == 2}
+    for verb in names:
         result = run(*verb, "--help")
-        assert result.returncode == 0 and "usage:" in result.stdout
+        assert result.returncode == 0 and result.stdout.startswith(f"usage: swarm {' '.join(verb)}"), verb
+        parser = build_parser()
+        for part in verb:  # the verb's own parser, to list its options
+            sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+            parser = sub.choices[part]
+        for action in parser._actions:
+            for flag in action.option_strings:
+                assert flag in result.stdout, (verb, flag)
 
 
 def test_bench_writes_the_report(tmp_path):
@@ -44,12 +78,18 @@ def test_perf_planner_json():
 
 
 def test_perf_record_json():
-    result = run("perf", "record", "--robots", "2", "--ticks", "20", "--repeat", "1", "--json", timeout=300)
+    import statistics
+
+    result = run("perf", "record", "--robots", "2", "--ticks", "20", "--repeat", "2", "--json", timeout=300)
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
-    assert data["repeat"] == 1 and len(data["wall_s_each"]["plain"]) == len(data["wall_s_each"]["recorded"]) == 1
-    assert data["wall_s_recorded"] > 0 and data["rrd_mb"] > 0 and data["cpu_s_plain"] > 0 and data["cpu_s_recorded"] > 0
-    assert abs(data["wall_overhead_paired"] - data["wall_overhead"]) < 1e-9  # one pair: both are that pair's ratio
+    plain, recorded = data["wall_s_each"]["plain"], data["wall_s_each"]["recorded"]
+    assert data["repeat"] == 2 and len(plain) == len(recorded) == 2
+    assert data["wall_s_plain"] == pytest.approx(statistics.median(plain), abs=1e-3)  # the listed values are rounded
+    assert data["wall_s_recorded"] == pytest.approx(statistics.median(recorded), abs=1e-3)
+    pairs = statistics.median(r / p - 1 for p, r in zip(plain, recorded))
+    assert data["wall_overhead_paired"] == pytest.approx(pairs, abs=1e-2)  # the median of the pairs' own ratios
+    assert data["rrd_mb"] > 0 and data["cpu_s_plain"] > 0 and data["cpu_s_recorded"] > 0
 
 
 def test_unwritable_report_is_one_line(tmp_path):

@@ -15,18 +15,18 @@ THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
 EXAMPLE = str(ROOT / "examples" / "external_agent.py")
 
 
-def test_example_agent_imports_nothing_from_the_project():
-    source = open(EXAMPLE).read()
-    for forbidden in (
-        "import swarm",
-        "from swarm",
-        "import agents",
-        "from agents",
-        "import world",
-        "from world",
-        "numpy",
-    ):
-        assert forbidden not in source
+def test_example_agent_imports_only_zenoh_and_the_standard_library():
+    import ast
+
+    tree = ast.parse(open(EXAMPLE).read())
+    imported = {
+        alias.name.split(".")[0] for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names
+    }
+    imported |= {
+        node.module.split(".")[0] for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module
+    }
+    assert "zenoh" in imported
+    assert imported - {"zenoh"} <= set(sys.stdlib_module_names), imported - set(sys.stdlib_module_names)
 
 
 def mixed_run(tmp_path, run_id: str, run_args=(), agent_args=()) -> tuple[dict, int]:

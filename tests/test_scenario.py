@@ -9,6 +9,7 @@ from swarm.core.motion import ExprMotion, LinearMotion, StaticMotion, WaypointMo
 from swarm.core.scenario import ScenarioError, load_scenario, parse_scenario
 from tests.conftest import ROOT, SCENARIOS, swarm_command
 
+ROOT_DOCS = Path(__file__).resolve().parent.parent / "docs"
 BAD = sorted((Path(__file__).parent / "bad_scenarios").glob("*.toml"))
 
 
@@ -112,9 +113,14 @@ def test_paper_scenario_matches_the_paper(paper_path):
     np.testing.assert_allclose(s.targets[0].motion.position(900.0), (24.0, 25 + 0.25 * np.sin(900 / 13) ** 2 - 1.2))
 
 
-def test_every_shipped_scenario_is_valid():
-    for path in sorted(SCENARIOS.glob("*.toml")):
-        load_scenario(path)
+def test_every_shipped_scenario_is_valid_named_after_its_file_and_documented():
+    documented = (ROOT_DOCS / "scenarios.md").read_text()
+    shipped = sorted(SCENARIOS.glob("*.toml"))
+    assert len(shipped) >= 8
+    for path in shipped:
+        scenario = load_scenario(path)
+        assert scenario.name == path.stem and scenario.robots and scenario.description, path
+        assert f"| `{path.name}` |" in documented, f"{path.name} is not in docs/scenarios.md"
 
 
 def test_overrides():

@@ -10,17 +10,16 @@ costs no wall time.
 
 from __future__ import annotations
 
-import importlib
 import os
 import queue
 import sys
-import threading
 import time
 from dataclasses import dataclass
 from typing import Any
 
 from swarm import defaults
 from swarm.defaults import Exit
+from swarm.process.preload import preload, wait_for
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, agent_config
 from swarm.protocol import Debug, Error, Info, Keys, Phase, ProtocolError, State, Status, decode, unpack_debug_frames
@@ -77,16 +76,8 @@ def run_recorder(options: RecorderOptions) -> int:
         return _record(options, keys, inbox, stop)
 
 
-def _import_in_background(module: str) -> threading.Thread:
-    """Import ``module`` on a thread: the import overlaps the waits for the network (it holds the GIL only while it
-    runs Python code)."""
-    thread = threading.Thread(target=importlib.import_module, args=(module,), daemon=True, name=f"import {module}")
-    thread.start()
-    return thread
-
-
 def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop: dict) -> int:
-    importing = _import_in_background("swarm.recording.run")
+    preload("swarm.recording.run", "warm_up")  # if the CLI has not started it yet
     transport = None
     recorder = None
     rejected: dict[str, int] = {}
@@ -120,8 +111,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         if info is None:
             _log(f"no world answered for run {options.run_id!r} within {options.join_timeout:g} s")
             return Exit.UNREACHABLE
-        importing.join()
-        from swarm.recording.run import RunRecorder
+        RunRecorder = wait_for("swarm.recording.run").RunRecorder
 
         viewer = options.viewer and _display_available()
         if options.viewer and not viewer:

@@ -6,13 +6,27 @@ Every motion is given its start position and answers ``position(t)`` for a scala
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from swarm.core.expr import compile_expr
+from swarm.config import ConfigError, as_number, as_point, check_keys
+from swarm.core.expr import ExprError, compile_expr
 
-__all__ = ["ExprMotion", "FleeMotion", "LinearMotion", "Motion", "RandomWalkMotion", "StaticMotion", "WaypointMotion"]
+__all__ = [
+    "ExprMotion",
+    "FleeMotion",
+    "LinearMotion",
+    "Motion",
+    "RandomWalkMotion",
+    "StaticMotion",
+    "WaypointMotion",
+    "motion_from_table",
+    "motion_kinds",
+    "register_motion",
+]
 
 
 class Motion:
@@ -185,3 +199,129 @@ class FleeMotion(Motion):
         xmin, ymin, xmax, ymax = bounds
         k = self.keep_off
         return np.clip(here + self.speed * dt * direction, [xmin + k, ymin + k], [xmax - k, ymax - k])
+
+
+# -- from a scenario file: every motion kind registers how it reads its table ------------------------------------
+
+Point = tuple[float, float]
+MotionReader = Callable[[Mapping[str, Any], Point, str], Motion]
+
+
+@dataclass(frozen=True)
+class _Kind:
+    keys: tuple[str, ...]  # the keys its table may have besides "type"
+    read: MotionReader
+    targets_only: bool
+
+
+_KINDS: dict[str, _Kind] = {}
+
+
+def register_motion(kind: str, keys: tuple[str, ...] = (), *, targets_only: bool = False):
+    """Register the reader of motion ``kind`` (``motion = { type = kind, … }`` in a scenario); a name used twice
+    is a mistake."""
+
+    def decorate(read: MotionReader) -> MotionReader:
+        if kind in _KINDS:
+            raise ValueError(f"motion {kind!r} is registered twice")
+        _KINDS[kind] = _Kind(("type", *keys), read, targets_only)
+        return read
+
+    return decorate
+
+
+def motion_kinds() -> list[str]:
+    return list(_KINDS)
+
+
+def motion_from_table(table: Mapping[str, Any] | None, start: Point, where: str, *, for_target: bool) -> Motion:
+    """The motion a scenario's ``motion`` table describes (none: the body stays at its start); ConfigError names
+    the field that is wrong."""
+    if table is None:
+        return StaticMotion(start)
+    kind = table.get("type")
+    if kind not in _KINDS:
+        raise ConfigError(f"{where}.type", f"expected one of {', '.join(map(repr, _KINDS))}, got {kind!r}")
+    entry = _KINDS[kind]
+    check_keys(table, entry.keys, where)
+    if entry.targets_only and not for_target:
+        raise ConfigError(f"{where}.type", f"{kind!r} is for targets only")
+    return entry.read(table, start, where)
+
+
+def _required(table: Mapping[str, Any], key: str, where: str, what: str = "") -> Any:
+    if key not in table:
+        raise ConfigError(f"{where}.{key}", "missing required key" + (f" ({what})" if what else ""))
+    return table[key]
+
+
+def _speed(table: Mapping[str, Any], where: str, what: str = "m/s") -> float:
+    speed = as_number(_required(table, "speed", where, what), f"{where}.speed")
+    if speed < 0:
+        raise ConfigError(f"{where}.speed", f"must be >= 0, got {speed}")
+    return speed
+
+
+@register_motion("static")
+def _static(table: Mapping[str, Any], start: Point, where: str) -> Motion:
+    return StaticMotion(start)
+
+
+@register_motion("linear", ("velocity",))
+def _linear(table: Mapping[str, Any], start: Point, where: str) -> Motion:
+    velocity = _required(table, "velocity", where, "[vx, vy] in m/s")
+    return LinearMotion(start, as_point(velocity, f"{where}.velocity"))
+
+
+@register_motion("waypoints", ("points", "speed", "loop"))
+def _waypoints(table: Mapping[str, Any], start: Point, where: str) -> Motion:
+    points = table.get("points")
+    if not isinstance(points, list) or not points:
+        raise ConfigError(f"{where}.points", "expected a non-empty array of [x, y] points")
+    speed = _speed(table, where)
+    loop = table.get("loop", False)
+    if not isinstance(loop, bool):
+        raise ConfigError(f"{where}.loop", f"expected true or false, got {loop!r}")
+    return WaypointMotion(start, tuple(as_point(p, f"{where}.points[{i}]") for i, p in enumerate(points)), speed, loop)
+
+
+@register_motion("expr", ("x", "y"))
+def _expr(table: Mapping[str, Any], start: Point, where: str) -> Motion:
+    for axis in ("x", "y"):
+        _required(table, axis, where, 'an expression in t, e.g. "t/10"; "0" for none')
+    try:
+        ExprMotion(start, table["x"], "0")
+    except ExprError as exc:
+        raise ConfigError(f"{where}.x", str(exc)) from None
+    try:
+        return ExprMotion(start, table["x"], table["y"])
+    except ExprError as exc:
+        raise ConfigError(f"{where}.y", str(exc)) from None
+
+
+@register_motion("random_walk", ("speed", "seed", "turn", "area"))
+def _random_walk(table: Mapping[str, Any], start: Point, where: str) -> Motion:
+    speed = _speed(table, where)
+    seed = as_number(_required(table, "seed", where), f"{where}.seed", integer=True)
+    if not 0 <= seed < 2**63:
+        raise ConfigError(f"{where}.seed", f"must be in [0, 2**63), got {seed}")
+    turn = as_number(table.get("turn", 0.5), f"{where}.turn")
+    area = table.get("area")
+    if area is not None:
+        if not isinstance(area, list) or len(area) != 4:
+            raise ConfigError(f"{where}.area", "expected [xmin, ymin, xmax, ymax]")
+        area = tuple(as_number(v, f"{where}.area[{i}]") for i, v in enumerate(area))
+        if not (area[0] < area[2] and area[1] < area[3]):
+            raise ConfigError(f"{where}.area", "expected xmin < xmax and ymin < ymax")
+        if not (area[0] <= start[0] <= area[2] and area[1] <= start[1] <= area[3]):
+            raise ConfigError(f"{where}.area", f"the start {list(start)} is outside the area")
+    return RandomWalkMotion(start, speed, seed, turn, area)
+
+
+@register_motion("flee", ("speed", "keep_off"), targets_only=True)
+def _flee(table: Mapping[str, Any], start: Point, where: str) -> Motion:
+    speed = _speed(table, where, "m/s; keep it below the robots' speed")
+    keep_off = as_number(table.get("keep_off", 1.0), f"{where}.keep_off")
+    if keep_off < 0:
+        raise ConfigError(f"{where}.keep_off", f"must be >= 0, got {keep_off}")
+    return FleeMotion(start, speed, keep_off)

@@ -9,23 +9,14 @@ from __future__ import annotations
 import dataclasses
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from swarm.config import ConfigError, as_identifier, as_number, as_point, build, check_keys
-from swarm.core.expr import ExprError
-from swarm.core.motion import (
-    ExprMotion,
-    FleeMotion,
-    LinearMotion,
-    Motion,
-    RandomWalkMotion,
-    StaticMotion,
-    WaypointMotion,
-)
+from swarm.core.motion import Motion, motion_from_table
 from swarm.planning.planners import planner_class
 from swarm.planning.planners.base import RobotBody
 
@@ -87,7 +78,6 @@ class Scenario:
     obstacles: tuple[ObstacleSpec, ...]
     targets: tuple[TargetSpec, ...]
     source: str = "<memory>"
-    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def robot(self, robot_id: str) -> RobotSpec:
         for robot in self.robots:
@@ -253,7 +243,6 @@ def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
         obstacles=obstacles,
         targets=targets,
         source=source,
-        raw=table,
     )
     _check_motions(scenario)
     return scenario
@@ -339,88 +328,10 @@ def _target(table: Mapping[str, Any], where: str) -> TargetSpec:
     return TargetSpec(target_id, _motion(table.get("motion"), start, f"{where}.motion"))
 
 
-_MOTION_KEYS = {
-    "static": ("type",),
-    "linear": ("type", "velocity"),
-    "waypoints": ("type", "points", "speed", "loop"),
-    "expr": ("type", "x", "y"),
-    "random_walk": ("type", "speed", "seed", "turn", "area"),
-    "flee": ("type", "speed", "keep_off"),
-}
-
-
 def _motion(table: Any, start: tuple[float, float], where: str) -> Motion:
-    if table is None:
-        return StaticMotion(start)
-    table = _table(table, where)
-    kind = table.get("type")
-    if kind not in _MOTION_KEYS:
-        raise ConfigError(f"{where}.type", f"expected one of {', '.join(map(repr, _MOTION_KEYS))}, got {kind!r}")
-    check_keys(table, _MOTION_KEYS[kind], where)
-    if kind == "static":
-        return StaticMotion(start)
-    if kind == "linear":
-        if "velocity" not in table:
-            raise ConfigError(f"{where}.velocity", "missing required key ([vx, vy] in m/s)")
-        return LinearMotion(start, as_point(table["velocity"], f"{where}.velocity"))
-    if kind == "waypoints":
-        points = table.get("points")
-        if not isinstance(points, list) or not points:
-            raise ConfigError(f"{where}.points", "expected a non-empty array of [x, y] points")
-        if "speed" not in table:
-            raise ConfigError(f"{where}.speed", "missing required key (m/s)")
-        speed = as_number(table["speed"], f"{where}.speed")
-        if speed < 0:
-            raise ConfigError(f"{where}.speed", f"must be >= 0, got {speed}")
-        loop = table.get("loop", False)
-        if not isinstance(loop, bool):
-            raise ConfigError(f"{where}.loop", f"expected true or false, got {loop!r}")
-        pts = tuple(as_point(p, f"{where}.points[{i}]") for i, p in enumerate(points))
-        return WaypointMotion(start, pts, speed, loop)
-    if kind == "random_walk":
-        for key in ("speed", "seed"):
-            if key not in table:
-                raise ConfigError(f"{where}.{key}", "missing required key")
-        speed = as_number(table["speed"], f"{where}.speed")
-        if speed < 0:
-            raise ConfigError(f"{where}.speed", f"must be >= 0, got {speed}")
-        seed = as_number(table["seed"], f"{where}.seed", integer=True)
-        if not 0 <= seed < 2**63:
-            raise ConfigError(f"{where}.seed", f"must be in [0, 2**63), got {seed}")
-        turn = as_number(table.get("turn", 0.5), f"{where}.turn")
-        area = table.get("area")
-        if area is not None:
-            if not isinstance(area, list) or len(area) != 4:
-                raise ConfigError(f"{where}.area", "expected [xmin, ymin, xmax, ymax]")
-            area = tuple(as_number(v, f"{where}.area[{i}]") for i, v in enumerate(area))
-            if not (area[0] < area[2] and area[1] < area[3]):
-                raise ConfigError(f"{where}.area", "expected xmin < xmax and ymin < ymax")
-            if not (area[0] <= start[0] <= area[2] and area[1] <= start[1] <= area[3]):
-                raise ConfigError(f"{where}.area", f"the start {list(start)} is outside the area")
-        return RandomWalkMotion(start, speed, seed, turn, area)
-    if kind == "flee":
-        if "speed" not in table:
-            raise ConfigError(f"{where}.speed", "missing required key (m/s; keep it below the robots' speed)")
-        speed = as_number(table["speed"], f"{where}.speed")
-        if speed < 0:
-            raise ConfigError(f"{where}.speed", f"must be >= 0, got {speed}")
-        keep_off = as_number(table.get("keep_off", 1.0), f"{where}.keep_off")
-        if keep_off < 0:
-            raise ConfigError(f"{where}.keep_off", f"must be >= 0, got {keep_off}")
-        if where.startswith("obstacles"):
-            raise ConfigError(f"{where}.type", "'flee' is for targets only")
-        return FleeMotion(start, speed, keep_off)
-    for axis in ("x", "y"):
-        if axis not in table:
-            raise ConfigError(f"{where}.{axis}", 'missing required key (an expression in t, e.g. "t/10"; "0" for none)')
-    try:
-        ExprMotion(start, table["x"], "0")
-    except ExprError as exc:
-        raise ConfigError(f"{where}.x", str(exc)) from None
-    try:
-        return ExprMotion(start, table["x"], table["y"])
-    except ExprError as exc:
-        raise ConfigError(f"{where}.y", str(exc)) from None
+    return motion_from_table(
+        None if table is None else _table(table, where), start, where, for_target=where.startswith("targets")
+    )
 
 
 def _check_motions(scenario: Scenario) -> None:

@@ -55,8 +55,7 @@ UNIFORM_LEVELS = 1 << 16  # a PRT draw is a 16-bit uniform: four per 64-bit outp
 
 
 def uniform16(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
-    """Uniform integers in [0, 65536): a quarter of the generator's work of as many doubles (measured 6 µs
-    against 26 µs for one plan's 9600 jumps)."""
+    """Uniform integers in [0, 65536): a quarter of the generator's work of as many doubles (docs/method.md)."""
     count = int(np.prod(shape))
     return rng.bit_generator.random_raw((count + 3) // 4).view(np.uint16)[:count].reshape(shape)
 

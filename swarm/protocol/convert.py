@@ -114,8 +114,8 @@ def map_surface(origin: Sequence[float], cell: float, values: np.ndarray) -> Deb
 
 
 def debug_from_plan(observation: Observation, plan: Any, plan_ms: float, surface: DebugMap | None = None) -> Debug:
-    """One tick's planning data: the final population (packed: an agent pays ~2 µs for it, against ~45 µs for
-    80 numbers as JSON text), the waypoint and its fitness, and every few ticks the robot's imaginary map."""
+    """One tick's planning data: the final population (packed: far cheaper to write and to read than JSON
+    numbers), the waypoint and its fitness, and every few ticks the robot's imaginary map."""
     population = np.zeros((0, 2)) if plan.population is None else plan.population
     return Debug(
         tick=observation.tick,

@@ -17,7 +17,7 @@ from swarm.protocol.convert import DebugData
 from swarm.recording.blueprint import run_blueprint
 from swarm.recording.stream import RecordingFile
 
-__all__ = ["TRAIL_PIECE", "RunRecorder"]
+__all__ = ["TRAIL_PIECE", "RunRecorder", "warm_up"]
 
 # A path is logged in pieces of this many ticks, /trail/0, /trail/1, …: each tick's row holds only the piece being
 # drawn, and the viewer shows every earlier piece at its last row, so the data grows with the run, not its square.
@@ -48,6 +48,13 @@ EVENT_TEXT = {
     EventKind.ABSENT: "{robot} never joined",
 }
 EVENT_LEVEL = {EventKind.COLLISION: "ERROR", EventKind.LOST: "WARN", EventKind.ABSENT: "WARN", EventKind.CATCH: "INFO"}
+
+
+def warm_up() -> None:
+    """What rerun and pyarrow defer to their first use (pyarrow imports pandas, when installed, on its first array:
+    ~170 ms measured here), done ahead, off the critical path."""
+    rr.TimeColumn("tick", sequence=[0])
+    run_blueprint(["r"], None, defaults.MAP_HALF_WIDTH)
 
 
 def _colour(k: int) -> tuple[int, int, int, int]:

@@ -32,7 +32,6 @@ class Plan:
     fitness: float = float("nan")
     population: np.ndarray | None = None  # (P, 2) absolute candidate points of the final population
     trapped: bool = False  # a trap was detected at this tick and the hills were raised
-    info: dict[str, Any] | None = None
 
 
 class Planner:
