@@ -81,29 +81,19 @@ def make_state(tick, robots, targets=()):
     )
 
 
-def trail_rows(frame, entity):
-    """The rows of a path logged in pieces (``entity``/0, /1, …): (tick, piece, strip) for every row, in tick order."""
-    pieces = sorted(
-        (c for c in frame.columns if c.startswith(f"{entity}/") and c.endswith(":LineStrips2D:strips")),
-        key=lambda c: int(c[len(entity) + 1 :].split(":")[0]),
-    )
-    rows = [
-        (int(tick), k, np.array([tuple(p) for p in strips[0]], dtype=float))
-        for k, column in enumerate(pieces)
-        for tick, strips in frame[["tick", column]].dropna().itertuples(index=False)
+def path_of(frame, k: int, upto: int | None = None) -> np.ndarray:
+    """Body ``k``'s path (robots in the info's order, then targets) as the top view draws it at tick ``upto``
+    (default: the end): the moves of every row of /world/trails up to there, joined."""
+    rows = frame[["tick", "/world/trails:LineStrips2D:strips"]].dropna()
+    segments = [
+        np.array([tuple(point) for point in strips[k]], dtype=float)
+        for tick, strips in rows.itertuples(index=False)
+        if upto is None or tick <= upto
     ]
-    return sorted(rows, key=lambda row: row[0])
-
-
-def joined_path(rows):
-    """The whole path at the last row: every piece at its last row, each piece starting where the previous ends."""
-    last = {}
-    for _, piece, strip in rows:
-        last[piece] = strip
-    parts = [last[k] for k in sorted(last)]
-    for before, after in itertools.pairwise(parts):
-        assert np.array_equal(before[-1], after[0])
-    return np.concatenate([parts[0]] + [p[1:] for p in parts[1:]])
+    for before, after in itertools.pairwise(segments):
+        assert np.array_equal(before[1], after[0])  # each move starts where the last one ended
+    assert np.array_equal(segments[0][0], segments[0][1])  # the first row: where it started
+    return np.array([segment[1] for segment in segments])
 
 
 def test_three_robot_run_is_recorded_with_everything(tmp_path):
@@ -121,15 +111,14 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
         for entity, component in (
             ("body", "Ellipses2D:centers"),
             ("sensor", "Ellipses2D:half_sizes"),
-            ("trail/0", "LineStrips2D:strips"),
             ("population", "Points2D:positions"),
             ("waypoint", "Points2D:positions"),
         ):
             assert f"/world/robots/{robot}/{entity}:{component}" in columns, (robot, entity)
-        trail = trail_rows(frame, f"/world/robots/{robot}/trail")
-        assert [tick for tick, _, _ in trail] == list(range(ticks + 1))  # one row per tick, tick 0 included
+        trail_ticks = frame[["tick", "/world/trails:LineStrips2D:strips"]].dropna()["tick"].tolist()
+        assert trail_ticks == list(range(ticks + 1))  # one row per tick, tick 0 included
         bodies = frame[f"/world/robots/{robot}/body:Ellipses2D:centers"].dropna()
-        path = joined_path(trail)
+        path = path_of(frame, "abc".index(robot))
         assert len(path) == ticks + 1 and np.allclose(path[-1], bodies.iloc[-1][0])  # the whole path, to here
         assert {len(p) for p in frame[f"/world/robots/{robot}/population:Points2D:positions"].dropna()} == {
             40
@@ -147,23 +136,27 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
     )
 
 
-def test_a_long_path_is_logged_in_pieces_that_join_up(tmp_path):
-    """Each tick's row holds only the piece being drawn (the data grows with the run, not its square); at any tick
-    the pieces shown (each at its latest row) are exactly the path so far."""
-    from swarm.recording.run import TRAIL_PIECE, RunRecorder
+def test_a_long_path_is_drawn_from_its_moves_at_every_tick(tmp_path):
+    """Each tick's row holds one move per body (the data grows with the run, not its square); at any tick the moves
+    shown (every row up to the cursor: the blueprint's visible time range) are exactly the path so far."""
+    from swarm.recording.run import RunRecorder
 
     info = make_info("long", (0, 0, 300, 10), targets=("t",))
-    ticks = 2 * TRAIL_PIECE + 10
+    ticks = 150
     path = np.stack([np.arange(ticks + 1) * 0.3, np.sin(np.arange(ticks + 1))], axis=1)
     recorder = RunRecorder(str(tmp_path / "long.rrd"), info)
     for tick, (x, y) in enumerate(path):
         recorder.log_state(make_state(tick, [("a", (float(x), float(y)))], [("t", (0.0, 0.0))]))
     recorder.close()
-    rows = trail_rows(read(tmp_path / "long.rrd"), "/world/robots/a/trail")
-    assert [tick for tick, _, _ in rows] == list(range(ticks + 1))
-    assert max(len(strip) for _, _, strip in rows) == TRAIL_PIECE + 1 and {piece for _, piece, _ in rows} == {0, 1, 2}
-    for upto in (TRAIL_PIECE - 1, TRAIL_PIECE, TRAIL_PIECE + 1, ticks):  # what the viewer shows at that tick
-        assert np.allclose(joined_path([row for row in rows if row[0] <= upto]), path[: upto + 1], atol=1e-5)
+    frame = read(tmp_path / "long.rrd")
+    for upto in (0, 1, 63, 64, 65, ticks):  # what the viewer shows at that tick
+        assert np.allclose(path_of(frame, 0, upto), path[: upto + 1], atol=1e-5)
+    assert np.allclose(path_of(frame, 1), 0.0)  # the target stood still
+    blueprint = blueprint_of(tmp_path / "long.rrd")
+    ranges = [
+        v for k, v in blueprint.items() if "overrides/world/trails" in k and k.endswith("VisibleTimeRanges:ranges")
+    ]
+    assert ranges and ranges[0][0][0]["timeline"] == "tick"  # the top view draws the trails' whole history
 
 
 def test_map_triangles_are_static_and_a_changed_grid_is_said_not_torn(tmp_path):
@@ -305,7 +298,7 @@ def test_viewer_without_a_display_still_writes_the_whole_file(tmp_path):
     assert "--viewer: no display here" in log.read_text()
     result = rerun_cli(tmp_path, "rrd", "verify", str(rrd))
     assert result.returncode == 0 and "1 file verified" in result.stderr, result.stderr[-1000:]
-    assert trail_rows(read(rrd), "/world/robots/r0/trail")[-1][0] == 15  # every tick, to the last
+    assert read(rrd)[["tick", "/world/trails:LineStrips2D:strips"]].dropna()["tick"].max() == 15  # to the last tick
 
 
 def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp_path, capsys):
@@ -400,7 +393,7 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
     assert capsys.readouterr().err.count("skipped a bad message") == len(rejected)  # one line per source
     assert ticks.missed == 2
     frame = read(tmp_path / "fuzz.rrd")
-    assert len(trail_rows(frame, "/world/robots/a/trail")) >= 4
+    assert frame["/world/trails:LineStrips2D:strips"].notna().sum() >= 4
     assert frame["/world/robots/a/waypoint:Points2D:positions"].notna().sum() >= 4  # from the attachments alone
     events = frame["/events:TextLog:text"].dropna().astype(str)
     assert events.str.contains("recorder missed the state of ticks 3-4").any()

@@ -7,7 +7,9 @@ from collections.abc import Sequence
 import numpy as np
 import rerun.blueprint as rrb
 
-__all__ = ["bench_blueprint", "map_eye", "run_blueprint"]
+__all__ = ["TRAILS", "bench_blueprint", "map_eye", "run_blueprint"]
+
+TRAILS = "world/trails"  # one segment per robot and target and tick: every path, drawn from its moves
 
 # How far the 3-D view's eye stands from the imaginary map, in half-diagonals of the box the map fills: at 2.2 the
 # whole surface was in view in the viewer, at 1.6 a corner was cut.
@@ -43,9 +45,12 @@ def run_blueprint(robots: Sequence[str], map_robot: str | None, map_half_width: 
     if shown is not None:
         eye = map_eye(map_half_width, map_half_width)
         right.insert(0, rrb.Spatial3DView(origin=f"/map/{shown}", name=f"Imaginary map of {shown}", eye_controls=eye))
-    layout = rrb.Horizontal(
-        rrb.Spatial2DView(origin="/world", name="World (top view)"), rrb.Vertical(*right), column_shares=[3, 2]
+    # paths are drawn from every move up to the time cursor; everything else as it is at the cursor
+    whole_paths = rrb.VisibleTimeRanges(
+        timeline="tick", start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
     )
+    top = rrb.Spatial2DView(origin="/world", name="World (top view)", overrides={f"/{TRAILS}": whole_paths})
+    layout = rrb.Horizontal(top, rrb.Vertical(*right), column_shares=[3, 2])
     return rrb.Blueprint(layout, collapse_panels=True)
 
 

@@ -4,7 +4,7 @@ costs little CPU next to the robots it records."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -14,14 +14,10 @@ from swarm import defaults
 from swarm.core.world import EventKind
 from swarm.protocol import Error, Info, State, Status
 from swarm.protocol.convert import DebugData
-from swarm.recording.blueprint import run_blueprint
+from swarm.recording.blueprint import TRAILS, run_blueprint
 from swarm.recording.stream import RecordingFile
 
-__all__ = ["TRAIL_PIECE", "RunRecorder", "warm_up"]
-
-# A path is logged in pieces of this many ticks, /trail/0, /trail/1, …: each tick's row holds only the piece being
-# drawn, and the viewer shows every earlier piece at its last row, so the data grows with the run, not its square.
-TRAIL_PIECE = 64
+__all__ = ["TRAILS", "RunRecorder", "warm_up"]
 
 OBSTACLE = (110, 110, 120, 255)
 OBSTACLE_DETECTED = (220, 50, 47, 255)
@@ -84,35 +80,13 @@ class _ColumnBuffer:
                 continue
             steps = np.asarray(ticks, dtype=np.int64)
             indexes = [rr.TimeColumn("tick", sequence=steps), rr.TimeColumn("sim_time", duration=steps * dt)]
-            if archetype is rr.LineStrips2D:  # one strip per row: the default partition
-                columns = archetype.columns(strips=[strip for row in fields["strips"] for strip in row])
-            else:
-                joined = {name: np.concatenate([np.asarray(v) for v in values]) for name, values in fields.items()}
-                columns = archetype.columns(**joined).partition(lengths)
+            joined = {name: np.concatenate([np.asarray(v) for v in values]) for name, values in fields.items()}
+            columns = archetype.columns(**joined).partition(lengths)
             rec.send_columns(entity, indexes=indexes, columns=columns)
             ticks.clear()
             lengths.clear()
             for values in fields.values():
                 values.clear()
-
-
-class _Trail:
-    """A path in pieces of TRAIL_PIECE moves; a piece starts where the previous one ends, so they join up."""
-
-    def __init__(self) -> None:
-        self._piece = np.zeros((TRAIL_PIECE + 1, 2), dtype=np.float32)
-        self.count = 0
-        self.pieces = 1  # the one being drawn is number pieces - 1
-
-    def append(self, point) -> np.ndarray:
-        """Add a point; the piece being drawn, with it (a copy)."""
-        if self.count == TRAIL_PIECE + 1:  # full: the next piece starts at this one's last point
-            self._piece[0] = self._piece[TRAIL_PIECE]
-            self.count = 1
-            self.pieces += 1
-        self._piece[self.count] = point
-        self.count += 1
-        return self._piece[: self.count].copy()
 
 
 _TRIANGLES: dict[int, np.ndarray] = {}
@@ -145,8 +119,7 @@ class RunRecorder:
         self.rec = self.file.rec
         self.colours = {rid: _colour(k) for k, rid in enumerate(robots)}
         self.radius = {r.id: float(r.radius) for r in info.robots}
-        self.trails: dict[str, _Trail] = {rid: _Trail() for rid in robots}
-        self.target_trails: dict[str, _Trail] = {t.id: _Trail() for t in info.targets}
+        self._last: dict[str, tuple[float, float]] = {}  # robot or target -> where it was at the last state
         self.dt = float(info.dt)
         self.buffer = _ColumnBuffer()
         self._styled: set[str] = set()
@@ -162,12 +135,12 @@ class RunRecorder:
         self.rec.set_time("tick", sequence=tick)
         self.rec.set_time("sim_time", duration=tick * self.dt)
 
-    def _style(self, entity: str, archetype: Any) -> None:
-        """Constant properties (colour, radius, label) once, static, instead of on every row. Never a component that
-        also has timed rows: a static value of a component hides all of its timed ones."""
+    def _style(self, entity: str, make: Callable[[], Any]) -> None:
+        """Constant properties (colour, radius, label) once, static, instead of on every row (``make`` builds them,
+        the first time only). Never a component that also has timed rows: a static value hides its timed ones."""
         if entity not in self._styled:
             self._styled.add(entity)
-            self.rec.log(entity, archetype, static=True)
+            self.rec.log(entity, make(), static=True)
 
     def _log_static(self) -> None:
         xmin, ymin, xmax, ymax = self.info.bounds
@@ -180,6 +153,7 @@ class RunRecorder:
             ),
             static=True,
         )
+        self.rec.log(TRAILS, rr.LineStrips2D.from_fields(radii=[0.05]), static=True)
         if self.info.obstacles:
             labels = [o.id for o in self.info.obstacles]
             self.rec.log("world/obstacles", rr.Ellipses2D.from_fields(labels=labels, line_radii=[0.05]), static=True)
@@ -242,27 +216,25 @@ class RunRecorder:
             )
         for t in state.targets:
             entity = f"world/targets/{t.id}"
-            self._style(entity, rr.Points2D.from_fields(radii=[0.4], colors=[TARGET], labels=[t.id]))
+            self._style(entity, lambda t=t: rr.Points2D.from_fields(radii=[0.4], colors=[TARGET], labels=[t.id]))
             add(entity, rr.Points2D, tick, 1, positions=[t.position])
-            self._trail(
-                f"{entity}/trail", self.target_trails.setdefault(t.id, _Trail()), tick, t.position, TARGET, 0.04
-            )
         for r in state.robots:
             rid, here = r.id, [r.position]
             if rid not in self.radius:  # a robot the world's info did not list: sized from the state, once
                 self.radius[rid] = float(r.radius)
                 self._style(
                     f"world/robots/{rid}/body",
-                    rr.Ellipses2D.from_fields(half_sizes=[(r.radius, r.radius)], line_radii=[0.06], labels=[rid]),
+                    lambda r=r: rr.Ellipses2D.from_fields(
+                        half_sizes=[(r.radius,) * 2], line_radii=[0.06], labels=[r.id]
+                    ),
                 )
             add(f"world/robots/{rid}/body", rr.Ellipses2D, tick, 1, centers=here)
             add(f"world/robots/{rid}/sensor", rr.Ellipses2D, tick, 1, centers=here)
-            trail = self.trails.setdefault(rid, _Trail())
-            self._trail(f"world/robots/{rid}/trail", trail, tick, r.position, self.colours.get(rid, SENSOR), 0.05)
             if r.target_distance is not None:
                 add(f"metrics/distance_to_target/{rid}", rr.Scalars, tick, 1, scalars=[r.target_distance])
             if r.clearance is not None:
                 add(f"metrics/clearance/{rid}", rr.Scalars, tick, 1, scalars=[r.clearance])
+        self._trails(tick, state)
         events = [e for e in state.events if e.kind != EventKind.HOLD]
         if events:
             self._time(tick)
@@ -271,11 +243,18 @@ class RunRecorder:
                 text = template.format(robot=event.robot, other=event.other, detail=event.detail, kind=event.kind)
                 self._text(text, EVENT_LEVEL.get(event.kind, "DEBUG"))
 
-    def _trail(self, entity: str, trail: _Trail, tick: int, point, colour, radius: float) -> None:
-        piece = trail.append(point)
-        path = f"{entity}/{trail.pieces - 1}"
-        self._style(path, rr.LineStrips2D.from_fields(colors=[colour], radii=[radius]))
-        self.buffer.add(path, rr.LineStrips2D, tick, 1, strips=[piece])
+    def _trails(self, tick: int, state: State) -> None:
+        """One segment per body: from where it was at the previous state to where it is (a point at the first).
+        The top view draws every row up to the time cursor (a visible time range in the blueprint), so each path
+        is its moves; segments of one length convert in one numpy pass (a path per row was 24 times slower)."""
+        bodies = [(f"robot:{r.id}", r.position, self.colours.get(r.id, SENSOR)) for r in state.robots]
+        bodies += [(f"target:{t.id}", t.position, TARGET) for t in state.targets]
+        if not bodies:
+            return
+        segments = np.array([(self._last.get(name, here), here) for name, here, _ in bodies], dtype=np.float32)
+        colours = np.array([colour for _, _, colour in bodies], dtype=np.uint8)
+        self._last.update((name, here) for name, here, _ in bodies)
+        self.buffer.add(TRAILS, rr.LineStrips2D, tick, len(bodies), strips=segments, colors=colours)
 
     def _text(self, text: str, level: str) -> None:
         self.rec.log("events", rr.TextLog(text, level=level))
