@@ -102,11 +102,6 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         ):
             transport.subscribe(key, lambda sample, kind=kind: inbox.put((kind, sample)), limit=MAX_WORLD_PAYLOAD)
         transport.watch_tokens(keys.world_alive, lambda key, present: inbox.put(("world", present)))
-        # Present ourselves as soon as we are subscribed (a waiting world may start), then do the rest at a lower
-        # CPU priority so the robots and the world it records are not slowed down by it: what arrives meanwhile
-        # waits in the inbox.
-        transport.declare_token(keys.recorder_alive)
-        _lower_priority()
         info = _fetch_info(transport, keys, options.join_timeout)
         if info is None:
             _log(f"no world answered for run {options.run_id!r} within {options.join_timeout:g} s")
@@ -130,6 +125,12 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         except (OSError, RuntimeError) as exc:  # rerun reports a file it cannot create as a RuntimeError
             _log(f"cannot write recording {options.out}: {exc}")
             return Exit.UNREACHABLE
+        # Present ourselves once ready to log (a world started with --wait-for-recorder starts then), then run at a
+        # lower CPU priority, so the robots and the world it records are not slowed down by it. Ready first: the
+        # imports run at full priority while the world and agents start, instead of crawling, niced, under a run
+        # and leaving their work to its end.
+        transport.declare_token(keys.recorder_alive)
+        _lower_priority()
         _log(f"recording run {options.run_id} to {options.out}")
         world_gone_at = None
         last_flush = time.monotonic()
