@@ -102,6 +102,11 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         ):
             transport.subscribe(key, lambda sample, kind=kind: inbox.put((kind, sample)), limit=MAX_WORLD_PAYLOAD)
         transport.watch_tokens(keys.world_alive, lambda key, present: inbox.put(("world", present)))
+        # Present ourselves as soon as we are subscribed (a world started with --wait-for-recorder may start: what
+        # arrives waits in the inbox), and lower our CPU priority only once ready to log: the imports run at full
+        # priority while the world and agents start, instead of crawling, niced, under the run and leaving their
+        # work to its end (measured both ways: docs/recording.md).
+        transport.declare_token(keys.recorder_alive)
         info = _fetch_info(transport, keys, options.join_timeout)
         if info is None:
             _log(f"no world answered for run {options.run_id!r} within {options.join_timeout:g} s")
@@ -125,12 +130,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         except (OSError, RuntimeError) as exc:  # rerun reports a file it cannot create as a RuntimeError
             _log(f"cannot write recording {options.out}: {exc}")
             return Exit.UNREACHABLE
-        # Present ourselves once ready to log (a world started with --wait-for-recorder starts then), then run at a
-        # lower CPU priority, so the robots and the world it records are not slowed down by it. Ready first: the
-        # imports run at full priority while the world and agents start, instead of crawling, niced, under a run
-        # and leaving their work to its end.
-        transport.declare_token(keys.recorder_alive)
-        _lower_priority()
+        _lower_priority()  # from now on the robots and the world come first
         _log(f"recording run {options.run_id} to {options.out}")
         world_gone_at = None
         last_flush = time.monotonic()
