@@ -9,8 +9,8 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
+from swarm.core.kinds import Outcome
 from swarm.core.scenario import Scenario
-from swarm.core.world import Outcome
 from swarm.defaults import exit_code_of
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, world_config

@@ -10,45 +10,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from enum import StrEnum
 
 import numpy as np
 
+from swarm.core.kinds import EventKind, Outcome, RobotStatus
 from swarm.core.scenario import Scenario
 from swarm.planning.observation import Observation, Sensed
 
 __all__ = ["Event", "RobotStats", "World"]
 
 _CHUNK = 512  # ticks of obstacle/target motion sampled at once
-
-
-class RobotStatus(StrEnum):
-    ACTIVE = "active"  # in the run, moving
-    CAUGHT = "caught"  # caught its target
-    DONE = "done"  # its target was caught by a teammate
-    LOST = "lost"  # its agent went away; it may rejoin
-    ABSENT = "absent"  # no agent joined it before the start
-
-
-class EventKind(StrEnum):
-    DETECT = "detect"  # a robot senses an obstacle for the first time
-    COLLISION = "collision"  # a robot's disc starts to overlap an obstacle or another robot
-    CATCH = "catch"
-    HOLD = "hold"  # a robot had no (usable) command for the tick and held its position
-    LOST = "lost"
-    ABSENT = "absent"
-    REJOIN = "rejoin"
-
-
-class Outcome(StrEnum):
-    """How a run ended. The world decides the first three; the process running it the others."""
-
-    CAUGHT = "caught"  # the end rule was met
-    TIMEOUT = "timeout"  # max ticks reached
-    INCOMPLETE = "incomplete"  # nobody left to move (finished, absent, or lost for good), end rule not met
-    NO_AGENTS = "no_agents"  # nobody joined, or every robot left was lost before any robot finished
-    INTERRUPTED = "interrupted"  # SIGTERM or SIGINT
-    ERROR = "error"  # a fault of the world process itself
 
 
 @dataclass(frozen=True)

@@ -9,13 +9,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from msgspec import UNSET
 
-from swarm.core.world import Event as WorldEvent
-from swarm.core.world import World
 from swarm.planning.observation import Observation, Sensed
 from swarm.protocol.codec import ProtocolError, pack_f32, unpack_f32
 from swarm.protocol.messages import (
@@ -31,6 +29,10 @@ from swarm.protocol.messages import (
     State,
     TargetState,
 )
+
+if TYPE_CHECKING:  # the agents use this module too: they need not load the world's code
+    from swarm.core.world import Event as WorldEvent
+    from swarm.core.world import World
 
 __all__ = [
     "DebugData",

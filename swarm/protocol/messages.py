@@ -13,7 +13,7 @@ from typing import Annotated, Any, ClassVar, Literal
 
 from msgspec import UNSET, Meta, Struct, UnsetType
 
-from swarm.core.world import EventKind, Outcome, RobotStatus
+from swarm.core.kinds import EventKind, Outcome, RobotStatus
 
 __all__ = [
     "ID_PATTERN",

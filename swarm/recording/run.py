@@ -11,7 +11,7 @@ import numpy as np
 import rerun as rr
 
 from swarm import defaults
-from swarm.core.world import EventKind
+from swarm.core.kinds import EventKind
 from swarm.protocol import Error, Info, State, Status
 from swarm.protocol.convert import DebugData
 from swarm.recording.blueprint import TRAILS, run_blueprint

@@ -15,8 +15,8 @@ from typing import Any
 
 from swarm import defaults
 from swarm.config import ConfigError, build
+from swarm.core.kinds import Outcome
 from swarm.core.seeding import robot_rng
-from swarm.core.world import Outcome
 from swarm.defaults import Exit
 from swarm.planning.planners import Planner, make_planner, planner_class
 from swarm.planning.planners.base import RobotBody

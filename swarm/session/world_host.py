@@ -19,9 +19,10 @@ from msgspec import UNSET
 
 from swarm import defaults
 from swarm.config import to_table
+from swarm.core.kinds import Outcome, RobotStatus
 from swarm.core.report import collision_totals, percentiles, robot_record
 from swarm.core.scenario import Scenario
-from swarm.core.world import Outcome, RobotStatus, World
+from swarm.core.world import World
 from swarm.protocol import (
     UNKNOWN_ROBOT,
     Error,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from swarm.core.world import Outcome
+from swarm.core.kinds import Outcome
 from swarm.protocol import encode
 from swarm.session.events import CommandArrived, InfoAsked, JoinAsked, LivelinessChanged, RecorderSeen
 from swarm.session.transport import Inbox, Transport
