@@ -9,7 +9,8 @@ from swarm.core.scenario import Scenario
 from swarm.protocol import Keys, decode
 from swarm.protocol.messages import Error
 from swarm.session.agent import AgentCore, AgentSettings
-from swarm.session.transport import MemoryNetwork, Sample
+from swarm.session.memory import MemoryNetwork
+from swarm.session.transport import Sample
 from swarm.session.world_host import WorldHost, WorldSettings
 from swarm.session.world_loop import WorldLoop
 

@@ -20,37 +20,34 @@ def test_in_process_trajectories_equal_the_golden_ones(case):
     assert compute(*case) == GOLDEN[case_id(*case)]
 
 
-# Over Zenoh: one process per robot, so a few scenarios that together cover one robot, a swarm and a moving target.
+# Over Zenoh: one process per robot, so a few cases that together cover one robot, a swarm, a moving target, a
+# baseline planner and the paper's Monte-Carlo setting: (scenario, planner, seed, moving step).
 ZENOH_CASES = [
-    ("scenarios/paper.toml", "soma"),
-    ("scenarios/pursuit.toml", "soma"),
-    ("tests/scenarios/three.toml", "soma"),
-    ("scenarios/crowd.toml", "orca"),
-    ("scenarios/circle-swap-8.toml", "soma"),
+    ("scenarios/paper.toml", "soma", None, None),
+    ("scenarios/paper.toml", "soma", 5, 0.4),
+    ("scenarios/pursuit.toml", "soma", None, None),
+    ("tests/scenarios/three.toml", "soma", None, None),
+    ("scenarios/crowd.toml", "orca", None, None),
+    ("scenarios/circle-swap-8.toml", "soma", None, None),
 ]
 
 
-@pytest.mark.parametrize("scenario,planner", ZENOH_CASES, ids=[f"{s.rsplit('/', 1)[1]}-{p}" for s, p in ZENOH_CASES])
-def test_zenoh_lockstep_trajectories_equal_the_golden_ones(tmp_path, scenario, planner):
+@pytest.mark.parametrize("case", ZENOH_CASES, ids=lambda case: case_id(*case))
+def test_zenoh_lockstep_trajectories_equal_the_golden_ones(tmp_path, case):
+    scenario, planner, seed, moving_step = case
     report = tmp_path / "run.json"
-    run = spawn(
-        [
-            "run",
-            str(ROOT / scenario),
-            "--planner",
-            planner,
-            "--trajectories",
-            "--report",
-            str(report),
-            "--step-timeout",
-            "30",
-        ]
+    overrides = (["--seed", str(seed)] if seed is not None else []) + (
+        ["--moving-step", str(moving_step)] if moving_step is not None else []
     )
+    run = spawn(["run", str(ROOT / scenario), "--planner", planner, "--trajectories", "--report", str(report),
+                 "--step-timeout", "30", *overrides])  # fmt: skip
     try:
         assert run.wait(timeout=240) == 0
     finally:
         stop(run)
     data = json.loads(report.read_text())
-    expected = GOLDEN[case_id(scenario, planner, None, None)]
+    assert all(r["missed_ticks"] == 0 for r in data["robots"])
     trajectories = {robot: np.array(path, dtype=float) for robot, path in data["trajectories"].items()}
-    assert {"ticks": data["ticks"], "outcome": data["outcome"], "sha256": digest(trajectories)} == expected
+    assert {"ticks": data["ticks"], "outcome": data["outcome"], "sha256": digest(trajectories)} == GOLDEN[
+        case_id(*case)
+    ]

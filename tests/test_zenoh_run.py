@@ -7,40 +7,10 @@ import time
 import numpy as np
 import pytest
 
-from swarm.core.episode import run_episode
-from swarm.core.scenario import load_scenario
 from tests.procs import ROOT, alive, children_of, endpoint, spawn, stop, wait_for_text
 
 PAPER = str(ROOT / "scenarios" / "paper.toml")
 THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
-
-
-def test_zenoh_lockstep_equals_in_process(tmp_path):
-    report = tmp_path / "run.json"
-    run = spawn(
-        [
-            "run",
-            PAPER,
-            "--moving-step",
-            "0.4",
-            "--seed",
-            "5",
-            "--trajectories",
-            "--report",
-            str(report),
-            "--step-timeout",
-            "20",
-        ]
-    )
-    try:
-        assert run.wait(timeout=120) == 0
-    finally:
-        stop(run)
-    data = json.loads(report.read_text())
-    expected = run_episode(load_scenario(PAPER).with_overrides(moving_step=0.4), seed=5, keep_trajectories=True)
-    assert data["outcome"] == "caught" and data["ticks"] == expected.ticks
-    assert data["robots"][0]["missed_ticks"] == 0
-    np.testing.assert_array_equal(np.array(data["trajectories"]["r0"]), expected.trajectories["r0"])  # bit for bit
 
 
 def test_three_robot_processes(tmp_path):

@@ -12,46 +12,30 @@ from typing import Any
 import numpy as np
 
 from swarm.core.episode import EpisodeResult, run_episode
+from swarm.core.report import collision_totals, finite_or_none, natural_order, robot_record
 from swarm.core.scenario import Scenario
 
 __all__ = ["episode_record", "format_summary", "run_bench", "summarise"]
 
 
 def episode_record(result: EpisodeResult) -> dict[str, Any]:
-    """The per-run entry of a bench report."""
+    """The per-run entry of a bench report: the run's totals and each robot's record (the one the world's report
+    uses too)."""
     stats = list(result.stats.values())
+    collisions = collision_totals(result.stats)
     return {
         "seed": result.seed,
         "caught": result.caught,
-        "outcome": result.outcome,
+        "outcome": str(result.outcome),
         "steps": result.ticks,
-        "collisions": result.collisions_obstacle + result.collisions_robot,
-        "collisions_obstacle": result.collisions_obstacle,
-        "collisions_robot": result.collisions_robot,
-        "min_clearance": _finite_or_none(result.min_clearance),
+        "collisions": collisions["obstacle"] + collisions["robot"],
+        "collisions_obstacle": collisions["obstacle"],
+        "collisions_robot": collisions["robot"],
+        "min_clearance": finite_or_none(result.min_clearance),
         "path_length": float(sum(s.path_length for s in stats)),
-        "detected": sorted(set().union(*(s.detected for s in stats)), key=_natural),
-        "robots": {
-            rid: {
-                "caught": s.caught,
-                "catch_tick": s.catch_tick,
-                "path_length": s.path_length,
-                "min_clearance": _finite_or_none(s.min_clearance),
-                "collisions_obstacle": s.collisions_obstacle,
-                "collisions_robot": s.collisions_robot,
-                "detected": sorted(s.detected, key=_natural),
-            }
-            for rid, s in result.stats.items()
-        },
+        "detected": sorted(set().union(*(s.detected for s in stats)), key=natural_order),
+        "robots": {rid: robot_record(s) for rid, s in result.stats.items()},
     }
-
-
-def _natural(text: str) -> tuple:
-    return (0, int(text), "") if text.isdigit() else (1, 0, text)
-
-
-def _finite_or_none(value: float) -> float | None:
-    return float(value) if np.isfinite(value) else None
 
 
 def _one_run(
@@ -150,7 +134,7 @@ def summarise(records: list[dict[str, Any]], plan_seconds: np.ndarray) -> dict[s
             "p99": float(np.percentile(plan_ms, 99)) if plan_ms.size else None,
             "count": int(plan_ms.size),
         },
-        "detected_in_runs": dict(sorted(detected_counts.items(), key=lambda kv: _natural(kv[0]))),
+        "detected_in_runs": dict(sorted(detected_counts.items(), key=lambda kv: natural_order(kv[0]))),
         "per_run": records,
     }
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swarm.core.report import collision_totals
 from swarm.core.scenario import Scenario
 from swarm.core.seeding import robot_rng
 from swarm.core.world import Event, RobotStats, World
@@ -37,12 +38,11 @@ class EpisodeResult:
 
     @property
     def collisions_obstacle(self) -> int:
-        return sum(s.collisions_obstacle for s in self.stats.values())
+        return collision_totals(self.stats)["obstacle"]
 
     @property
     def collisions_robot(self) -> int:
-        # every robot-robot contact is counted once for each of the two robots
-        return sum(s.collisions_robot for s in self.stats.values()) // 2
+        return collision_totals(self.stats)["robot"]
 
     @property
     def min_clearance(self) -> float:

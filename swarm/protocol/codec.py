@@ -13,7 +13,7 @@ import msgspec
 import numpy as np
 
 from swarm.protocol.keys import valid_id
-from swarm.protocol.messages import MAX_COORDINATE, MESSAGE_TYPES, Info, Integer, Message, Sense, State, Status, Version
+from swarm.protocol.messages import MAX_COORDINATE, Info, Integer, Message, Sense, State, Status, Version
 
 __all__ = [
     "MAX_PAYLOAD",
@@ -67,7 +67,16 @@ class _Unsent(Message, tag="-"):
     (msgspec accepts a lone tagged type without its tag)."""
 
 
-_DECODERS = {kind: msgspec.json.Decoder(typing.Union[kind, _Unsent], dec_hook=_integer) for kind in MESSAGE_TYPES}  # noqa: UP007
+_DECODERS: dict[type, msgspec.json.Decoder] = {}  # built on first use: a process needs only a few of them
+
+
+def _decoder(kind: type[Message]) -> msgspec.json.Decoder:
+    decoder = _DECODERS.get(kind)
+    if decoder is None:
+        decoder = _DECODERS[kind] = msgspec.json.Decoder(typing.Union[kind, _Unsent], dec_hook=_integer)  # noqa: UP007
+    return decoder
+
+
 _ENCODER = msgspec.json.Encoder(enc_hook=_plain)
 
 
@@ -103,7 +112,7 @@ def decode(payload: bytes | bytearray | memoryview | None, expected: type[M]) ->
     except UnicodeDecodeError as exc:
         raise ProtocolError(f"payload is not UTF-8 (byte {exc.start})") from None
     try:
-        message = _DECODERS[expected].decode(data)
+        message = _decoder(expected).decode(data)
     except msgspec.ValidationError as exc:
         text = str(exc)
         if text.startswith("Expected `object`"):
