@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from swarm.core.scenario import Scenario
-from swarm.protocol import Keys, decode
+from swarm.protocol import Join, JoinOk, Keys, decode, encode
 from swarm.protocol.messages import Error
 from swarm.session.agent import AgentCore, AgentSettings
 from swarm.session.memory import MemoryNetwork
@@ -92,6 +92,14 @@ class MemoryRun:
             if not self.loop.step():
                 return condition()
         raise AssertionError("the run neither ended nor met the condition")
+
+    def join_by_hand(self, robot: str) -> str:
+        """Join ``robot`` as a test's own agent (its token present, nothing answered); the join token."""
+        welcome: list[bytes] = []
+        self.network.query(self.keys.join(robot), encode(Join(robot=robot)), welcome.append)
+        self.run_until(lambda: welcome)
+        self.network.transport().declare_token(self.keys.alive(robot))
+        return decode(welcome[0], JoinOk).token
 
     def errors(self) -> list[Error]:
         return [decode(s.payload, Error) for s in self.network.puts if "/errors/" in s.key]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from swarm.core.scenario import load_scenario
-from swarm.protocol import Cmd, Join, JoinOk, Keys, Mode, State, Status, decode, encode, unpack_debug_frames
+from swarm.protocol import Cmd, Join, Keys, Mode, State, Status, decode, encode, unpack_debug_frames
 from swarm.protocol.convert import command
 from swarm.protocol.messages import Error
 from swarm.session.world_host import WorldSettings
@@ -64,12 +64,7 @@ def test_joins_are_refused_with_reasons_and_the_first_agent_keeps_its_robot():
 def test_commands_that_break_a_rule_are_answered_and_change_nothing():
     run = MemoryRun(THREE, settings(step_timeout=0.5))
     run.agents("a", "b")
-    hand = run.network.transport()
-    welcome = []
-    run.network.query("swarm/mem/join/c", encode(Join(robot="c")), welcome.append)
-    run.run_until(lambda: welcome)
-    token = decode(welcome[0], JoinOk).token
-    hand.declare_token("swarm/mem/alive/c")
+    token = run.join_by_hand("c")
     run.run_until(lambda: run.host.phase == "running" and run.host.world.tick >= 2)
     tick = run.host.world.tick
     here = run.host.world.robot_positions[2].copy()
@@ -157,11 +152,7 @@ def test_lockstep_waits_for_a_silent_agent_until_the_step_timeout_then_it_holds(
 def test_realtime_applies_a_late_command_at_the_next_tick():
     run = MemoryRun(PAPER, settings(mode=Mode.REALTIME, tick_period=0.1, trajectories=False))
     run.inbox.max_wait = 0.01  # virtual time in small steps: the command below arrives during tick 3
-    welcome = []
-    run.network.query("swarm/mem/join/r0", encode(Join(robot="r0")), welcome.append)
-    run.run_until(lambda: welcome)
-    token = decode(welcome[0], JoinOk).token
-    run.network.transport().declare_token("swarm/mem/alive/r0")
+    token = run.join_by_hand("r0")
     run.run_until(lambda: run.host.world.tick == 3)
     start = run.host.world.robot_positions[0].copy()
     late = command(2, start + [0.2, 0.0], token)  # planned for tick 2, arriving during tick 3
@@ -207,11 +198,7 @@ def test_a_robot_lost_for_good_ends_the_run_after_the_rejoin_timeout(others_caug
 def test_debug_attachments_ride_only_on_accepted_commands():
     run = MemoryRun(THREE, settings(step_timeout=0.5))
     run.agents("a", "b", debug=True)
-    welcome = []
-    run.network.query("swarm/mem/join/c", encode(Join(robot="c")), welcome.append)
-    run.run_until(lambda: welcome)
-    token = decode(welcome[0], JoinOk).token
-    run.network.transport().declare_token("swarm/mem/alive/c")
+    token = run.join_by_hand("c")
     run.run_until(lambda: run.host.world.tick == 2)
     here = run.host.world.robot_positions[2]
     run.network.put("swarm/mem/cmd/c", encode(command(2, here, "forged")), b"forged")
