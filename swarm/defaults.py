@@ -17,6 +17,11 @@ JOIN_TIMEOUT = 30.0  # how long the world waits for agents to join, and an agent
 STATUS_EVERY = 0.5  # while waiting for joins, the world says so this often
 PROGRESS_EVERY = 5.0  # a long run prints a progress line this often
 WORLD_GRACE = 1.0  # an agent gives a world whose liveliness token vanished this long to come back
+PENDING_JOIN_GRACE = 5.0  # a granted join whose agent has not declared its liveliness token is held this long
+
+# what the world takes from the network (a flood of bad input must not stall a run)
+INPUTS_PER_SECOND = 2000  # per robot (and for all keys that name no robot together); more are dropped unread
+ANSWERS_PER_SECOND = 20  # rejections answered on errors/<robot> per robot and second; more are counted
 LEASE_MS = 1000  # Zenoh link lease: a hung process is noticed after about this long
 
 # recording

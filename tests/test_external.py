@@ -125,7 +125,9 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
                     b'{"v": 2, "type": "cmd", "tick": 1, "waypoint": [0, 0], "token": "t"}',
                     b'{"v": 1, "type": "cmd"}',
                     json.dumps({"v": 1, "type": "cmd", "tick": tick, "waypoint": [x, y], "token": "forged"}).encode(),
-                    json.dumps({"v": 1, "type": "cmd", "tick": tick - 5, "waypoint": [x, y], "token": token}).encode(),
+                    json.dumps({"v": 1, "type": "cmd", "tick": max(tick - 1, 0), "waypoint": [x, y], "token": token})
+                    .encode()
+                    .replace(b'"tick": 0,', b'"tick": 0.5,'),  # stale from tick 1 on (at tick 0: not an integer)
                     json.dumps({"v": 1, "type": "cmd", "tick": tick + 5, "waypoint": [x, y], "token": token}).encode(),
                     b'{"v": 1, "type": "cmd", "tick": 1, "waypoint": [NaN, 1], "token": "' + token.encode() + b'"}',
                 ):
@@ -140,6 +142,8 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
                         {"v": 1, "type": "cmd", "tick": tick, "waypoint": [x + 1000.0, y + 1000.0], "token": token}
                     ).encode(),
                 )
+                if len(answered_ticks) <= 4:
+                    time.sleep(1.05)  # the first batches in seconds of their own: each one answered in full (20/s)
                 if len(answered_ticks) > 25:
                     tap_token.undeclare()  # our hostile agent leaves: robot c is lost, the others go on
                     break
@@ -150,7 +154,9 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
         stop(world, *agents)
     reasons = [e["reason"] for e in errors if e["severity"] == "error"]
     warnings = [e for e in errors if e["severity"] == "warning"]
-    assert len(reasons) >= sent
+    data = json.loads(report.read_text())
+    assert data["errors_sent"] >= sent  # every input judged; answered one by one up to 20 a second per robot
+    assert len(reasons) >= 20 or any(r.startswith("in the last second") for r in reasons)
     for fragment in (
         "not UTF-8",
         "not JSON",
@@ -165,7 +171,6 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
     ):
         assert any(fragment in r for r in reasons), fragment
     assert warnings and "clipped" in warnings[0]["reason"]
-    data = json.loads(report.read_text())
     by_id = {r["id"]: r for r in data["robots"]}
     assert by_id["a"]["caught"] and by_id["b"]["caught"]
     assert by_id["c"]["status"] == "lost"

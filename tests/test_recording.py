@@ -6,6 +6,7 @@ import os
 import re
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -306,9 +307,8 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
     named once per source; the recording goes on; a state that never arrived is a gap in the event log."""
     import random
 
-    from swarm.world.recorder import _handle, _TickGaps
-
     from swarm.protocol import Keys, encode, pack_debug_frames
+    from swarm.recording.intake import Intake
     from swarm.recording.run import RunRecorder
     from swarm.session.transport import Sample
 
@@ -369,34 +369,45 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
         base[rng.choice(sorted(base))] = rng.choice([None, "x", -1, 1e308, [], {}, [1], [[1, 2]], True])
         hostile.append(encode(base))
     recorder = RunRecorder(str(tmp_path / "fuzz.rrd"), info)
-    keys, rejected, ticks = Keys("fuzz"), {}, _TickGaps()
+    keys = Keys("fuzz")
+    intake = Intake(recorder, keys, 2000, lambda text: print(f"[record] {text}", file=sys.stderr))
 
     def handle(kind, payload, attachment=None):
         key = keys.debug("a") if kind == "debug" else keys.state
-        return _handle(recorder, kind, Sample(key, payload, attachment), keys, rejected, ticks)
+        return intake.take(kind, Sample(key, payload, attachment))
 
-    state_0 = encode(good_state)
+    carrier = iter(range(1, 10**6))  # good states to carry framed junk: each after the last, as the world's are
+
+    def good_state_at(tick):
+        return encode({**good_state, "tick": tick})
+
     for k, payload in enumerate(hostile):
         if b'"state"' in payload:
             handle("state", payload)
         elif k % 2:
             handle("debug", payload)
         else:  # the same junk framed in the attachment of a good state
-            handle("state", state_0, pack_debug_frames({"a": payload}))
+            handle("state", good_state_at(next(carrier)), pack_debug_frames({"a": payload}))
     for _ in range(30):  # broken framing
-        handle("state", state_0, rng.randbytes(rng.randrange(1, 40)))
-    for tick in (0, 1, 2, 5):  # the recording goes on; ticks 3 and 4 never arrive
+        handle("state", good_state_at(next(carrier)), rng.randbytes(rng.randrange(1, 40)))
+    last = next(carrier)
+    for tick in (last, last + 1, last + 2, last + 5):  # the recording goes on; two ticks never arrive
         frames = pack_debug_frames({"a": encode({**good_debug, "tick": tick})})
-        assert handle("state", encode({**good_state, "tick": tick}), frames) is not None
+        assert handle("state", good_state_at(tick), frames) is not None
+    # the world's own key only, ticks within the run and never going back
+    for key, payload in (("swarm/*/state", good_state_at(last + 6)), ("swarm/fuzz/state", good_state_at(last)),
+                         ("swarm/fuzz/state", good_state_at(5000))):  # fmt: skip
+        assert intake.take("state", Sample(key, payload, None)) is None
     recorder.close()
-    assert sum(rejected.values()) >= 14 and "swarm/fuzz/state (attachment)" in rejected
-    assert capsys.readouterr().err.count("skipped a bad message") == len(rejected)  # one line per source
-    assert ticks.missed == 2
+    assert sum(intake.rejected.values()) >= 14 and "swarm/fuzz/state (attachment)" in intake.rejected
+    assert capsys.readouterr().err.count("skipped a bad message") == len(intake.rejected)  # one line per source
+    assert intake.ticks.missed == 2 and intake.ticks.last == last + 5
+    assert {"swarm/*/state"} <= set(intake.rejected)
     frame = read(tmp_path / "fuzz.rrd")
     assert frame["/world/trails:LineStrips2D:strips"].notna().sum() >= 4
     assert frame["/world/robots/a/waypoint:Points2D:positions"].notna().sum() >= 4  # from the attachments alone
     events = frame["/events:TextLog:text"].dropna().astype(str)
-    assert events.str.contains("recorder missed the state of ticks 3-4").any()
+    assert events.str.contains(f"recorder missed the state of ticks {last + 3}-{last + 4}").any()
 
 
 def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):

@@ -191,26 +191,28 @@ def test_fuzzing_every_world_key_changes_nothing(tmp_path):
                     b'{"v":1,"type":"join","robot":"q"}',
                 ][k % 4]
                 query_answers += len(tap.get(key, payload, timeout=2.0))
+            flood_started = time.monotonic()
             for robot, payload in fuzz_payloads(rng, token, 10_000):
                 tap.session.put(f"swarm/fuzz/cmd/{robot}", payload, congestion_control=zenoh.CongestionControl.BLOCK)
                 sent += 1
                 if sent % 500 == 0:
                     time.sleep(0.05)
-            deadline = time.monotonic() + 60
-            while time.monotonic() < deadline:
-                errors = [m for k, m in tap.decoded("error") if "/cmd/" in m["key"]]
-                if len(errors) >= sent:
-                    break
-                time.sleep(0.2)
+            flooded_for = time.monotonic() - flood_started
+            time.sleep(2.0)  # the world says, a second later at most, what it did not answer one by one
+            errors = [m for k, m in tap.decoded("error") if "/cmd/" in m["key"]]
             presence.undeclare()  # the fuzzer leaves: c is lost, the run can end
             assert world.wait(timeout=180) == 0, log.read_text()[-3000:]
     finally:
         stop(world, *agents)
-    print(f"{sent} hostile commands, {len(errors)} answered on the errors key, {query_answers} query replies")
-    assert sent >= 10_000 and len(errors) >= sent
-    assert all(e["reason"] and e["severity"] == "error" for e in errors)
-    assert query_answers == 200  # every query got an answer (a join_ok is impossible: c is driven)
     data = json.loads(report.read_text())
+    judged, dropped = data["errors_sent"], data["inputs_dropped_unread"]
+    print(f"{sent} hostile commands in {flooded_for:.1f} s: {len(errors)} answers on the errors key, {judged} judged, "
+          f"{dropped} dropped unread; {query_answers} query replies")  # fmt: skip
+    assert sent >= 10_000 and data["errors_sent"] + data["inputs_dropped_unread"] >= sent  # each one accounted for
+    assert all(e["reason"] and e["severity"] == "error" for e in errors)
+    summaries = [e for e in errors if e["reason"].startswith("in the last second")]
+    assert summaries and len(errors) - len(summaries) <= 20 * (flooded_for + 3) * 5  # answers capped (5 robot keys)
+    assert query_answers == 200  # every query got an answer (a join_ok is impossible: c is driven)
     robots = {r["id"]: r for r in data["robots"]}
     assert robots["a"]["caught"] and robots["b"]["caught"] and robots["c"]["status"] == "lost"
     c_path = np.array(data["trajectories"]["c"])

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from swarm.core.scenario import load_scenario
-from swarm.protocol import Cmd, Join, Keys, Mode, State, Status, decode, encode, unpack_debug_frames
+from swarm.protocol import Cmd, Join, JoinOk, Keys, Mode, State, Status, decode, encode, unpack_debug_frames
 from swarm.protocol.convert import command
 from swarm.protocol.messages import Error
 from swarm.session.world_host import WorldSettings
@@ -136,6 +136,43 @@ def test_every_reason_the_world_gives_is_in_the_docs_table():
     assert len(reasons) >= 10
     for reason in reasons:
         assert any(p.match(reason) for p in patterns), f"not in docs/protocol.md's table: {reason}"
+
+
+def test_a_pending_join_holds_the_robot_for_its_grace_then_a_new_join_takes_it():
+    run = MemoryRun(THREE, settings())
+    replies = []
+    ask = lambda: run.network.query("swarm/mem/join/a", encode(Join(robot="a")), replies.append)  # noqa: E731
+    ask()  # granted; this agent never declares its liveliness token
+    run.run_until(lambda: len(replies) == 1)
+    assert decode(replies[0], JoinOk).token
+    ask()  # an impostor, or a second agent, right after
+    run.run_until(lambda: len(replies) == 2)
+    assert "has a pending join" in decode(replies[1], Error).reason
+    run.inbox.max_wait = 0.5
+    run.run_until(lambda: run.inbox.clock() >= 5.5)
+    ask()  # after the grace, the first grant is void
+    run.run_until(lambda: len(replies) == 3)
+    assert decode(replies[2], JoinOk).token != decode(replies[0], JoinOk).token
+
+
+def test_a_flood_of_bad_commands_is_answered_in_bounded_numbers_and_the_run_goes_on():
+    run = MemoryRun(THREE, settings(step_timeout=0.5))
+    run.agents("a", "b")
+    token = run.join_by_hand("c")
+    run.run_until(lambda: run.host.world.tick >= 1)
+    for k in range(10_000):  # all within one virtual instant
+        run.network.put("swarm/mem/cmd/c", b"garbage %d" % k)
+        run.network.put(f"swarm/mem/cmd/zz{k}", b"{}")  # keys of robots the run does not have share one budget
+    run.run_until(lambda: run.host.world.tick >= 4)
+    answers = [e for e in run.errors() if e.severity == "error"]
+    per_robot = {robot: sum(1 for e in answers if e.robot == robot) for robot in ("c", "_")}
+    assert per_robot["c"] <= 20 + 1 and per_robot["_"] <= 20 + 1  # the cap, and one summary each
+    summaries = [e.reason for e in answers if e.reason.startswith("in the last second")]
+    assert any("dropped unread" in r for r in summaries) and any("without an answer" in r for r in summaries)
+    report = run.host.report()
+    assert report["inputs_dropped_unread"] >= 20_000 - 2 * 2000 and report["rejected_unanswered"] > 0
+    assert run.host.errors_sent >= 2 * 2000 - 40  # every input read was still judged
+    assert (token and run.run() == "incomplete") or run.host.outcome is not None
 
 
 def test_lockstep_waits_for_a_silent_agent_until_the_step_timeout_then_it_holds():

@@ -15,16 +15,15 @@ import queue
 import sys
 import time
 from dataclasses import dataclass
-from typing import Any
 
 from swarm import defaults
 from swarm.defaults import Exit
 from swarm.process.preload import preload, wait_for
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, agent_config
-from swarm.protocol import Debug, Error, Info, Keys, Phase, ProtocolError, State, Status, decode, unpack_debug_frames
+from swarm.protocol import Info, Keys, Phase, ProtocolError, decode
 from swarm.protocol.codec import MAX_WORLD_PAYLOAD
-from swarm.protocol.convert import debug_data
+from swarm.recording.intake import Intake
 
 __all__ = ["RecorderOptions", "run_recorder"]
 
@@ -79,9 +78,7 @@ def run_recorder(options: RecorderOptions) -> int:
 def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop: dict) -> int:
     preload("swarm.recording.run", "warm_up")  # if the CLI has not started it yet
     transport = None
-    recorder = None
-    rejected: dict[str, int] = {}
-    ticks = _TickGaps()
+    recorder = intake = None
     try:
         try:
             transport = ZenohTransport.open(
@@ -101,7 +98,9 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             (keys.every("errors"), "error"),
         ):
             transport.subscribe(key, lambda sample, kind=kind: inbox.put((kind, sample)), limit=MAX_WORLD_PAYLOAD)
-        transport.watch_tokens(keys.world_alive, lambda key, present: inbox.put(("world", present)))
+        transport.watch_tokens(
+            keys.world_alive, lambda key, present: key == keys.world_alive and inbox.put(("world", present))
+        )
         # Present ourselves as soon as we are subscribed (a world started with --wait-for-recorder may start: what
         # arrives waits in the inbox), and lower our CPU priority only once ready to log: the imports run at full
         # priority while the world and agents start, instead of crawling, niced, under the run and leaving their
@@ -130,6 +129,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         except (OSError, RuntimeError) as exc:  # rerun reports a file it cannot create as a RuntimeError
             _log(f"cannot write recording {options.out}: {exc}")
             return Exit.UNREACHABLE
+        intake = Intake(recorder, keys, info.max_ticks, _log)
         _lower_priority()  # from now on the robots and the world come first
         _log(f"recording run {options.run_id} to {options.out}")
         world_gone_at = None
@@ -142,9 +142,9 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
                 if kind == "world":
                     world_gone_at = None if payload else time.monotonic()
                     continue
-                message = _handle(recorder, kind, payload, keys, rejected, ticks)
+                message = intake.take(kind, payload)
                 if message is not None and kind == "status" and message.phase == Phase.ENDED:
-                    _drain(batch[index + 1 :], inbox, recorder, keys, rejected, ticks, int(message.tick))
+                    _drain(batch[index + 1 :], inbox, intake, int(message.tick))
                     recorder.log_end(message)
                     return Exit.OK
             if world_gone_at is not None and time.monotonic() - world_gone_at > defaults.WORLD_GRACE:
@@ -158,18 +158,19 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
     finally:
         if recorder is not None:
             recorder.close()
-            if ticks.missed:
+        if intake is not None:
+            if intake.ticks.missed:
                 _log(
-                    f"missed the state of {ticks.missed} tick(s) (dropped on the way under load); "
+                    f"missed the state of {intake.ticks.missed} tick(s) (dropped on the way under load); "
                     "the recording has gaps there"
                 )
-            if rejected:
+            if intake.rejected:
                 _log(
-                    f"skipped {sum(rejected.values())} bad message(s) from {len(rejected)} key(s): "
-                    f"{', '.join(sorted(rejected))[:300]}"
+                    f"skipped {sum(intake.rejected.values())} bad message(s) from {len(intake.rejected)} key(s): "
+                    f"{', '.join(sorted(intake.rejected))[:300]}"
                 )
-            if recorder.viewer_error:
-                _log(f"the live view failed ({recorder.viewer_error}); {options.out} is complete")
+        if recorder is not None and recorder.viewer_error:
+            _log(f"the live view failed ({recorder.viewer_error}); {options.out} is complete")
         if transport is not None:
             transport.close()
 
@@ -188,70 +189,6 @@ def _lower_priority(niceness: int = 10) -> None:
             pass
 
 
-class _TickGaps:
-    """Notices state messages that never arrived (a subscriber that falls behind has them dropped)."""
-
-    def __init__(self):
-        self.last: int | None = None
-        self.missed = 0
-
-    def gap(self, tick: int) -> tuple[int, int] | None:
-        last, self.last = self.last, tick if self.last is None else max(self.last, tick)
-        if last is not None and tick > last + 1:
-            self.missed += tick - last - 1
-            return last + 1, tick - 1
-        return None
-
-
-def _handle(recorder, kind: str, sample, keys: Keys, rejected: dict[str, int], ticks: _TickGaps):
-    """One received sample: a state is logged with the debug frames it carries."""
-    message = _dispatch(recorder, kind, sample.payload, sample.key, keys, rejected)
-    if kind != "state":
-        return message
-    if message is not None:
-        gap = ticks.gap(int(message.tick))
-        if gap is not None:
-            recorder.log_gap(*gap)
-    if isinstance(sample.attachment, bytes) and sample.attachment:
-        try:
-            frames = unpack_debug_frames(sample.attachment)
-        except ProtocolError as exc:
-            _reject(recorder, f"{sample.key} (attachment)", exc.args[0], rejected)
-            return message
-        for robot, frame in frames:
-            _dispatch(recorder, "debug", frame, keys.debug(robot), keys, rejected)
-    return message
-
-
-_TYPES = {"state": State, "status": Status, "error": Error, "debug": Debug}
-
-
-def _dispatch(recorder, kind: str, payload, key: str, keys: Keys, rejected: dict[str, int]):
-    """Decode one message and log it; None if it was unreadable. A bad message is skipped and said once per
-    source in a line (and in the recording's event log): it never stops the recording."""
-    try:
-        if isinstance(payload, int):
-            raise ProtocolError(f"payload of {payload} bytes is over the limit")
-        message = decode(payload, _TYPES[kind])
-        if kind == "debug":
-            recorder.log_debug(debug_data(message, keys.robot_of(key, "debug")))
-        elif kind == "state":
-            recorder.log_state(message)
-        elif kind == "error":
-            recorder.log_error(message)
-        return message
-    except ProtocolError as exc:
-        _reject(recorder, key, exc.args[0], rejected)
-        return None
-
-
-def _reject(recorder, key: str, reason: str, rejected: dict[str, int]) -> None:
-    rejected[key] = rejected.get(key, 0) + 1
-    if rejected[key] == 1:
-        _log(f"skipped a bad message on {key}: {reason} (further ones from there are counted, not shown)")
-        recorder.log_rejected(key, reason)
-
-
 def _take_all(inbox: queue.SimpleQueue) -> list:
     items = []
     while True:
@@ -261,25 +198,17 @@ def _take_all(inbox: queue.SimpleQueue) -> list:
             return items
 
 
-def _drain(
-    pending: list,
-    inbox: queue.SimpleQueue,
-    recorder,
-    keys: Keys,
-    rejected: dict[str, int],
-    ticks: _TickGaps,
-    final_tick: Any,
-    patience: float = 0.5,
-) -> None:
+def _drain(pending: list, inbox: queue.SimpleQueue, intake: Intake, final_tick: int, patience: float = 0.5) -> None:
     """Log what came with or is still on its way after the end message: samples of two subscriptions can reach the
     inbox in either order, and the final tick's state was seen arriving after the end status (1 run in 5 of the
     3-robot test lost its last trail row), so wait for it a moment."""
     deadline = time.monotonic() + patience
     for kind, payload in pending:
         if kind in ("state", "debug"):
-            _handle(recorder, kind, payload, keys, rejected, ticks)
+            intake.take(kind, payload)
     while True:
-        waiting_for_state = isinstance(final_tick, int) and (ticks.last is None or ticks.last < final_tick)
+        last = intake.ticks.last
+        waiting_for_state = last is None or last < final_tick
         try:
             kind, payload = (
                 inbox.get(timeout=max(0.0, deadline - time.monotonic())) if waiting_for_state else inbox.get_nowait()
@@ -287,4 +216,4 @@ def _drain(
         except queue.Empty:
             return
         if kind in ("state", "debug"):
-            _handle(recorder, kind, payload, keys, rejected, ticks)
+            intake.take(kind, payload)

@@ -95,8 +95,9 @@ class AgentCore:
         """The command for a sense message (and its planning data), or None for one that is unreadable or not
         newer than the last one answered."""
         sense = decode(payload, Sense)
-        if sense.robot != self.settings.robot or int(sense.tick) <= self.last_tick:
-            return None
+        tick = int(sense.tick)
+        if sense.robot != self.settings.robot or tick <= self.last_tick or tick > self.join.max_ticks:
+            return None  # not ours, not newer than the last one answered, or beyond the run's end
         observation = observation_from_sense(sense)
         self.last_tick = observation.tick
         started = time.perf_counter()
@@ -156,11 +157,15 @@ def run_agent(
     log = log or _log_as(settings.robot)
     keys = Keys(settings.run_id)
     try:
-        transport.watch_tokens(keys.world_alive, lambda key, present: inbox.put(("world", present)))
-        transport.subscribe(keys.status, lambda s: inbox.put(("status", s.payload)), limit=MAX_WORLD_PAYLOAD)
+        # only samples whose key is exactly ours count: a put on swarm/*/status reaches this subscriber too
+        exactly = lambda key, kind: lambda s: s.key == key and inbox.put((kind, s.payload))  # noqa: E731
+        transport.watch_tokens(
+            keys.world_alive, lambda key, present: key == keys.world_alive and inbox.put(("world", present))
+        )
+        transport.subscribe(keys.status, exactly(keys.status, "status"), limit=MAX_WORLD_PAYLOAD)
         join = _join(core, transport, inbox, keys, join_timeout)
-        on_sense = lambda s: inbox.put(("sense", s.payload))  # noqa: E731
-        transport.subscribe(keys.sense(settings.robot), on_sense, limit=MAX_WORLD_PAYLOAD)
+        sense_key = keys.sense(settings.robot)
+        transport.subscribe(sense_key, exactly(sense_key, "sense"), limit=MAX_WORLD_PAYLOAD)
         transport.declare_token(keys.alive(settings.robot))
         put_command = transport.publisher(keys.cmd(settings.robot))
         log(f"joined run {settings.run_id} at tick {join.tick} (pid {core.pid})")

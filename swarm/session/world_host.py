@@ -46,6 +46,7 @@ from swarm.protocol import (
 )
 from swarm.protocol.convert import sense_from_observation, state_from_world
 from swarm.protocol.messages import Cmd
+from swarm.session.budget import AnswerBudget, DropCounter
 from swarm.session.events import CommandArrived, InfoAsked, JoinAsked, LivelinessChanged, RecorderSeen, StopAsked
 
 __all__ = ["Driver", "Send", "WorldHost", "WorldSettings"]
@@ -79,6 +80,7 @@ class Driver:
     pid: int | None = None
     agent: str = ""
     alive: bool = False  # its liveliness token is present
+    joined_at: float = float("-inf")  # clock time its join was granted
     joins: int = 0
     lost_at: list[float] = field(default_factory=list)  # wall-clock times (epoch s) the world noticed it gone
 
@@ -133,9 +135,13 @@ class WorldHost:
         self.outcome: Outcome | None = None
         self.errors_sent = 0
         self.warnings_sent = 0
+        self.unanswered = 0  # rejections counted but not answered one by one
+        self.dropped_unread = 0  # inputs over the per-second budget, dropped by the loop before decoding
+        self.dropped = DropCounter()  # the loop counts what it drops here
         self.recorder_present = False
         self.timing = _Timing()
         self._send, self._clock, self._log, self._new_token = send, clock, log, new_token
+        self._answers = AnswerBudget(defaults.ANSWERS_PER_SECOND, clock)
         self.rejoin_timeout = settings.join_timeout if settings.rejoin_timeout is None else settings.rejoin_timeout
         self.started = clock()
         self.first_tick_at: float | None = None  # seconds from start-up to the first tick
@@ -196,12 +202,19 @@ class WorldHost:
         driver, stats = self.drivers[robot], self.world.stats[robot]
         if driver.token and driver.alive:
             raise ProtocolError(f"robot {robot!r} is already driven by an agent (pid {driver.pid})")
+        waited = self._clock() - driver.joined_at
+        if driver.token and waited < defaults.PENDING_JOIN_GRACE:
+            raise ProtocolError(
+                f"robot {robot!r} has a pending join: an agent joined {waited:.1f} s ago and has not declared its "
+                f"liveliness token yet (a join is void {defaults.PENDING_JOIN_GRACE:g} s after it was granted)"
+            )
         if stats.status in (RobotStatus.CAUGHT, RobotStatus.DONE):
             raise ProtocolError(f"robot {robot!r} has finished ({stats.status})")
         if stats.status in (RobotStatus.LOST, RobotStatus.ABSENT):
             self.world.rejoin_robot(robot)
             self._log(f"{robot} rejoined (pid {request.pid or '?'}) at tick {self.world.tick}")
         driver.token = self._new_token()
+        driver.joined_at = self._clock()
         driver.pid = None if request.pid is None or request.pid is UNSET else int(request.pid)
         driver.agent = request.agent
         driver.joins += 1
@@ -294,6 +307,8 @@ class WorldHost:
 
     def advance(self) -> float | None:
         """Do everything that is due now; the clock time at which something is due next, or None once ended."""
+        if self._answers.due(self._clock()):
+            self._say_unanswered()
         while True:
             now = self._clock()
             if self.phase == Phase.ENDED:
@@ -427,6 +442,8 @@ class WorldHost:
         self._send(self.keys.state, encode(state_from_world(self.world, events)), attachment, False)
 
     def _reject(self, reason: str, *, robot: str, key: str, severity: Severity = Severity.ERROR) -> Error:
+        """Answer a rejected input on errors/<robot>; beyond ANSWERS_PER_SECOND a second, only count it (a flood
+        of bad input must not cost the world, or its network, one answer each)."""
         message = Error(
             severity=severity, robot=robot[:64], key=str(key)[:256], tick=self.world.tick, reason=reason[:512]
         )
@@ -434,8 +451,25 @@ class WorldHost:
             self.errors_sent += 1
         else:
             self.warnings_sent += 1
-        self._send(self.keys.errors(robot), encode(message), None, True)
+        if self._answers.take(robot):
+            self._send(self.keys.errors(robot), encode(message), None, True)
         return message
+
+    def _say_unanswered(self) -> None:
+        """Once a second, one answer per robot for what was rejected or dropped without one."""
+        for robot, (unanswered, dropped) in self._answers.roll(self.dropped.take_counts()).items():
+            parts = []
+            if unanswered:
+                parts.append(f"{unanswered} more input(s) rejected without an answer each")
+            if dropped:
+                parts.append(f"{dropped} input(s) dropped unread (over {defaults.INPUTS_PER_SECOND} per second)")
+            limit = f"answers are limited to {defaults.ANSWERS_PER_SECOND} per second per robot"
+            reason = f"in the last second: {'; '.join(parts)} ({limit})"
+            message = Error(severity=Severity.ERROR, robot=robot[:64], key=self.keys.every("cmd"),
+                            tick=self.world.tick, reason=reason)  # fmt: skip
+            self._send(self.keys.errors(robot), encode(message), None, True)
+            self.unanswered += unanswered
+            self.dropped_unread += dropped
 
     def fail(self) -> Outcome:
         """End the run as an error (the process running it hit a fault of its own)."""
@@ -505,6 +539,8 @@ class WorldHost:
             "collisions": collision_totals(w.stats),
             "errors_sent": self.errors_sent,
             "warnings_sent": self.warnings_sent,
+            "rejected_unanswered": self.unanswered,
+            "inputs_dropped_unread": self.dropped_unread,
             "startup_s": self.first_tick_at,
             "first_tick_epoch": self.first_tick_epoch,
             "wall_s": self._clock() - self.started,

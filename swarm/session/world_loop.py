@@ -5,10 +5,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from swarm import defaults
 from swarm.core.kinds import Outcome
-from swarm.protocol import encode
+from swarm.protocol import UNKNOWN_ROBOT, encode
+from swarm.session.budget import InputBudget
 from swarm.session.events import CommandArrived, InfoAsked, JoinAsked, LivelinessChanged, RecorderSeen
-from swarm.session.transport import Inbox, Transport
+from swarm.session.transport import Inbox, Sample, Transport
 from swarm.session.world_host import WorldHost
 
 __all__ = ["WorldLoop", "run_world"]
@@ -21,7 +23,15 @@ class WorldLoop:
         # every callback only queues: it may run on a network thread
         transport.declare_token(keys.world_alive)
         transport.serve(keys.every("join"), lambda q: inbox.put(JoinAsked(q.key, q.payload, q.reply)))
-        transport.subscribe(keys.every("cmd"), lambda s: inbox.put(CommandArrived(s.key, s.payload, s.attachment)))
+        budget = InputBudget(defaults.INPUTS_PER_SECOND, inbox.clock, host.dropped)
+        robots = set(host.drivers)
+
+        def on_command(sample: Sample) -> None:
+            robot = keys.robot_of(sample.key, "cmd")
+            if budget.admit(robot if robot in robots else UNKNOWN_ROBOT):
+                inbox.put(CommandArrived(sample.key, sample.payload, sample.attachment))
+
+        transport.subscribe(keys.every("cmd"), on_command)
         transport.watch_tokens(keys.every("alive"), lambda key, present: inbox.put(LivelinessChanged(key, present)))
         transport.serve(keys.info, lambda q: inbox.put(InfoAsked(q.key, q.reply)))
         if host.settings.wait_for_recorder:
