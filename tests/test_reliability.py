@@ -441,3 +441,20 @@ def test_the_last_robot_lost_for_good_ends_the_run_with_no_agents(tmp_path):
     assert data["outcome"] == "no_agents"
     r0 = data["robots"][0]
     assert r0["status"] == "lost" and not r0["caught"] and r0["steps"] == data["ticks"] > 0
+
+
+def test_a_second_world_for_the_same_run_id_refuses_to_start_and_the_first_goes_on(tmp_path):
+    where, world, report, log = start_run(tmp_path, "twin")
+    agents = [agent(where, "twin", r) for r in "abc"]
+    second_log = tmp_path / "second.log"
+    try:
+        assert wait_for_text(log, "running:", 60)
+        second = spawn(["world", THREE, "--listen", endpoint(), "--connect", where, "--run-id", "twin"], log=second_log)
+        assert second.wait(timeout=30) == 4  # refused
+        assert world.wait(timeout=180) == 0
+    finally:
+        stop(world, *agents)
+    text = second_log.read_text()
+    assert "a world for run 'twin' is already alive on this network; not starting" in text and "Traceback" not in text
+    data = json.loads(report.read_text())
+    assert data["outcome"] == "caught" and {r["pid"] for r in data["robots"]} == {p.pid for p in agents}

@@ -252,3 +252,11 @@ def test_commands_decode_as_the_world_reads_them():
     cmd = decode(encode(command(7, (1.0, 2.0), "t", plan_ms=0.5)), Cmd)
     assert cmd.tick == 7 and cmd.plan_ms == 0.5 and Keys("mem").robot_of("swarm/mem/cmd/a", "cmd") == "a"
     assert GOLDEN.name == "trajectories.json"
+
+
+def test_a_world_does_not_start_where_one_for_its_run_id_is_alive():
+    from swarm.session.world_loop import WorldConflict, WorldLoop
+
+    run = MemoryRun(PAPER, settings())  # its loop holds the run's world token
+    with pytest.raises(WorldConflict, match="a world for run 'mem' is already alive"):
+        WorldLoop(run.host, run.network.transport(), run.network.inbox(), run.logs.append)

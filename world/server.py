@@ -11,13 +11,13 @@ from pathlib import Path
 
 from swarm.core.kinds import Outcome
 from swarm.core.scenario import Scenario
-from swarm.defaults import exit_code_of
+from swarm.defaults import Exit, exit_code_of
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, world_config
 from swarm.session.events import StopAsked
 from swarm.session.transport import ThreadInbox
 from swarm.session.world_host import WorldHost, WorldSettings
-from swarm.session.world_loop import run_world
+from swarm.session.world_loop import WorldConflict, run_world
 
 __all__ = ["WorldOptions", "serve_world"]
 
@@ -46,6 +46,9 @@ def serve_world(scenario: Scenario, seed: int, options: WorldOptions) -> int:
             s = options.settings
             _log(f"listening on {options.listen}, run id {s.run_id}, {len(host.drivers)} robot(s), {s.mode}")
             outcome = run_world(host, transport, inbox, _log)
+        except WorldConflict as exc:  # nothing was declared: no status, no report
+            _log(str(exc))
+            return Exit.REFUSED
         except Exception as exc:  # a fault of ours: said in one line, the run reported as an error
             failure = traceback.format_exc()
             _log(f"internal error: {type(exc).__name__}: {exc}")

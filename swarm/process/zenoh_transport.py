@@ -116,6 +116,9 @@ class ZenohTransport:
         self._entities.append(token)
         return token
 
+    def tokens(self, key_expr: str, timeout: float) -> list[str]:
+        return [str(r.ok.key_expr) for r in self.session.liveliness().get(key_expr, timeout=timeout) if r.ok]
+
     def watch_tokens(self, key_expr: str, on_change: Callable[[str, bool], None]) -> None:
         def receive(sample: zenoh.Sample) -> None:
             on_change(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)

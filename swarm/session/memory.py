@@ -116,6 +116,9 @@ class MemoryTransport:
         self.network.notify_token(key, True)
         return token
 
+    def tokens(self, key_expr: str, timeout: float) -> list[str]:
+        return [key for key in self.network.tokens if key_intersects(key_expr, key)]
+
     def watch_tokens(self, key_expr: str, on_change: Callable[[str, bool], None]) -> None:
         self.network.watchers.append((key_expr, on_change))
         for key in self.network.tokens:

@@ -52,6 +52,9 @@ class Transport(Protocol):
 
     def declare_token(self, key: str) -> Token: ...
 
+    def tokens(self, key_expr: str, timeout: float) -> list[str]:
+        """The liveliness tokens on the network that match ``key_expr`` now."""
+
     def watch_tokens(self, key_expr: str, on_change: Callable[[str, bool], None]) -> None:
         """``on_change(key, present)`` for every token already there and every later change."""
 

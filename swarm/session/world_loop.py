@@ -13,13 +13,19 @@ from swarm.session.events import CommandArrived, InfoAsked, JoinAsked, Livelines
 from swarm.session.transport import Inbox, Sample, Transport
 from swarm.session.world_host import WorldHost
 
-__all__ = ["WorldLoop", "run_world"]
+__all__ = ["WorldConflict", "WorldLoop", "run_world"]
+
+
+class WorldConflict(Exception):
+    """Another world already serves this run id where this one would: two worlds would split the agents."""
 
 
 class WorldLoop:
     def __init__(self, host: WorldHost, transport: Transport, inbox: Inbox, log: Callable[[str], None]):
         self.host, self.inbox, self.log = host, inbox, log
         keys = host.keys
+        if transport.tokens(keys.world_alive, timeout=1.0):
+            raise WorldConflict(f"a world for run {keys.run_id!r} is already alive on this network; not starting")
         # every callback only queues: it may run on a network thread
         transport.declare_token(keys.world_alive)
         transport.serve(keys.every("join"), lambda q: inbox.put(JoinAsked(q.key, q.payload, q.reply)))
