@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 from swarm import defaults
 from swarm.defaults import Exit
+from swarm.process.credentials import Credentials
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, agent_config
 from swarm.session.agent import AgentCore, AgentSettings, run_agent
@@ -24,6 +25,7 @@ class AgentOptions:
     join_timeout: float = defaults.JOIN_TIMEOUT  # seconds to find the world and join
     world_grace: float = defaults.WORLD_GRACE
     zenoh_config: str | None = None
+    credentials: Credentials | None = None  # this robot's user and password; None: an insecure run
 
 
 def run_agent_process(options: AgentOptions) -> int:
@@ -38,12 +40,13 @@ def run_agent_process(options: AgentOptions) -> int:
     with stop_signals(on_signal):
         try:
             transport = ZenohTransport.open(
-                lambda: agent_config(options.connect, options.zenoh_config),
+                lambda: agent_config(options.connect, options.zenoh_config, options.credentials),
                 retry_for=options.join_timeout,
                 should_stop=lambda: bool(stopping),
             )
         except ConnectionError as exc:
-            print(f"[agent {robot}] cannot reach {options.connect}: {exc}", file=sys.stderr, flush=True)
+            refused = f" (or it refused {options.credentials.user}'s credentials)" if options.credentials else ""
+            print(f"[agent {robot}] cannot reach {options.connect}{refused}: {exc}", file=sys.stderr, flush=True)
             return Exit.INTERRUPTED if stopping else Exit.UNREACHABLE
         try:
             core = AgentCore(options.settings)

@@ -6,7 +6,12 @@ standard library. Its planner is deliberately simple — greedy with a safety ma
 target by one moving step; if that point comes within `--margin` of anything it senses, try directions turned
 by ±15°, ±30°, … and take the first safe one; if none is safe, stay put.
 
-    python examples/external_agent.py --connect tcp/127.0.0.1:7447 --run-id demo --robot r0
+    python examples/external_agent.py --connect tcp/127.0.0.1:7447 --run-id demo --robot r0 \
+        --credentials robot-r0.json
+
+The credentials file is the robot's own, from the run's credentials (`swarm run --external r0` says where it
+is; `swarm world --credentials DIR` writes one per robot): a JSON object with the Zenoh `user` and `password` to
+log in with (docs/protocol.md, Security). Leave it out only for a world started with `--insecure`.
 """
 
 from __future__ import annotations
@@ -28,21 +33,24 @@ def log(robot: str, text: str) -> None:
     print(f"[external {robot}] {text}", file=sys.stderr, flush=True)
 
 
-def zenoh_config(connect: str) -> zenoh.Config:
+def zenoh_config(connect: str, login: dict | None) -> zenoh.Config:
     config = zenoh.Config()
     config.insert_json5("mode", '"client"')
     config.insert_json5("connect/endpoints", json.dumps([connect]))
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("transport/link/tx/lease", "1000")
+    if login is not None:  # the world checks our user and password before anything else
+        config.insert_json5("transport/auth/usrpwd", json.dumps({"user": login["user"], "password": login["password"]}))
     return config
 
 
-def open_with_retry(connect: str, patience: float) -> zenoh.Session:
-    """A client fails at once if the world is not listening yet: keep trying for `patience` seconds."""
+def open_with_retry(connect: str, login: dict | None, patience: float) -> zenoh.Session:
+    """A client fails at once if the world is not listening yet (or refuses our login): keep trying for
+    `patience` seconds."""
     deadline = time.monotonic() + patience
     while True:
         try:
-            return zenoh.open(zenoh_config(connect))
+            return zenoh.open(zenoh_config(connect, login))
         except zenoh.ZError:
             if time.monotonic() > deadline:
                 raise
@@ -123,6 +131,7 @@ def main() -> int:
     parser.add_argument("--robot", required=True)
     parser.add_argument("--margin", type=float, default=0.3, help="clearance to keep from every sensed body (m)")
     parser.add_argument("--join-timeout", type=float, default=30.0)
+    parser.add_argument("--credentials", metavar="FILE", default=None, help="this robot's credentials (JSON)")
     parser.add_argument(
         "--debug",
         choices=("attach", "key"),
@@ -133,10 +142,19 @@ def main() -> int:
     prefix = f"swarm/{args.run_id}"
     inbox: queue.SimpleQueue = queue.SimpleQueue()
 
+    login = None
+    if args.credentials:
+        try:
+            with open(args.credentials, encoding="utf-8") as file:
+                login = json.load(file)
+            login = {"user": str(login["user"]), "password": str(login["password"])}
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            log(args.robot, f"cannot read the credentials file {args.credentials}: {exc}")
+            return 2
     try:
-        session = open_with_retry(args.connect, args.join_timeout)
+        session = open_with_retry(args.connect, login, args.join_timeout)
     except zenoh.ZError as exc:
-        log(args.robot, f"cannot reach {args.connect}: {exc}")
+        log(args.robot, f"cannot reach {args.connect} (or it refused our login): {exc}")
         return 3
     keep = []  # Zenoh undeclares a subscriber or token as soon as its Python object is garbage-collected
     try:

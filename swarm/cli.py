@@ -223,7 +223,7 @@ def cmd_perf_tick(args: argparse.Namespace) -> int:
     from swarm.analysis.perf import tick_benchmark
 
     try:
-        result = tick_benchmark(args.robots, args.ticks, step_timeout=args.step_timeout)
+        result = tick_benchmark(args.robots, args.ticks, step_timeout=args.step_timeout, insecure=args.insecure)
     except RuntimeError as exc:
         raise UsageError(str(exc)) from None
     if args.json:
@@ -287,6 +287,47 @@ _run_id = _identifier("run id")
 _robot_id = _identifier("robot id")
 
 
+def _login(args: argparse.Namespace, user: str):
+    """The credentials of ``user`` for this run (``--credentials``), or None with ``--insecure``."""
+    from swarm.process.credentials import CredentialsError, load_credentials
+
+    if args.insecure and args.credentials:
+        raise UsageError("--credentials and --insecure: give one")
+    if args.insecure:
+        return None
+    if not args.credentials:
+        raise UsageError(
+            f"give --credentials FILE ({user}'s, from the run's credentials: see swarm world --credentials) "
+            "or --insecure"
+        )
+    try:
+        return load_credentials(args.credentials, run_id=args.run_id, user=user)
+    except CredentialsError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _world_login(args: argparse.Namespace, scenario: Scenario):
+    """The world's credentials for this run, every user's file made in the ``--credentials`` directory if missing
+    (or None with ``--insecure``)."""
+    from swarm.process.credentials import CredentialsError, ensure_credentials, load_credentials, run_users
+    from swarm.protocol.access import WORLD
+
+    if args.insecure and args.credentials:
+        raise UsageError("--credentials and --insecure: give one")
+    if args.insecure:
+        return None
+    if not args.credentials:
+        raise UsageError("give --credentials DIR (each role's file is made there if missing) or --insecure")
+    folder = Path(args.credentials)
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"--credentials {folder}: the world takes the run's credentials directory")
+    try:
+        ensure_credentials(folder, args.run_id, run_users([r.id for r in scenario.robots]))
+        return load_credentials(folder, run_id=args.run_id, user=WORLD)
+    except (CredentialsError, OSError) as exc:
+        raise UsageError(f"--credentials {folder}: {exc}") from None
+
+
 def cmd_world(args: argparse.Namespace) -> int:
     from swarm.session.world_host import WorldSettings
     from swarm.world.server import WorldOptions, serve_world
@@ -303,7 +344,8 @@ def cmd_world(args: argparse.Namespace) -> int:
         wait_for_recorder=args.wait_for_recorder,
         trajectories=args.trajectories,
     )
-    options = WorldOptions(args.listen, settings, args.report, args.zenoh_config, tuple(args.connect))
+    credentials = _world_login(args, scenario)
+    options = WorldOptions(args.listen, settings, args.report, args.zenoh_config, tuple(args.connect), credentials)
     try:
         return serve_world(scenario, scenario.seed, options)
     except ConnectionError as exc:
@@ -322,7 +364,12 @@ def cmd_agent(args: argparse.Namespace) -> int:
         debug=args.debug,
         map_every=defaults.MAP_EVERY if args.map_every is None else args.map_every,
     )
-    return run_agent_process(AgentOptions(args.connect, settings, args.join_timeout, zenoh_config=args.zenoh_config))
+    from swarm.protocol.access import robot_user
+
+    credentials = _login(args, robot_user(args.robot))
+    return run_agent_process(
+        AgentOptions(args.connect, settings, args.join_timeout, zenoh_config=args.zenoh_config, credentials=credentials)
+    )
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -341,6 +388,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             viewer=args.viewer,
             zenoh_config=args.zenoh_config,
             map_robot=args.map_robot,
+            credentials=_login(args, "recorder"),
         )
     )
 
@@ -385,6 +433,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         map_every=defaults.MAP_EVERY if args.map_every is None else args.map_every,
         run_id=args.run_id,
         map_robot=args.map_robot,
+        credentials=args.credentials,
+        insecure=args.insecure,
     )
     return launch(options)
 
@@ -392,6 +442,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _some(names, limit: int = 8) -> str:
     names = list(names)
     return ", ".join(names[:limit]) + (f", … ({len(names)} in all)" if len(names) > limit else "")
+
+
+def _add_login_flags(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--credentials", metavar="PATH", default=None, help=what)
+    parser.add_argument(
+        "--insecure", action="store_true", help="no credentials: anyone who reaches the run may join, drive or forge"
+    )
 
 
 def _add_timing_flags(parser: argparse.ArgumentParser) -> None:
@@ -537,6 +594,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="with --record: the robot whose imaginary map the 3-D view shows (default: the first)",
     )
+    _add_login_flags(run, "keep the run's credentials in this directory (default: a private one, removed at the end)")
     _add_timing_flags(run)
     run.set_defaults(func=cmd_run)
 
@@ -559,6 +617,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the robot whose imaginary map the 3-D view shows (default: the first)",
     )
     record.add_argument("--zenoh-config", metavar="FILE", default=None)
+    _add_login_flags(record, "the recorder's credentials file (recorder.json of the run's credentials)")
     record.set_defaults(func=cmd_record)
 
     world = verbs.add_parser(
@@ -588,6 +647,7 @@ def build_parser() -> argparse.ArgumentParser:
     world.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here at the end")
     world.add_argument("--trajectories", action="store_true", help="include trajectories in the report")
     world.add_argument("--zenoh-config", metavar="FILE", default=None, help="a Zenoh JSON5 config file to start from")
+    _add_login_flags(world, "the run's credentials directory: every role's file is made there if missing")
     world.add_argument("--wait-for-recorder", action="store_true", help="do not start before a recorder has joined")
     world.add_argument(
         "--connect",
@@ -614,6 +674,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"seconds to find the world (default {defaults.JOIN_TIMEOUT:g})",
     )
     agent.add_argument("--zenoh-config", metavar="FILE", default=None)
+    _add_login_flags(agent, "this robot's credentials file (robot-<id>.json of the run's credentials)")
     agent.add_argument(
         "--debug",
         action="store_true",
@@ -667,6 +728,7 @@ def build_parser() -> argparse.ArgumentParser:
     tick.add_argument("--ticks", type=_positive_int, default=100)
     tick.add_argument("--step-timeout", type=_positive_float, default=10.0)
     tick.add_argument("--json", action="store_true", help="print JSON")
+    tick.add_argument("--insecure", action="store_true", help="without credentials (to measure what they cost)")
     tick.set_defaults(func=cmd_perf_tick)
     rec = perf_verbs.add_parser(
         "record",

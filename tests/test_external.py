@@ -8,7 +8,7 @@ import time
 import pytest
 
 from swarm.protocol import Join, encode
-from tests.procs import ROOT, endpoint, spawn, stop
+from tests.procs import ROOT, credentials_of, endpoint, spawn, stop
 from tests.zenoh_tap import Tap
 
 THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
@@ -32,12 +32,26 @@ def test_example_agent_imports_only_zenoh_and_the_standard_library():
 def mixed_run(tmp_path, run_id: str, run_args=(), agent_args=()) -> tuple[dict, int]:
     """``swarm run`` of the three-robot scenario with robot c driven by the example agent: (report, its pid)."""
     where, report = endpoint(), tmp_path / "run.json"
+    login = credentials_of(run_id, "robot-c", ["a", "b", "c"])  # the run's credentials, made before it starts
     run = spawn(
-        ["run", THREE, "--external", "c", "--listen", where, "--run-id", run_id, "--report", str(report), *run_args],
+        ["run", THREE, "--external", "c", "--listen", where, "--run-id", run_id, "--report", str(report),
+         "--credentials", str(login.parent), *run_args],
         log=tmp_path / "run.log",
-    )
+    )  # fmt: skip
     outside = subprocess.Popen(
-        [sys.executable, EXAMPLE, "--connect", where, "--run-id", run_id, "--robot", "c", *agent_args],
+        [
+            sys.executable,
+            EXAMPLE,
+            "--connect",
+            where,
+            "--run-id",
+            run_id,
+            "--robot",
+            "c",
+            "--credentials",
+            str(login),
+            *agent_args,
+        ],
         stdout=subprocess.DEVNULL,
         stderr=open(tmp_path / "outside.log", "w"),
         cwd=tmp_path,
@@ -76,6 +90,8 @@ def test_an_outside_agents_planning_data_is_recorded(tmp_path, how, monkeypatch)
 
 
 def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
+    """The protocol's own defences, in an insecure run (anyone may put on any key): every bad input judged, the
+    reasons as documented. (An authenticated run keeps such an agent to its own robot's keys: test_security.py.)"""
     where = endpoint()
     report = tmp_path / "world.json"
     world = spawn(
@@ -92,10 +108,11 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
             "1",
             "--rejoin-timeout",
             "1",
+            "--insecure",
         ],
         log=tmp_path / "w.log",
     )
-    agents = [spawn(["agent", "--connect", where, "--run-id", "hostile", "--robot", r]) for r in "ab"]
+    agents = [spawn(["agent", "--connect", where, "--run-id", "hostile", "--robot", r, "--insecure"]) for r in "ab"]
     try:
         with Tap(where, "hostile") as tap:
             token = tap.join("c", "hostile-test")["token"]

@@ -39,8 +39,20 @@ def test_zenoh_lockstep_trajectories_equal_the_golden_ones(tmp_path, case):
     overrides = (["--seed", str(seed)] if seed is not None else []) + (
         ["--moving-step", str(moving_step)] if moving_step is not None else []
     )
-    run = spawn(["run", str(ROOT / scenario), "--planner", planner, "--trajectories", "--report", str(report),
-                 "--step-timeout", "30", *overrides])  # fmt: skip
+    run = spawn(
+        [
+            "run",
+            str(ROOT / scenario),
+            "--planner",
+            planner,
+            "--trajectories",
+            "--report",
+            str(report),
+            "--step-timeout",
+            "30",
+            *overrides,
+        ]
+    )
     try:
         assert run.wait(timeout=240) == 0
     finally:

@@ -183,11 +183,14 @@ def test_every_message_of_a_real_run_validates(tmp_path):
             "--run-id",
             "tap",
             "--wait-for-recorder",
+            "--insecure",  # the test's tap sees every message of the run
         ],
         log=tmp_path / "w.log",
     )
     agents = [
-        spawn(["agent", "--connect", where, "--run-id", "tap", "--robot", r, "--debug", "--map-every", "5"])
+        spawn(
+            ["agent", "--connect", where, "--run-id", "tap", "--robot", r, "--debug", "--map-every", "5", "--insecure"]
+        )
         for r in "abc"
     ]
     try:

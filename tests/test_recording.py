@@ -395,8 +395,11 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
         frames = pack_debug_frames({"a": encode({**good_debug, "tick": tick})})
         assert handle("state", good_state_at(tick), frames) is not None
     # the world's own key only, ticks within the run and never going back
-    for key, payload in (("swarm/*/state", good_state_at(last + 6)), ("swarm/fuzz/state", good_state_at(last)),
-                         ("swarm/fuzz/state", good_state_at(5000))):  # fmt: skip
+    for key, payload in (
+        ("swarm/*/state", good_state_at(last + 6)),
+        ("swarm/fuzz/state", good_state_at(last)),
+        ("swarm/fuzz/state", good_state_at(5000)),
+    ):
         assert intake.take("state", Sample(key, payload, None)) is None
     recorder.close()
     assert sum(intake.rejected.values()) >= 14 and "swarm/fuzz/state (attachment)" in intake.rejected

@@ -14,14 +14,14 @@ import zenoh
 
 from swarm.protocol import Join, encode
 from swarm.protocol.convert import command
-from tests.procs import ROOT, SWARM, alive, children_of, endpoint, spawn, stop, wait_for_text
+from tests.procs import ROOT, SWARM, alive, children_of, endpoint, spawn, stop, wait_for_text, with_login
 from tests.zenoh_tap import Tap
 
 THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
 SLOW = ["--moving-step", "0.02", "--max-ticks", "20000"]  # a run that lasts a few seconds
 
 
-def start_run(tmp_path, run_id, *extra):
+def start_run(tmp_path, run_id, *extra):  # extra may hold --insecure
     where = endpoint()
     report = tmp_path / f"{run_id}.json"
     log = tmp_path / f"{run_id}.log"
@@ -169,15 +169,41 @@ def fuzz_payloads(rng: np.random.Generator, token: str, count: int):
         yield robot, payload
 
 
-def test_fuzzing_every_world_key_changes_nothing(tmp_path):
-    where, world, report, log = start_run(
-        tmp_path, "fuzz", "--trajectories", "--step-timeout", "0.5", "--rejoin-timeout", "1"
+def _world_output_floods(rng: np.random.Generator, count: int):
+    """(key, payload) pairs on the keys only the world may put on, and on wildcard keys: a forged status that ends
+    the run, a state from the far future, senses for other robots, errors, joins answered as if by the world."""
+    good_status = (
+        b'{"v":1,"type":"status","phase":"ended","tick":9,"max_ticks":20000,"joined":[],"robots":[],"outcome":"caught"}'
     )
-    agents = [agent(where, "fuzz", r) for r in "ab"]
+    future_state = (
+        b'{"v":1,"type":"state","tick":19999,"time":19999.0,"robots":[],"obstacles":[],"targets":[],"events":[]}'
+    )
+    far_sense = (b'{"v":1,"type":"sense","tick":19000,"time":19000.0,"robot":"a","position":[0,0],"target":null,'
+                 b'"target_id":null,"obstacles":[],"peers":[],"deadline":1.0}')  # fmt: skip
+    keys = ["status", "state", "sense/a", "sense/b", "errors/a", "cmd/*", "**", "world/alive", "join/a", "info"]
+    payloads = [good_status, future_state, far_sense, rng.bytes(64)]
+    for k in range(count):
+        key = keys[k % len(keys)]
+        yield (f"swarm/*/{key}" if k % 3 == 0 else f"swarm/fuzz/{key}"), payloads[int(rng.integers(len(payloads)))]
+
+
+@pytest.mark.parametrize("secure", [True, False], ids=["authenticated", "insecure"])
+def test_fuzzing_every_world_key_changes_nothing(tmp_path, secure):
+    """10 000 hostile commands from the agent of robot c. Authenticated, also 1 000 hostile messages on the world's
+    own keys and on wildcard keys, while a recorder records: none of it moves anything, misleads an agent or
+    enters the recording (insecure runs keep only the protocol's defences: docs/protocol.md, Security)."""
+    login = [] if secure else ["--insecure"]
+    rrd = tmp_path / "fuzz.rrd"
+    where, world, report, log = start_run(
+        tmp_path, "fuzz", "--trajectories", "--step-timeout", "0.5", "--rejoin-timeout", "1", "--wait-for-recorder",
+        *login,
+    )  # fmt: skip
+    agents = [spawn(["agent", "--connect", where, "--run-id", "fuzz", "--robot", r, *login]) for r in "ab"]
+    recorder = spawn(["record", "--connect", where, "--run-id", "fuzz", "--out", str(rrd), *login])
     rng = np.random.default_rng(20261213)
-    sent = 0
+    sent = forged = 0
     try:
-        with Tap(where, "fuzz") as tap:
+        with Tap(where, "fuzz", user="robot-c" if secure else None) as tap:
             token = tap.join("c", "fuzzer")["token"]
             presence = tap.declare_token("alive/c")
             # hostile queries: joins with garbage payloads and for robots that do not exist, and the info key
@@ -192,47 +218,70 @@ def test_fuzzing_every_world_key_changes_nothing(tmp_path):
                 ][k % 4]
                 query_answers += len(tap.get(key, payload, timeout=2.0))
             flood_started = time.monotonic()
-            for robot, payload in fuzz_payloads(rng, token, 10_000):
+            for k, (robot, payload) in enumerate(fuzz_payloads(rng, token, 10_000)):
                 tap.session.put(f"swarm/fuzz/cmd/{robot}", payload, congestion_control=zenoh.CongestionControl.BLOCK)
-                sent += 1
-                if sent % 500 == 0:
+                sent += robot == "c" or not secure  # authenticated, only c's own key reaches the world
+                if k % 500 == 499:
                     time.sleep(0.05)
+            if secure:
+                for key, payload in _world_output_floods(rng, 1000):
+                    tap.session.put(key, payload)
+                    forged += 1
+                fake_world = tap.session.liveliness().declare_token("swarm/fuzz/world/alive")
             flooded_for = time.monotonic() - flood_started
             time.sleep(2.0)  # the world says, a second later at most, what it did not answer one by one
-            errors = [m for k, m in tap.decoded("error") if "/cmd/" in m["key"]]
+            errors = [m for _, m in tap.decoded("error") if "/cmd/" in m["key"]]
             presence.undeclare()  # the fuzzer leaves: c is lost, the run can end
             assert world.wait(timeout=180) == 0, log.read_text()[-3000:]
+            assert recorder.wait(timeout=60) == 0
+            for a in agents:
+                assert a.wait(timeout=15) == 0  # they left at the world's real end, not at a forged one
+            if secure:
+                fake_world.undeclare()
     finally:
-        stop(world, *agents)
+        stop(world, recorder, *agents)
     data = json.loads(report.read_text())
     judged, dropped = data["errors_sent"], data["inputs_dropped_unread"]
-    print(f"{sent} hostile commands in {flooded_for:.1f} s: {len(errors)} answers on the errors key, {judged} judged, "
-          f"{dropped} dropped unread; {query_answers} query replies")  # fmt: skip
-    assert sent >= 10_000 and data["errors_sent"] + data["inputs_dropped_unread"] >= sent  # each one accounted for
+    print(
+        f"{sent} hostile commands reached the world in {flooded_for:.1f} s (+{forged} forged world messages): "
+        f"{len(errors)} answers, {judged} judged, {dropped} dropped unread; {query_answers} query replies"
+    )
+    assert sent >= 3_000 and judged + dropped >= sent  # each one that reached the world accounted for
     assert all(e["reason"] and e["severity"] == "error" for e in errors)
     summaries = [e for e in errors if e["reason"].startswith("in the last second")]
     assert summaries and len(errors) - len(summaries) <= 20 * (flooded_for + 3) * 5  # answers capped (5 robot keys)
-    assert query_answers == 200  # every query got an answer (a join_ok is impossible: c is driven)
+    # every query got an answer; authenticated, c may ask only for itself (the rest never reach the world)
+    assert query_answers == (50 if secure else 200)
     robots = {r["id"]: r for r in data["robots"]}
     assert robots["a"]["caught"] and robots["b"]["caught"] and robots["c"]["status"] == "lost"
     c_path = np.array(data["trajectories"]["c"])
     assert np.all(c_path == c_path[0])  # no hostile command ever moved c
     assert data["collisions"] == {"obstacle": 0, "robot": 0}
+    if secure:  # the recording holds the world's ticks only
+        import rerun as rr
+
+        frame = rr.chunk.RrdReader(str(rrd)).stream().collect().reader(index="tick", contents="/world/**").to_pandas()
+        assert frame["tick"].max() == data["ticks"]
 
 
-def test_two_runs_on_one_endpoint_do_not_see_each_other(tmp_path):
+def test_two_insecure_runs_on_one_endpoint_do_not_see_each_other(tmp_path):
+    """Run ids keep insecure runs apart on one network. (An authenticated world takes only its own run's users,
+    so another run's agents cannot even connect through it.)"""
     hub = endpoint()
     report_one, report_two = tmp_path / "one.json", tmp_path / "two.json"
     # run one is the hub of the other's traffic too, so it must outlast it: make it slow
     one = spawn(
-        ["world", THREE, "--listen", hub, "--run-id", "one", "--report", str(report_one), *SLOW],
+        ["world", THREE, "--listen", hub, "--run-id", "one", "--report", str(report_one), *SLOW, "--insecure"],
         log=tmp_path / "one.log",
     )
     two = spawn(
-        ["world", THREE, "--listen", endpoint(), "--connect", hub, "--run-id", "two", "--report", str(report_two)],
+        ["world", THREE, "--listen", endpoint(), "--connect", hub, "--run-id", "two", "--report", str(report_two),
+         "--insecure"],
         log=tmp_path / "two.log",
-    )
-    agents = [agent(hub, run, r) for run in ("one", "two") for r in "abc"]  # all of them through the first world's port
+    )  # fmt: skip
+    # all of them through the first world's port
+    agents = [spawn(["agent", "--connect", hub, "--run-id", run, "--robot", r, "--insecure"])
+              for run in ("one", "two") for r in "abc"]  # fmt: skip
     try:
         assert two.wait(timeout=120) == 0
         assert one.wait(timeout=120) == 0
@@ -281,7 +330,7 @@ def test_world_and_agents_on_two_hosts_over_tcp(tmp_path):
         world = subprocess.Popen(
             in_host(hosts[0])
             + SWARM
-            + ["world", THREE, "--listen", where, "--run-id", "hosts", "--report", str(report)],
+            + with_login(["world", THREE, "--listen", where, "--run-id", "hosts", "--report", str(report)]),
             cwd=ROOT,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
@@ -289,7 +338,9 @@ def test_world_and_agents_on_two_hosts_over_tcp(tmp_path):
         )
         agents = [
             subprocess.Popen(
-                in_host(hosts[1]) + SWARM + ["agent", "--connect", where, "--run-id", "hosts", "--robot", r],
+                in_host(hosts[1])
+                + SWARM
+                + with_login(["agent", "--connect", where, "--run-id", "hosts", "--robot", r]),
                 cwd=ROOT,
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.DEVNULL,
@@ -312,7 +363,7 @@ def test_world_and_agents_on_two_hosts_over_tcp(tmp_path):
 
 def test_wildcard_queries_get_a_reason_and_do_not_hurt_the_world(tmp_path):
     where = endpoint()
-    world = spawn(["world", THREE, "--listen", where, "--run-id", "wild", "--join-timeout", "5"])
+    world = spawn(["world", THREE, "--listen", where, "--run-id", "wild", "--join-timeout", "5", "--insecure"])
     try:
         with Tap(where, "wild") as tap:
             answer = tap.ask("join/**", b'{"v":1,"type":"join","robot":"a"}')
@@ -374,12 +425,12 @@ def test_the_last_robot_lost_waits_for_its_agent_and_continues_when_it_rejoins(t
     )
     first = replacement = None
     try:
-        with Tap(where, run_id) as tap:
+        with Tap(where, run_id, user="viewer") as tap, Tap(where, run_id, user="robot-r0") as hand:
             presence = None
-            if how == "leave":
-                token = tap.join("r0", "hand")["token"]
-                presence = tap.declare_token("alive/r0")
-                _drive_by_hand(tap, token, "r0", 20)
+            if how == "leave":  # an agent of ours, by hand: it joins, drives a little, and goes
+                token = hand.join("r0", "hand")["token"]
+                presence = hand.declare_token("alive/r0")
+                _drive_by_hand(hand, token, "r0", 20)
             else:
                 first = agent(where, run_id, "r0", log=tmp_path / "first.log")
                 assert wait_for_text(log, "running:", 60)

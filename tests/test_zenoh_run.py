@@ -91,12 +91,27 @@ def test_agent_leaves_within_3_s_when_the_world_dies(tmp_path):
 
 def test_an_unknown_robot_is_refused_with_a_reason(tmp_path):
     where = endpoint()
-    world = spawn(["world", PAPER, "--listen", where, "--run-id", "x", "--join-timeout", "5"])
+    world = spawn(["world", PAPER, "--listen", where, "--run-id", "x", "--join-timeout", "5", "--insecure"])
     log = tmp_path / "agent.log"
     try:
-        agent = spawn(["agent", "--connect", where, "--run-id", "x", "--robot", "nobody"], log=log)
+        agent = spawn(["agent", "--connect", where, "--run-id", "x", "--robot", "nobody", "--insecure"], log=log)
         assert agent.wait(timeout=30) == 4
         assert "no robot 'nobody' in this run" in log.read_text()
+    finally:
+        stop(world)
+
+
+def test_an_agent_whose_credentials_the_world_does_not_know_cannot_connect(tmp_path):
+    where = endpoint()
+    world = spawn(["world", PAPER, "--listen", where, "--run-id", "y", "--join-timeout", "5"])
+    log = tmp_path / "agent.log"
+    try:
+        time.sleep(1.0)  # the world has read its users: robot-nobody is not one of them
+        agent = spawn(["agent", "--connect", where, "--run-id", "y", "--robot", "nobody", "--join-timeout", "2"],
+                      log=log)  # fmt: skip
+        assert agent.wait(timeout=30) == 3
+        text = log.read_text()
+        assert f"cannot reach {where} (or it refused robot-nobody's credentials)" in text and "Traceback" not in text
     finally:
         stop(world)
 
@@ -190,7 +205,7 @@ def test_realtime_mode_keeps_its_period_and_applies_late_commands(tmp_path):
     )
     agents = [spawn(["agent", "--connect", where, "--run-id", "rt", "--robot", r]) for r in "ab"]
     try:
-        with Tap(where, "rt") as tap:
+        with Tap(where, "rt", user="robot-c") as tap:
             token = tap.join("c", "late")["token"]
             deadline = time.monotonic() + 30
             presence = tap.declare_token("alive/c")

@@ -10,18 +10,37 @@ from swarm.process.zenoh_transport import ZenohTransport, agent_config
 from swarm.protocol import Join, encode
 
 
+def _allowed(user: str) -> tuple[str, ...]:
+    """The keys a role may receive (swarm.protocol.access): what a logged-in Tap subscribes to."""
+    if user.startswith("robot-"):
+        robot = user[len("robot-") :]
+        return (f"sense/{robot}", f"errors/{robot}", "status")
+    return {"viewer": ("state", "status"), "recorder": ("state", "status", "errors/*", "debug/*")}[user]
+
+
 class Tap:
-    def __init__(self, endpoint: str, run_id: str):
-        self.endpoint, self.prefix = endpoint, f"swarm/{run_id}"
+    """A test's own client: insecure (it sees everything of an insecure run), or logged in as ``user`` of the run's
+    credentials (it sees what that role may)."""
+
+    def __init__(self, endpoint: str, run_id: str, user: str | None = None):
+        self.endpoint, self.prefix, self.run_id, self.user = endpoint, f"swarm/{run_id}", run_id, user
         self.messages: list[tuple[str, bytes]] = []
         self.attachments: list[tuple[str, bytes, bytes]] = []  # (key, payload, attachment) of the samples that had one
         self._lock = threading.Lock()
         self.session = None
 
     def __enter__(self) -> Tap:
-        self.transport = ZenohTransport.open(lambda: agent_config(self.endpoint), retry_for=30)
+        login = None
+        if self.user is not None:
+            from swarm.process.credentials import load_credentials
+            from tests.procs import credentials_of
+
+            login = load_credentials(credentials_of(self.run_id, self.user), run_id=self.run_id, user=self.user)
+        self.transport = ZenohTransport.open(lambda: agent_config(self.endpoint, None, login), retry_for=30)
         self.session = self.transport.session
-        self._subscriber = self.session.declare_subscriber(f"{self.prefix}/**", self._on)  # kept: dropping undeclares
+        keys = ("**",) if self.user is None else _allowed(self.user)
+        # kept: dropping a subscriber undeclares it
+        self._subscribers = [self.session.declare_subscriber(f"{self.prefix}/{key}", self._on) for key in keys]
         return self
 
     def _on(self, sample) -> None:

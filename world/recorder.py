@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 from swarm import defaults
 from swarm.defaults import Exit
+from swarm.process.credentials import Credentials
 from swarm.process.preload import preload, wait_for
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, agent_config
@@ -39,6 +40,7 @@ class RecorderOptions:
     batch_every: float = defaults.BATCH_EVERY  # seconds between looks at the inbox
     zenoh_config: str | None = None
     map_robot: str | None = None  # whose imaginary map the 3-D view shows (None: the first robot)
+    credentials: Credentials | None = None  # the recorder's user and password; None: an insecure run
 
 
 def _log(text: str) -> None:
@@ -82,12 +84,13 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
     try:
         try:
             transport = ZenohTransport.open(
-                lambda: agent_config(options.connect, options.zenoh_config),
+                lambda: agent_config(options.connect, options.zenoh_config, options.credentials),
                 retry_for=options.join_timeout,
                 should_stop=lambda: stop["signal"],
             )
         except ConnectionError as exc:
-            _log(f"cannot reach {options.connect}: {exc}")
+            refused = f" (or it refused {options.credentials.user}'s credentials)" if options.credentials else ""
+            _log(f"cannot reach {options.connect}{refused}: {exc}")
             return Exit.UNREACHABLE
 
         # state carries the agents' debug data as its attachment; debug/<robot> is for agents that publish it apart

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import sys
+import tempfile
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,8 +13,10 @@ from pathlib import Path
 from swarm.core.kinds import Outcome
 from swarm.core.scenario import Scenario
 from swarm.defaults import Exit, exit_code_of
+from swarm.process.credentials import Credentials, dictionary_file
 from swarm.process.signals import stop_signals
-from swarm.process.zenoh_transport import ZenohTransport, world_config
+from swarm.process.zenoh_transport import ZenohTransport, agent_config, world_config
+from swarm.protocol import Keys
 from swarm.session.events import StopAsked
 from swarm.session.transport import ThreadInbox
 from swarm.session.world_host import WorldHost, WorldSettings
@@ -29,6 +32,7 @@ class WorldOptions:
     report: str | None = None
     zenoh_config: str | None = None
     connect: tuple[str, ...] = ()  # other Zenoh nodes (a router, another world) to connect to
+    credentials: Credentials | None = None  # the world's (every user of the run); None: an insecure run
 
 
 def _log(text: str) -> None:
@@ -38,9 +42,29 @@ def _log(text: str) -> None:
 def serve_world(scenario: Scenario, seed: int, options: WorldOptions) -> int:
     """Run to the end; the exit code for the outcome (swarm.defaults). ConnectionError if it cannot listen."""
     inbox = ThreadInbox()
-    transport = ZenohTransport.open(lambda: world_config(options.listen, options.zenoh_config, options.connect))
+    try:
+        _refuse_a_second_world(options)
+    except WorldConflict as exc:
+        _log(str(exc))
+        return Exit.REFUSED
+    with tempfile.TemporaryDirectory(prefix="swarm-world-") as private:
+        # Zenoh reads the users' passwords once, when the session opens: the file lives no longer than that
+        dictionary = dictionary_file(options.credentials, private) if options.credentials else None
+        robots = tuple(r.id for r in scenario.robots)
+        transport = ZenohTransport.open(
+            lambda: world_config(
+                options.listen,
+                options.zenoh_config,
+                options.connect,
+                credentials=options.credentials,
+                dictionary=dictionary,
+                robots=robots,
+            )
+        )
     host = WorldHost(scenario, seed, options.settings, transport.send, clock=inbox.clock, log=_log)
     failure = None
+    if options.credentials is None:
+        _log("insecure run: anyone who can reach this endpoint may join, drive or forge (--insecure)")
     with stop_signals(lambda signum: inbox.put(StopAsked(Outcome.INTERRUPTED))):
         try:
             s = options.settings
@@ -60,6 +84,22 @@ def serve_world(scenario: Scenario, seed: int, options: WorldOptions) -> int:
         report["internal_error"] = failure
     _write_report(report, options.report)
     return exit_code_of(outcome)
+
+
+def _refuse_a_second_world(options: WorldOptions) -> None:
+    """Joined to other nodes, look for a world of this run there first, logged in as the run's world (a world's own
+    access rules would hide the other from it)."""
+    keys = Keys(options.settings.run_id)
+    for endpoint in options.connect if options.credentials is not None else ():
+        try:
+            probe = ZenohTransport.open(lambda endpoint=endpoint: agent_config(endpoint, None, options.credentials))
+        except ConnectionError:
+            continue  # nothing there (yet) that would accept the run's world
+        try:
+            if probe.tokens(keys.world_alive, timeout=1.0):
+                raise WorldConflict(f"a world for run {keys.run_id!r} is already alive on this network; not starting")
+        finally:
+            probe.close()
 
 
 def _write_report(report: dict, path_text: str | None) -> None:

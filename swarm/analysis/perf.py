@@ -83,15 +83,18 @@ def _peak_rss_mb(pid: int) -> float | None:
     return None
 
 
-def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[str, Any]:
-    """A lockstep run over Zenoh on loopback: world + one agent process per robot, circle-swap load."""
+def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0, insecure: bool = False) -> dict[str, Any]:
+    """A lockstep run over Zenoh on loopback: world + one agent process per robot, circle-swap load; logged in
+    with the run's credentials (as every run is by default) unless ``insecure``."""
     import json
     import subprocess
     import sys
     import tempfile
     from pathlib import Path
 
-    from swarm.process.launch import _spawn, _stop_all, free_port
+    from swarm.process.credentials import ensure_credentials, role_file, run_users
+    from swarm.process.launch import free_port, spawn_child, stop_all
+    from swarm.protocol.access import robot_user
 
     with tempfile.TemporaryDirectory(prefix="swarm-perf-") as tmp:
         scenario = Path(tmp) / "circle.toml"
@@ -99,9 +102,17 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[
         report = Path(tmp) / "report.json"
         endpoint = f"tcp/127.0.0.1:{free_port()}"
         python = [sys.executable, "-m", "swarm.cli"]
+        robot_ids = [f"r{k}" for k in range(robots)]
+        if insecure:
+            world_login, agent_login = ["--insecure"], {r: ["--insecure"] for r in robot_ids}
+        else:
+            credentials = Path(tmp) / "credentials"
+            ensure_credentials(credentials, "perf", run_users(robot_ids))
+            world_login = ["--credentials", str(credentials)]
+            agent_login = {r: ["--credentials", str(role_file(credentials, robot_user(r)))] for r in robot_ids}
         launched = time.time()
         children_before = _children_cpu_s()
-        world = _spawn(
+        world = spawn_child(
             python
             + [
                 "world",
@@ -116,14 +127,16 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[
                 repr(step_timeout),
                 "--join-timeout",
                 "120",
+                *world_login,
             ]
         )
         agents = [
-            _spawn(
+            spawn_child(
                 python
-                + ["agent", "--connect", endpoint, "--run-id", "perf", "--robot", f"r{k}", "--join-timeout", "120"]
+                + ["agent", "--connect", endpoint, "--run-id", "perf", "--robot", r, "--join-timeout", "120"]
+                + agent_login[r]
             )
-            for k in range(robots)
+            for r in robot_ids
         ]
         peaks: dict[int, float] = {}
         world_peak = 0.0
@@ -141,8 +154,8 @@ def tick_benchmark(robots: int, ticks: int, step_timeout: float = 10.0) -> dict[
                     pass
             finished = time.time()
         finally:
-            _stop_all([world], grace=5.0)
-            _stop_all(agents, grace=5.0)
+            stop_all([world], grace=5.0)
+            stop_all(agents, grace=5.0)
         cpu_s = _children_cpu_s() - children_before  # every process of the run, reaped
         try:
             data = json.loads(report.read_text())

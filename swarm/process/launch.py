@@ -12,6 +12,7 @@ import ctypes
 import json
 import os
 import secrets
+import shutil
 import signal
 import socket
 import subprocess
@@ -23,8 +24,10 @@ from pathlib import Path
 from typing import Any
 
 from swarm import defaults
+from swarm.process.credentials import ensure_credentials, role_file, run_users
+from swarm.protocol.access import RECORDER, robot_user
 
-__all__ = ["RunOptions", "format_report", "free_port", "launch"]
+__all__ = ["RunOptions", "format_report", "free_port", "launch", "spawn_child", "stop_all"]
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,8 @@ class RunOptions:
     map_robot: str | None = None
     extra_world_args: tuple[str, ...] = ()
     extra_agent_args: tuple[str, ...] = ()
+    credentials: str | None = None  # a directory to keep the run's credentials in (default: a private one, removed)
+    insecure: bool = False  # no credentials: anyone on the network may join, drive or forge
 
 
 def free_port() -> int:
@@ -69,7 +74,7 @@ def _die_with_parent() -> None:  # runs in the child between fork and exec: no P
         pass
 
 
-def _spawn(command: list[str]) -> subprocess.Popen:
+def spawn_child(command: list[str]) -> subprocess.Popen:
     return subprocess.Popen(
         command,
         stdin=subprocess.DEVNULL,
@@ -78,7 +83,7 @@ def _spawn(command: list[str]) -> subprocess.Popen:
     )
 
 
-def _stop_all(processes: list[subprocess.Popen], grace: float) -> None:
+def stop_all(processes: list[subprocess.Popen], grace: float) -> None:
     """SIGTERM what still runs, wait up to ``grace`` seconds, then SIGKILL; always reap."""
     for p in processes:
         if p.poll() is None:
@@ -105,8 +110,17 @@ def launch(options: RunOptions) -> int:
     endpoint = options.listen or f"tcp/127.0.0.1:{free_port()}"
     run_id = options.run_id or f"run-{secrets.token_hex(4)}"
     python = [sys.executable, "-m", "swarm.cli"]
-    own_report = options.report is None
-    report_path = options.report or os.path.join(tempfile.mkdtemp(prefix="swarm-run-"), "report.json")
+    private = tempfile.mkdtemp(prefix="swarm-run-")  # 0700: the report (unless asked for) and the credentials
+    report_path = options.report or os.path.join(private, "report.json")
+    if options.insecure:
+        world_login = recorder_login = ["--insecure"]
+        agent_login = {robot: ["--insecure"] for robot in options.robot_ids}
+    else:
+        credentials = options.credentials or os.path.join(private, "credentials")
+        ensure_credentials(credentials, run_id, run_users(list(options.robot_ids)))
+        world_login = ["--credentials", credentials]
+        recorder_login = ["--credentials", str(role_file(credentials, RECORDER))]
+        agent_login = {r: ["--credentials", str(role_file(credentials, robot_user(r)))] for r in options.robot_ids}
     world_cmd = python + [
         "world",
         options.scenario,
@@ -124,6 +138,7 @@ def launch(options: RunOptions) -> int:
         repr(options.join_timeout),
         "--report",
         report_path,
+        *world_login,
     ]
     if options.planner is not None:
         world_cmd += ["--planner", options.planner]
@@ -150,11 +165,11 @@ def launch(options: RunOptions) -> int:
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     processes: list[subprocess.Popen] = []
     try:
-        world = _spawn(world_cmd)
+        world = spawn_child(world_cmd)
         processes.append(world)
         recorder = None
         if options.record:
-            recorder = _spawn(
+            recorder = spawn_child(
                 python
                 + [
                     "record",
@@ -167,6 +182,7 @@ def launch(options: RunOptions) -> int:
                     "--join-timeout",
                     repr(options.join_timeout),
                 ]
+                + recorder_login
                 + (["--viewer"] if options.viewer else [])
                 + (["--map-robot", options.map_robot] if options.map_robot else [])
             )
@@ -175,7 +191,7 @@ def launch(options: RunOptions) -> int:
         ours = [r for r in options.robot_ids if r not in options.external]
         for robot in ours:
             processes.append(
-                _spawn(
+                spawn_child(
                     python
                     + [
                         "agent",
@@ -187,15 +203,17 @@ def launch(options: RunOptions) -> int:
                         robot,
                         "--join-timeout",
                         repr(options.join_timeout),
+                        *agent_login[robot],
                     ]
                     + debug
                     + list(options.extra_agent_args)
                 )
             )
         if options.external:
+            logins = "; ".join(f"{r}: {' '.join(agent_login[r])}" for r in options.external)
             print(
                 f"[run] waiting up to {options.join_timeout:g} s for external agents of {', '.join(options.external)}: "
-                f"--connect {endpoint} --run-id {run_id}",
+                f"--connect {endpoint} --run-id {run_id} ({logins})",
                 file=sys.stderr,
                 flush=True,
             )
@@ -211,11 +229,11 @@ def launch(options: RunOptions) -> int:
         if "signal" in interrupted:
             name = signal.Signals(interrupted["signal"]).name
             print(f"[run] {name}: stopping the world and {len(processes) - 1} agent(s)", file=sys.stderr, flush=True)
-            _stop_all([world], grace=5.0)  # the world writes its report, then agents see it end
-            _stop_all(processes, grace=3.0)
+            stop_all([world], grace=5.0)  # the world writes its report, then agents see it end
+            stop_all(processes, grace=3.0)
             return 128 + interrupted["signal"]
         if world.poll() is None:
-            _stop_all([world], grace=5.0)
+            stop_all([world], grace=5.0)
         # agents leave on their own once the world said the run ended (give them a moment); the recorder
         # may need longer to write out the end of the file
         end = time.monotonic() + 3.0
@@ -224,7 +242,7 @@ def launch(options: RunOptions) -> int:
                 p.wait(timeout=max(0.0, (end + (27.0 if p is recorder else 0.0)) - time.monotonic()))
             except subprocess.TimeoutExpired:
                 pass
-        _stop_all(processes, grace=2.0)
+        stop_all(processes, grace=2.0)
         code = world.returncode
         report = _read(report_path)
         if report is None:
@@ -232,7 +250,7 @@ def launch(options: RunOptions) -> int:
             return code or 1
         report["agent_pids"] = [p.pid for p in processes[1:] if p is not recorder]
         print(format_report(report))
-        if not own_report:
+        if options.report:
             print(f"report: {report_path}")
         recorded = recorder is None or recorder.returncode == 0
         if options.record and recorded:
@@ -248,15 +266,10 @@ def launch(options: RunOptions) -> int:
             return code or 1
         return code if code is not None else 1
     finally:
-        _stop_all(processes, grace=2.0)
+        stop_all(processes, grace=2.0)
         for s, handler in previous.items():
             signal.signal(s, handler)
-        if own_report:
-            try:
-                os.unlink(report_path)
-                os.rmdir(os.path.dirname(report_path))
-            except OSError:
-                pass
+        shutil.rmtree(private, ignore_errors=True)
 
 
 def _read(path: str) -> dict[str, Any] | None:

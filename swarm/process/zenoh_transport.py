@@ -7,11 +7,14 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import zenoh
 
 from swarm import defaults
+from swarm.process.credentials import Credentials
 from swarm.protocol import MAX_PAYLOAD
+from swarm.protocol.access import access_control
 from swarm.session.transport import Query, Sample
 
 __all__ = ["ZenohTransport", "agent_config", "world_config"]
@@ -31,12 +34,32 @@ def _config(
     return config
 
 
-def world_config(listen: str, config_file: str | None = None, connect: tuple[str, ...] = ()) -> zenoh.Config:
-    return _config("peer", listen=[listen], connect=list(connect) or None, config_file=config_file)
+def world_config(
+    listen: str,
+    config_file: str | None = None,
+    connect: tuple[str, ...] = (),
+    *,
+    credentials: Credentials | None = None,
+    dictionary: Path | None = None,
+    robots: tuple[str, ...] = (),
+) -> zenoh.Config:
+    """The world's session: it listens; with ``credentials`` every session that connects must log in as one of
+    the run's users (checked against ``dictionary``), and may then do only what its role may (swarm.protocol.access)."""
+    config = _config("peer", listen=[listen], connect=list(connect) or None, config_file=config_file)
+    if credentials is not None:
+        login = {"user": credentials.user, "password": credentials.password, "dictionary_file": str(dictionary)}
+        config.insert_json5("transport/auth/usrpwd", json.dumps(login))
+        config.insert_json5("access_control", json.dumps(access_control(credentials.run_id, robots)))
+    return config
 
 
-def agent_config(connect: str, config_file: str | None = None) -> zenoh.Config:
-    return _config("client", connect=[connect], config_file=config_file)
+def agent_config(connect: str, config_file: str | None = None, credentials: Credentials | None = None) -> zenoh.Config:
+    """A client session of an agent, a recorder or a probe; with ``credentials`` it logs in as their user."""
+    config = _config("client", connect=[connect], config_file=config_file)
+    if credentials is not None:
+        login = {"user": credentials.user, "password": credentials.password}
+        config.insert_json5("transport/auth/usrpwd", json.dumps(login))
+    return config
 
 
 def _bounded(data, limit: int = MAX_PAYLOAD) -> bytes | int:

@@ -465,8 +465,13 @@ class WorldHost:
                 parts.append(f"{dropped} input(s) dropped unread (over {defaults.INPUTS_PER_SECOND} per second)")
             limit = f"answers are limited to {defaults.ANSWERS_PER_SECOND} per second per robot"
             reason = f"in the last second: {'; '.join(parts)} ({limit})"
-            message = Error(severity=Severity.ERROR, robot=robot[:64], key=self.keys.every("cmd"),
-                            tick=self.world.tick, reason=reason)  # fmt: skip
+            message = Error(
+                severity=Severity.ERROR,
+                robot=robot[:64],
+                key=self.keys.every("cmd"),
+                tick=self.world.tick,
+                reason=reason,
+            )
             self._send(self.keys.errors(robot), encode(message), None, True)
             self.unanswered += unanswered
             self.dropped_unread += dropped
