@@ -485,6 +485,22 @@ def _add_timing_flags(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def cmd_perf_flood(args: argparse.Namespace) -> int:
+    from swarm.analysis.perf import flood_benchmark
+
+    result = flood_benchmark(args.robots, args.ticks, args.repeat, args.rate)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(
+            f"{result['robots']} robots, {result['ticks']} ticks, {result['repeat']} pairs: "
+            f"{result['ticks_per_s_plain']:.1f} ticks/s plain, {result['ticks_per_s_flooded']:.1f} flooded at "
+            f"{result['flood_rate']:.0f} bad commands/s (median of pair ratios {result['ratio_paired']:.2f}); "
+            f"the world read {result['judged']:.0f}, dropped {result['dropped_unread']:.0f} unread"
+        )
+    return 0
+
+
 def cmd_perf_planner(args: argparse.Namespace) -> int:
     from swarm.analysis.perf import planner_benchmark
 
@@ -730,6 +746,18 @@ def build_parser() -> argparse.ArgumentParser:
     tick.add_argument("--json", action="store_true", help="print JSON")
     tick.add_argument("--insecure", action="store_true", help="without credentials (to measure what they cost)")
     tick.set_defaults(func=cmd_perf_tick)
+    flood = perf_verbs.add_parser(
+        "flood",
+        help="tick rate of a run flooded with bad commands",
+        description="An authenticated lockstep run (circle-swap load) with and without one process putting bad "
+        "commands on a robot's key as fast as it can, in interleaved pairs: ticks/s, and what the world read.",
+    )
+    flood.add_argument("--robots", type=_positive_int, default=5)
+    flood.add_argument("--ticks", type=_positive_int, default=300)
+    flood.add_argument("--repeat", type=_positive_int, default=3, help="pairs of runs (plain, flooded)")
+    flood.add_argument("--rate", type=float, default=0.0, help="bad commands a second (default 0: as fast as it can)")
+    flood.add_argument("--json", action="store_true", help="print JSON")
+    flood.set_defaults(func=cmd_perf_flood)
     rec = perf_verbs.add_parser(
         "record",
         help="cost of recording a run (time and file size)",

@@ -50,8 +50,10 @@ def test_an_agent_of_one_robot_can_neither_read_nor_steer_nor_forge_anything_of_
     the table against robots a and b, the agents, the status and the recording."""
     where, run_id = endpoint(), "steer"
     report, log, rrd = tmp_path / "world.json", tmp_path / "world.log", tmp_path / "run.rrd"
-    world = spawn(["world", THREE, "--listen", where, "--run-id", run_id, "--report", str(report), *PACED,
-                   "--wait-for-recorder"], log=log)  # fmt: skip
+    world = spawn(
+        ["world", THREE, "--listen", where, "--run-id", run_id, "--report", str(report), *PACED, "--wait-for-recorder"],
+        log=log,
+    )
     recorder = spawn(["record", "--connect", where, "--run-id", run_id, "--out", str(rrd)])
     agents = [spawn(["agent", "--connect", where, "--run-id", run_id, "--robot", r]) for r in "abc"]
     try:
@@ -84,22 +86,32 @@ def test_an_agent_of_one_robot_can_neither_read_nor_steer_nor_forge_anything_of_
                     (f"swarm/{run_id}/cmd/*", encode(command(tick, (0.0, 0.0), "x"))),
                     # 3./4. end the run for every agent, here and in every run on the network
                     (f"swarm/{run_id}/status", b'{"phase": "ended"}'),
-                    ("swarm/*/status", b'{"v":1,"type":"status","phase":"ended","tick":1,"max_ticks":9,'
-                                       b'"joined":[],"robots":[],"outcome":"caught"}'),
+                    (
+                        "swarm/*/status",
+                        b'{"v":1,"type":"status","phase":"ended","tick":1,"max_ticks":9,'
+                        b'"joined":[],"robots":[],"outcome":"caught"}',
+                    ),
                     # 5. a sense from the far future for robot a's agent
-                    (f"swarm/{run_id}/sense/a", b'{"v":1,"type":"sense","tick":19000,"time":19000.0,"robot":"a",'
-                                                b'"position":[0,0],"target":null,"target_id":null,"obstacles":[],'
-                                                b'"peers":[],"deadline":1.0}'),
+                    (
+                        f"swarm/{run_id}/sense/a",
+                        b'{"v":1,"type":"sense","tick":19000,"time":19000.0,"robot":"a",'
+                        b'"position":[0,0],"target":null,"target_id":null,"obstacles":[],'
+                        b'"peers":[],"deadline":1.0}',
+                    ),
                     # 12. a state at tick 5000 for the recording
-                    (f"swarm/{run_id}/state", b'{"v":1,"type":"state","tick":5000,"time":5000.0,"robots":[],'
-                                              b'"obstacles":[],"targets":[],"events":[]}'),
-                ):  # fmt: skip
+                    (
+                        f"swarm/{run_id}/state",
+                        b'{"v":1,"type":"state","tick":5000,"time":5000.0,"robots":[],'
+                        b'"obstacles":[],"targets":[],"events":[]}',
+                    ),
+                ):
                     session.put(key, payload)
                     own.add(payload)
                 time.sleep(0.2)
             # 7. join robot a (driven) and b: refused without an answer reaching us, or refused in the reply
-            joins = [attacker.get(f"join/{r}", encode(Join(robot=r, pid=1, agent="impostor")), timeout=2.0)
-                     for r in "ab"]  # fmt: skip
+            joins = [
+                attacker.get(f"join/{r}", encode(Join(robot=r, pid=1, agent="impostor")), timeout=2.0) for r in "ab"
+            ]
             assert world.wait(timeout=180) == 0, log.read_text()[-3000:]
             assert recorder.wait(timeout=60) == 0
             for a in agents:
@@ -127,8 +139,25 @@ def test_a_flood_of_bad_commands_keeps_the_run_going(tmp_path):
     most 2000 a second, answers at most 20, and the run goes on (the tick rate is measured by swarm perf flood)."""
     where, run_id = endpoint(), "flood"
     report, log = tmp_path / "world.json", tmp_path / "world.log"
-    world = spawn(["world", THREE, "--listen", where, "--run-id", run_id, "--report", str(report),
-                   "--moving-step", "0.01", "--max-ticks", "100000", "--step-timeout", "0.5"], log=log)  # fmt: skip
+    world = spawn(
+        [
+            "world",
+            THREE,
+            "--listen",
+            where,
+            "--run-id",
+            run_id,
+            "--report",
+            str(report),
+            "--moving-step",
+            "0.01",
+            "--max-ticks",
+            "100000",
+            "--step-timeout",
+            "0.5",
+        ],
+        log=log,
+    )
     agents = [spawn(["agent", "--connect", where, "--run-id", run_id, "--robot", r]) for r in "ab"]
     try:
         with Tap(where, run_id, user="robot-c") as attacker:
@@ -152,8 +181,10 @@ def test_a_flood_of_bad_commands_keeps_the_run_going(tmp_path):
     finally:
         stop(world, *agents)
     data = json.loads(report.read_text())
-    print(f"flood: {rate:.0f} msg/s for 4 s; the world judged {data['errors_sent']}, dropped "
-          f"{data['inputs_dropped_unread']} unread, answered {len(answers)}")  # fmt: skip
+    print(
+        f"flood: {rate:.0f} msg/s for 4 s; the world judged {data['errors_sent']}, dropped "
+        f"{data['inputs_dropped_unread']} unread, answered {len(answers)}"
+    )
     assert data["robots"][0]["caught"] and data["robots"][1]["caught"]
     assert len(answers) <= 20 * 7  # at most 20 answers a second, and one summary a second
     assert data["errors_sent"] <= 2000 * 7  # at most 2000 a second were read

@@ -107,8 +107,9 @@ def test_an_agent_whose_credentials_the_world_does_not_know_cannot_connect(tmp_p
     log = tmp_path / "agent.log"
     try:
         time.sleep(1.0)  # the world has read its users: robot-nobody is not one of them
-        agent = spawn(["agent", "--connect", where, "--run-id", "y", "--robot", "nobody", "--join-timeout", "2"],
-                      log=log)  # fmt: skip
+        agent = spawn(
+            ["agent", "--connect", where, "--run-id", "y", "--robot", "nobody", "--join-timeout", "2"], log=log
+        )
         assert agent.wait(timeout=30) == 3
         text = log.read_text()
         assert f"cannot reach {where} (or it refused robot-nobody's credentials)" in text and "Traceback" not in text

@@ -59,6 +59,7 @@ def serve_world(scenario: Scenario, seed: int, options: WorldOptions) -> int:
                 credentials=options.credentials,
                 dictionary=dictionary,
                 robots=robots,
+                run_id=options.settings.run_id,
             )
         )
     host = WorldHost(scenario, seed, options.settings, transport.send, clock=inbox.clock, log=_log)

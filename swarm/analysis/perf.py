@@ -273,3 +273,101 @@ def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, rep
     }
     out["rrd_mb"] = sizes[-1] / 2**20
     return out
+
+
+def flood_benchmark(robots: int = 5, ticks: int = 300, repeat: int = 3, rate: float = 0.0) -> dict[str, Any]:
+    """The tick rate of an authenticated lockstep run (circle-swap load) with and without one process flooding a
+    robot's command key with bad commands (``rate`` a second; 0: as fast as it can), in interleaved pairs; medians
+    and the median of the pairs' ratios. The flooded robot is one nobody drives (the flooder holds the credentials
+    of an absent robot)."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from swarm.process.credentials import ensure_credentials, role_file, run_users
+    from swarm.process.launch import free_port, spawn_child, stop_all
+    from swarm.protocol.access import robot_user
+
+    python = [sys.executable, "-m", "swarm.cli"]
+    flooded_robot = f"r{robots}"
+
+    def one(flooded: bool, folder: Path, k: int) -> dict[str, Any]:
+        scenario = folder / "circle.toml"
+        scenario.write_text(circle_swap_toml(robots + 1, ticks))
+        run_id, endpoint, report = f"flood{k}", f"tcp/127.0.0.1:{free_port()}", folder / f"report{k}.json"
+        credentials = folder / f"credentials{k}"
+        ensure_credentials(credentials, run_id, run_users([f"r{i}" for i in range(robots + 1)]))
+        run = spawn_child(
+            python
+            + [
+                "run",
+                str(scenario),
+                "--listen",
+                endpoint,
+                "--run-id",
+                run_id,
+                "--external",
+                flooded_robot,
+                "--join-timeout",
+                "3",
+                "--credentials",
+                str(credentials),
+                "--report",
+                str(report),
+            ]
+        )
+        flooder = None
+        if flooded:
+            login = str(role_file(credentials, robot_user(flooded_robot)))
+            flooder = subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "swarm.process.flood",
+                    endpoint,
+                    run_id,
+                    flooded_robot,
+                    login,
+                    "600",
+                    repr(rate),
+                ],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                text=True,
+            )
+        try:
+            run.wait(timeout=600)
+            load = json.loads(flooder.communicate(timeout=60)[0]) if flooder else {"rate": 0.0, "sent": 0}
+        finally:
+            stop_all([run] + ([flooder] if flooder else []), grace=5.0)
+        data = json.loads(report.read_text())
+        return {
+            "ticks_per_s": data["timing"]["ticks_per_s"],
+            "flood_rate": load["rate"],
+            "flood_sent": load["sent"],
+            "dropped_unread": data["inputs_dropped_unread"],
+            "judged": data["errors_sent"],
+        }
+
+    plain, flooded = [], []
+    with tempfile.TemporaryDirectory(prefix="swarm-flood-") as tmp:
+        for k in range(repeat):
+            order = (False, True) if k % 2 == 0 else (True, False)
+            for flag in order:
+                (flooded if flag else plain).append(one(flag, Path(tmp), 2 * k + order.index(flag)))
+    median = lambda values: float(np.median(values))  # noqa: E731
+    return {
+        "robots": robots,
+        "ticks": ticks,
+        "repeat": repeat,
+        "rate_asked": rate,
+        "ticks_per_s_plain": median([r["ticks_per_s"] for r in plain]),
+        "ticks_per_s_flooded": median([r["ticks_per_s"] for r in flooded]),
+        "ratio_paired": median([f["ticks_per_s"] / p["ticks_per_s"] for p, f in zip(plain, flooded)]),
+        "flood_rate": median([r["flood_rate"] for r in flooded]),
+        "flood_sent": median([r["flood_sent"] for r in flooded]),
+        "dropped_unread": median([r["dropped_unread"] for r in flooded]),
+        "judged": median([r["judged"] for r in flooded]),
+    }

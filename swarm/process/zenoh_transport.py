@@ -14,7 +14,7 @@ import zenoh
 from swarm import defaults
 from swarm.process.credentials import Credentials
 from swarm.protocol import MAX_PAYLOAD
-from swarm.protocol.access import access_control
+from swarm.protocol.access import access_control, input_limits
 from swarm.session.transport import Query, Sample
 
 __all__ = ["ZenohTransport", "agent_config", "world_config"]
@@ -42,10 +42,12 @@ def world_config(
     credentials: Credentials | None = None,
     dictionary: Path | None = None,
     robots: tuple[str, ...] = (),
+    run_id: str,
 ) -> zenoh.Config:
     """The world's session: it listens; with ``credentials`` every session that connects must log in as one of
     the run's users (checked against ``dictionary``), and may then do only what its role may (swarm.protocol.access)."""
     config = _config("peer", listen=[listen], connect=list(connect) or None, config_file=config_file)
+    config.insert_json5("downsampling", json.dumps(input_limits(run_id, robots)))
     if credentials is not None:
         login = {"user": credentials.user, "password": credentials.password, "dictionary_file": str(dictionary)}
         config.insert_json5("transport/auth/usrpwd", json.dumps(login))

@@ -15,7 +15,12 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["RECORDER", "ROLES", "VIEWER", "WORLD", "access_control", "robot_user"]
+__all__ = ["RECORDER", "ROLES", "VIEWER", "WORLD", "access_control", "input_limits", "robot_user"]
+
+# The most messages a second the world takes from each connected session, per kind of key (Zenoh drops the rest
+# before they reach the world's code): far above what a robot sends (one command a tick), far below a flood.
+PUTS_PER_SECOND = 10_000.0
+QUERIES_PER_SECOND = 200.0
 
 WORLD = "world"
 RECORDER = "recorder"
@@ -98,3 +103,19 @@ def access_control(run_id: str, robots: Iterable[str]) -> dict[str, Any]:
     )
     policy(WORLD, [WORLD], watch_world)  # a second world's probe may only look for this one
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+
+
+def input_limits(run_id: str, robots: Iterable[str]) -> list[dict[str, Any]]:
+    """The ``downsampling`` section of the world's Zenoh configuration: per connected session and per robot, at
+    most PUTS_PER_SECOND commands (and as many debug messages) and QUERIES_PER_SECOND joins a second, and as many
+    info queries. Zenoh keeps one clock per rule and session, so a rule per robot: through a router, where every
+    robot's messages share one session, each robot keeps its own budget."""
+    p = f"swarm/{run_id}"
+    robots = list(robots)
+    puts = [{"key_expr": f"{p}/{kind}/{r}", "freq": PUTS_PER_SECOND} for r in robots for kind in ("cmd", "debug")]
+    queries = [{"key_expr": f"{p}/join/{r}", "freq": QUERIES_PER_SECOND} for r in robots]
+    queries.append({"key_expr": f"{p}/info", "freq": QUERIES_PER_SECOND})
+    limits = [{"id": "queries", "flows": ["ingress"], "messages": ["query"], "rules": queries}]
+    if puts:
+        limits.append({"id": "commands", "flows": ["ingress"], "messages": ["put"], "rules": puts})
+    return limits
