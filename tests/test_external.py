@@ -229,9 +229,25 @@ def test_rust_agent_in_a_mixed_run(tmp_path):
         pytest.skip("examples/rust_agent is not built (cargo build --release there, or set SWARM_BUILD_RUST=1)")
     where = endpoint()
     report = tmp_path / "run.json"
-    run = spawn(["run", THREE, "--external", "c", "--listen", where, "--run-id", "rusty", "--report", str(report)])
+    login = credentials_of("rusty", "robot-c", ["a", "b", "c"])
+    run = spawn(
+        [
+            "run",
+            THREE,
+            "--external",
+            "c",
+            "--listen",
+            where,
+            "--run-id",
+            "rusty",
+            "--report",
+            str(report),
+            "--credentials",
+            str(login.parent),
+        ]
+    )
     outside = subprocess.Popen(
-        [binary, "--connect", where, "--run-id", "rusty", "--robot", "c"],
+        [binary, "--connect", where, "--run-id", "rusty", "--robot", "c", "--credentials", str(login)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )

@@ -4,7 +4,10 @@
 //! if that point comes within `--margin` of anything sensed, try directions turned by ±15°, ±30°, … and take
 //! the first safe one; if none is safe, stay put.
 //!
-//!     cargo run --release -- --connect tcp/127.0.0.1:7447 --run-id demo --robot r0
+//!     cargo run --release -- --connect tcp/127.0.0.1:7447 --run-id demo --robot r0 --credentials robot-r0.json
+//!
+//! `--credentials` names the robot's own credentials file (docs/protocol.md, Security): the Zenoh user and
+//! password this agent logs in with. Leave it out only for a world started with `--insecure`.
 
 use std::time::{Duration, Instant};
 
@@ -21,6 +24,7 @@ struct Args {
     robot: String,
     margin: f64,
     join_timeout: f64,
+    credentials: Option<String>,
 }
 
 fn parse_args() -> Result<Args, Error> {
@@ -30,6 +34,7 @@ fn parse_args() -> Result<Args, Error> {
         robot: String::new(),
         margin: 0.3,
         join_timeout: 30.0,
+        credentials: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -40,6 +45,7 @@ fn parse_args() -> Result<Args, Error> {
             "--robot" => args.robot = value,
             "--margin" => args.margin = value.parse()?,
             "--join-timeout" => args.join_timeout = value.parse()?,
+            "--credentials" => args.credentials = Some(value),
             other => return Err(format!("unknown flag {other}").into()),
         }
     }
@@ -95,14 +101,26 @@ fn greedy_waypoint(sense: &Value, radius: f64, step: f64, margin: f64) -> Option
     Some((x, y))
 }
 
-async fn open(connect: &str, patience: f64) -> Result<zenoh::Session, Error> {
+/// The Zenoh login (`{"user": …, "password": …}`) in a credentials file.
+fn login(path: &str) -> Result<String, Error> {
+    let file: Value = serde_json::from_str(&std::fs::read_to_string(path)?)?;
+    let user = file["user"].as_str().ok_or(format!("{path}: no user"))?;
+    let password = file["password"].as_str().ok_or(format!("{path}: no password"))?;
+    Ok(json!({"user": user, "password": password}).to_string())
+}
+
+async fn open(connect: &str, credentials: Option<&str>, patience: f64) -> Result<zenoh::Session, Error> {
     let deadline = Instant::now() + Duration::from_secs_f64(patience);
+    let login = credentials.map(login).transpose()?;
     loop {
         let mut config = zenoh::Config::default();
         config.insert_json5("mode", r#""client""#)?;
         config.insert_json5("connect/endpoints", &format!(r#"["{connect}"]"#))?;
         config.insert_json5("scouting/multicast/enabled", "false")?;
         config.insert_json5("transport/link/tx/lease", "1000")?;
+        if let Some(login) = &login {
+            config.insert_json5("transport/auth/usrpwd", login)?; // the world checks it before anything else
+        }
         match zenoh::open(config).await {
             Ok(session) => return Ok(session),
             Err(error) if Instant::now() > deadline => return Err(error),
@@ -136,7 +154,7 @@ async fn join(session: &zenoh::Session, prefix: &str, robot: &str, patience: f64
 
 async fn run(args: &Args) -> Result<i32, Error> {
     let prefix = format!("swarm/{}", args.run_id);
-    let session = open(&args.connect, args.join_timeout).await?;
+    let session = open(&args.connect, args.credentials.as_deref(), args.join_timeout).await?;
     // Declared entities live as long as these bindings: dropping one undeclares it.
     let world_alive = session.liveliness().declare_subscriber(format!("{prefix}/world/alive")).history(true).await?;
     let status = session.declare_subscriber(format!("{prefix}/status")).await?;
