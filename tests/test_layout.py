@@ -30,7 +30,6 @@ PURE = ("swarm.config", "swarm.defaults", "swarm.planning", "swarm.core", "swarm
 ONLY_IN = {
     "zenoh": ("swarm.process", "swarm.world", "swarm.agents"),
     "rerun": ("swarm.recording",),
-    "rerun_bindings": (),  # rerun's private native module: the public SDK only
     "pyarrow": (),
 }
 
@@ -88,6 +87,7 @@ def test_imports_respect_the_layers(path):
     for line, imported in imports_of(path):
         top = imported.split(".")[0]
         where = f"{path.relative_to(ROOT)}:{line} imports {imported}"
+        assert not top.startswith("rerun_"), f"{where}: rerun's private modules are not used (the public SDK only)"
         if top in ONLY_IN:
             allowed = ONLY_IN[top]
             assert any(me == p or me.startswith(p + ".") for p in allowed), f"{where}: only {allowed} may"
