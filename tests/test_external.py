@@ -29,8 +29,9 @@ def test_example_agent_imports_only_zenoh_and_the_standard_library():
     assert imported - {"zenoh"} <= set(sys.stdlib_module_names), imported - set(sys.stdlib_module_names)
 
 
-def mixed_run(tmp_path, run_id: str, run_args=(), agent_args=()) -> tuple[dict, int]:
-    """``swarm run`` of the three-robot scenario with robot c driven by the example agent: (report, its pid)."""
+def mixed_run(tmp_path, run_id: str, run_args=(), agent_args=(), agent=(sys.executable, EXAMPLE)) -> tuple[dict, int]:
+    """``swarm run`` of the three-robot scenario with robot c driven by an outside agent (the Python example unless
+    ``agent`` names another command): (report, the agent's pid)."""
     where, report = endpoint(), tmp_path / "run.json"
     login = credentials_of(run_id, "robot-c", ["a", "b", "c"])  # the run's credentials, made before it starts
     run = spawn(
@@ -53,8 +54,7 @@ def mixed_run(tmp_path, run_id: str, run_args=(), agent_args=()) -> tuple[dict, 
     )
     outside = subprocess.Popen(
         [
-            sys.executable,
-            EXAMPLE,
+            *agent,
             "--connect",
             where,
             "--run-id",
@@ -227,36 +227,7 @@ def test_rust_agent_in_a_mixed_run(tmp_path):
     binary = _rust_agent()
     if binary is None:
         pytest.skip("examples/rust_agent is not built (cargo build --release there, or set SWARM_BUILD_RUST=1)")
-    where = endpoint()
-    report = tmp_path / "run.json"
-    login = credentials_of("rusty", "robot-c", ["a", "b", "c"])
-    run = spawn(
-        [
-            "run",
-            THREE,
-            "--external",
-            "c",
-            "--listen",
-            where,
-            "--run-id",
-            "rusty",
-            "--report",
-            str(report),
-            "--credentials",
-            str(login.parent),
-        ]
-    )
-    outside = subprocess.Popen(
-        [binary, "--connect", where, "--run-id", "rusty", "--robot", "c", "--credentials", str(login)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        assert run.wait(timeout=180) == 0
-        assert outside.wait(timeout=15) == 0
-    finally:
-        stop(run, outside)
-    data = json.loads(report.read_text())
+    data, pid = mixed_run(tmp_path, "rusty", agent=(binary,))
     c = {r["id"]: r for r in data["robots"]}["c"]
-    assert c["agent"] == "examples/rust_agent" and c["pid"] == outside.pid and c["caught"]
+    assert c["agent"] == "examples/rust_agent" and c["pid"] == pid and c["caught"]
     assert data["collisions"] == {"obstacle": 0, "robot": 0}
