@@ -23,9 +23,18 @@ LAYERS: list[tuple[str, ...]] = [
     ("swarm.protocol",),  # the wire messages and keys
     ("swarm.core",),  # world physics, scenarios, motions, expressions, in-process episodes
     ("swarm.planning",),  # what a robot senses and how it plans (fitness, SOMA, tracking, planners)
+    ("swarm.geometry",),  # distances to shapes, shared by the world and the planners
     ("swarm.config", "swarm.defaults"),  # typed configuration tables; every default and exit code
 ]
-PURE = ("swarm.config", "swarm.defaults", "swarm.planning", "swarm.core", "swarm.protocol", "swarm.session")
+PURE = (
+    "swarm.config",
+    "swarm.defaults",
+    "swarm.geometry",
+    "swarm.planning",
+    "swarm.core",
+    "swarm.protocol",
+    "swarm.session",
+)
 # third-party packages that only some layers may load (the rest: numpy, msgspec, pyrvo, ... are free)
 ONLY_IN = {
     "zenoh": ("swarm.process", "swarm.world", "swarm.agents"),

@@ -17,6 +17,7 @@ import numpy as np
 
 from swarm.config import ConfigError, as_identifier, as_number, as_point, build, check_keys
 from swarm.core.motion import Motion, motion_from_table
+from swarm.core.shapes import ShapeSpec, shape_from_table
 from swarm.planning.planners import planner_class
 from swarm.planning.planners.base import RobotBody
 
@@ -78,6 +79,7 @@ class Scenario:
     obstacles: tuple[ObstacleSpec, ...]
     targets: tuple[TargetSpec, ...]
     source: str = "<memory>"
+    shapes: tuple[ShapeSpec, ...] = ()  # obstacles that are boxes, polygons or walls (``obstacles``: the discs)
 
     def robot(self, robot_id: str) -> RobotSpec:
         for robot in self.robots:
@@ -134,7 +136,7 @@ _TOP_KEYS = (
     "targets",
 )
 _ROBOT_KEYS = ("id", "start", "radius", "sensor_range", "moving_step", "target", "planner")
-_OBSTACLE_KEYS = ("id", "start", "radius", "motion")
+_OBSTACLE_KEYS = ("id", "shape", "start", "radius", "motion")
 _TARGET_KEYS = ("id", "start", "motion")
 
 
@@ -227,8 +229,10 @@ def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
     robots = tuple(_robot(r, defaults, f"robots[{i}]", target_ids, bounds) for i, r in enumerate(robot_tables))
     _unique([r.id for r in robots], "robots")
 
-    obstacles = tuple(_obstacle(o, f"obstacles[{i}]") for i, o in enumerate(_array_of_tables(table, "obstacles")))
-    _unique([o.id for o in obstacles], "obstacles")
+    bodies = [_obstacle(o, f"obstacles[{i}]") for i, o in enumerate(_array_of_tables(table, "obstacles"))]
+    _unique([o.id for o in bodies], "obstacles")
+    obstacles = tuple(o for o in bodies if isinstance(o, ObstacleSpec))
+    shapes = tuple(o for o in bodies if isinstance(o, ShapeSpec))
 
     scenario = Scenario(
         name=name,
@@ -243,8 +247,9 @@ def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
         obstacles=obstacles,
         targets=targets,
         source=source,
+        shapes=shapes,
     )
-    _check_motions(scenario)
+    _check_motions(scenario, bodies)
     return scenario
 
 
@@ -307,7 +312,9 @@ def _robot(
     return RobotSpec(robot_id, start, radius, sensor_range, moving_step, target, planner_name, params)
 
 
-def _obstacle(table: Mapping[str, Any], where: str) -> ObstacleSpec:
+def _obstacle(table: Mapping[str, Any], where: str) -> ObstacleSpec | ShapeSpec:
+    if table.get("shape", "disc") != "disc":
+        return shape_from_table(table, where)
     check_keys(table, _OBSTACLE_KEYS, where)
     for key in ("id", "start", "radius"):
         if key not in table:
@@ -334,14 +341,14 @@ def _motion(table: Any, start: tuple[float, float], where: str) -> Motion:
     )
 
 
-def _check_motions(scenario: Scenario) -> None:
+def _check_motions(scenario: Scenario, obstacles: list[ObstacleSpec | ShapeSpec]) -> None:
     """Every motion must give finite positions over the whole run (catches log(-t), 1/(t-5), overflow)."""
     times = (
         np.arange(scenario.max_ticks + 1, dtype=float) * scenario.dt
         if scenario.max_ticks <= 100_000
         else np.linspace(0, scenario.max_ticks * scenario.dt, 100_001)
     )
-    for key, bodies in (("obstacles", scenario.obstacles), ("targets", scenario.targets)):
+    for key, bodies in (("obstacles", obstacles), ("targets", scenario.targets)):
         for i, body in enumerate(bodies):
             positions = body.motion.positions(times)
             bad = ~np.isfinite(positions).all(axis=1)

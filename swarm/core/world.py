@@ -15,7 +15,9 @@ import numpy as np
 
 from swarm.core.kinds import EventKind, Outcome, RobotStatus
 from swarm.core.scenario import Scenario
-from swarm.planning.observation import Observation, Sensed
+from swarm.core.shapes import ShapeSet
+from swarm.geometry.outline import Outline, signed_distances
+from swarm.planning.observation import NO_SHAPES, Observation, Sensed, SensedShapes
 
 __all__ = ["Event", "RobotStats", "World"]
 
@@ -58,6 +60,11 @@ class World:
         self.moving_steps = np.array([r.moving_step for r in scenario.robots], dtype=float)
         self.catch_radii = np.array([scenario.catch_radius_of(r) for r in scenario.robots], dtype=float)
         self.obstacle_radii = np.array([o.radius for o in scenario.obstacles], dtype=float)
+        self.shapes = ShapeSet(scenario.shapes)
+        self.shape_ids = tuple(self.shapes.ids)
+        # discs first, then shapes: the columns of every (robots, obstacles) array below
+        self.body_ids = self.obstacle_ids + self.shape_ids
+        self._shape_starts = np.array([s.motion.position(0.0) for s in scenario.shapes], dtype=float).reshape(-1, 2)
         self.robot_target = np.array(
             [self.target_ids.index(r.target) if r.target is not None else -1 for r in scenario.robots], dtype=int
         )
@@ -77,11 +84,12 @@ class World:
         self._chunk_start = -1
         self._obstacle_chunk = np.zeros((0, len(self.obstacle_ids), 2))
         self._target_chunk = np.zeros((0, len(self.target_ids), 2))
+        self._shape_chunk = np.zeros((0, len(self.shape_ids), 2))
         # targets whose motion depends on the run (they flee robots) are stepped here, not sampled
         self._stateful_targets = {
             k: np.array(t.motion.start, dtype=float) for k, t in enumerate(self.scenario.targets) if t.motion.stateful
         }
-        self._overlap_obstacle = np.zeros((len(self.robot_ids), len(self.obstacle_ids)), dtype=bool)
+        self._overlap_obstacle = np.zeros((len(self.robot_ids), len(self.body_ids)), dtype=bool)
         self._overlap_robot = np.zeros((len(self.robot_ids),) * 2, dtype=bool)
         self._evaluate()
 
@@ -140,6 +148,8 @@ class World:
             times = np.arange(start, start + _CHUNK, dtype=float) * self.scenario.dt
             self._obstacle_chunk = _positions(self.scenario.obstacles, times)
             self._target_chunk = _positions(self.scenario.targets, times)
+            if self.shape_ids and self.shapes.moving:
+                self._shape_chunk = _positions(self.scenario.shapes, times)
             self._chunk_start = start
         targets = self._target_chunk[tick - start]
         if self._stateful_targets:
@@ -148,6 +158,16 @@ class World:
                 targets[k] = position
         return self._obstacle_chunk[tick - start], targets
 
+    def shape_outline(self) -> tuple[Outline, list[np.ndarray]]:
+        """Every shape as it is now: their outline and each one's vertices."""
+        if not self.shape_ids:
+            return Outline.of([], [], []), []
+        if not self.shapes.moving:
+            return self.shapes.at(self._shape_starts, 0.0)
+        self._sample(self.tick)
+        anchors = self._shape_chunk[self.tick - self._chunk_start]
+        return self.shapes.at(anchors, self.time)
+
     # -- sensing -----------------------------------------------------------------------------------------------
 
     def observe(self, robot_id: str) -> Observation:
@@ -155,7 +175,8 @@ class World:
         i = self._index[robot_id]
         here = self.robot_positions[i]
         obstacles, targets = self._sample(self.tick)
-        seen = self._detected_obstacles[i]
+        m = len(self.obstacle_ids)
+        seen = self._detected_obstacles[i, :m]
         peers = self._detected_peers[i]
         target_index = self.robot_target[i]
         target = None
@@ -177,6 +198,20 @@ class World:
                 self.robot_positions[peers].copy(),
                 self.robot_radii[peers].copy(),
             ),
+            shapes=self._sensed_shapes(self._detected_obstacles[i, m:]),
+        )
+
+    def _sensed_shapes(self, seen: np.ndarray) -> SensedShapes:
+        if not seen.any():
+            return NO_SHAPES
+        _, vertices = self.shape_outline()
+        which = np.flatnonzero(seen).tolist()
+        specs = self.scenario.shapes
+        return SensedShapes(
+            tuple(self.shape_ids[k] for k in which),
+            tuple(vertices[k].copy() for k in which),
+            tuple(specs[k].closed for k in which),
+            tuple(specs[k].thickness for k in which),
         )
 
     # -- stepping ----------------------------------------------------------------------------------------------
@@ -246,7 +281,8 @@ class World:
         return events
 
     def detected_obstacle_mask(self) -> np.ndarray:
-        """(robots, obstacles) bool: which active robot senses which obstacle now."""
+        """(robots, bodies) bool: which active robot senses which obstacle now (the columns of ``body_ids``: discs,
+        then shapes)."""
         return self._detected_obstacles & self.active[:, None]
 
     def _evaluate(self) -> None:
@@ -255,6 +291,10 @@ class World:
         robots = self.robot_positions
         n = len(self.robot_ids)
         gap_obstacle = _gaps(robots, obstacles, self.robot_radii, self.obstacle_radii)  # (n, m)
+        if self.shape_ids:
+            outline, _ = self.shape_outline()
+            surface = signed_distances(robots[:, 0], robots[:, 1], outline).T  # (n, shapes), centre to surface
+            gap_obstacle = np.hstack([gap_obstacle, surface - self.robot_radii[:, None]])
         gap_robot = _gaps(robots, robots, self.robot_radii, self.robot_radii)  # (n, n)
         np.fill_diagonal(gap_robot, np.inf)
 
@@ -285,9 +325,9 @@ class World:
             stats = self.stats[robot_id]
             if self.active[i]:
                 for k in np.flatnonzero(self._detected_obstacles[i]):
-                    if self.obstacle_ids[k] not in stats.detected:
-                        stats.detected.add(self.obstacle_ids[k])
-                        self.events.append(Event(self.tick, EventKind.DETECT, robot_id, self.obstacle_ids[k]))
+                    if self.body_ids[k] not in stats.detected:
+                        stats.detected.add(self.body_ids[k])
+                        self.events.append(Event(self.tick, EventKind.DETECT, robot_id, self.body_ids[k]))
             for k in np.flatnonzero(new_obstacle[i]):
                 stats.collisions_obstacle += 1
                 self.events.append(
@@ -295,7 +335,7 @@ class World:
                         self.tick,
                         EventKind.COLLISION,
                         robot_id,
-                        self.obstacle_ids[k],
+                        self.body_ids[k],
                         f"depth {-gap_obstacle[i, k]:.3f} m",
                     )
                 )

@@ -14,7 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MapTerms", "hills", "imaginary_map", "map_cost"]
+from swarm.geometry.outline import Outline, signed_distances
+
+__all__ = ["MapTerms", "hills", "imaginary_map", "map_cost", "shape_hills"]
 
 REAL = np.float32
 COMPLEX = np.complex64
@@ -47,6 +49,13 @@ class MapTerms:
     curvature: np.float32  # A
     twist: np.complex64  # conj(B)
     walls: tuple[float, float, float, float] | None  # relative xmin, ymin, xmax, ymax for the centre, if near
+    # shapes (boxes, polygons, walls), relative, float32, the first ``shape_guards`` of them guarded: a hill each,
+    # dis_obs the gap from the robot's surface to the shape's (docs/method.md)
+    shapes: Outline | None = None
+    shape_heights: np.ndarray | None = None  # (J, 1) c_j + r_j
+    shape_guards: int = 0
+    shape_limit: np.float32 | None = None  # signed distance from the centre below which the margin is not kept
+    robot_radius: np.float32 | None = None
 
     @classmethod
     def relative_to(
@@ -72,6 +81,9 @@ class MapTerms:
         keeps_right: np.ndarray | None = None,
         smooth_beyond: float = np.inf,
         guard_weights: np.ndarray | None = None,
+        shapes: Outline | None = None,
+        shape_radii: np.ndarray | None = None,
+        shape_c: np.ndarray | float = 1.0,
     ) -> MapTerms:
         """Terms for candidates within ``reach`` of ``origin`` (absolute coordinates in, relative out).
 
@@ -83,6 +95,9 @@ class MapTerms:
         second-order Taylor expansion around the origin (exact gradient and Hessian): over a disc of a moving
         step their third-order remainder is far below any difference SOMA ranks, and each such body then costs
         nothing per candidate instead of a row of the (bodies × candidates) arrays.
+
+        ``shapes`` (absolute) get a hill each of height ``shape_c + shape_radii`` and are guarded like bodies
+        when some candidate within ``reach`` could come within ``margin`` of them; they are evaluated exactly.
         """
         ox, oy = float(origin[0]), float(origin[1])
         radii = np.asarray(radii, dtype=float).reshape(-1)
@@ -134,6 +149,11 @@ class MapTerms:
         if moving:
             anchors[1] = complex(last_move[0], last_move[1])
         anchors[1 + moving :, 0] = kept[:, 0] + 1j * kept[:, 1]
+        shape_terms = {}
+        if shapes is not None and len(shapes):
+            shape_terms = _shape_terms(
+                shapes, (ox, oy), shape_radii, shape_c, robot_radius=robot_radius, margin=margin, reach=reach
+            )
         return cls(
             anchors=anchors,
             bodies_from=1 + moving,
@@ -152,7 +172,36 @@ class MapTerms:
             curvature=REAL(curvature),
             twist=COMPLEX(twist.conjugate()),
             walls=walls,
+            **shape_terms,
         )
+
+
+def _shape_terms(
+    shapes: Outline,
+    origin: tuple[float, float],
+    radii: np.ndarray | None,
+    c: np.ndarray | float,
+    *,
+    robot_radius: float,
+    margin: float,
+    reach: float,
+) -> dict:
+    """The shapes relative to the origin in float32, those a candidate within ``reach`` could come within
+    ``margin`` of first."""
+    relative = shapes.shifted(origin)
+    at_origin = signed_distances(np.zeros(1), np.zeros(1), relative)[:, 0] - robot_radius
+    order = sorted(range(len(shapes)), key=lambda j: at_origin[j] - margin >= reach)
+    guards = int((at_origin - margin < reach).sum())
+    heights = np.broadcast_to(np.asarray(c, dtype=float), (len(shapes),)) + (
+        np.zeros(len(shapes)) if radii is None else np.asarray(radii, dtype=float)
+    )
+    return {
+        "shapes": relative.select(order).shifted((0.0, 0.0), dtype=REAL),
+        "shape_heights": heights[order].astype(REAL)[:, None],
+        "shape_guards": guards,
+        "shape_limit": REAL(robot_radius + margin),
+        "robot_radius": REAL(robot_radius),
+    }
 
 
 def _hill_taylor(w: np.ndarray, contact: np.ndarray, heights: np.ndarray, b: float) -> tuple[complex, float, complex]:
@@ -214,12 +263,43 @@ def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
         gap += terms.b
         np.divide(terms.heights, gap, out=gap)
         cost += gap.sum(axis=0)
+    if terms.shapes is not None:
+        cost += _shape_cost(z, terms)
     if terms.walls is not None and terms.penalty:
         xmin, ymin, xmax, ymax = terms.walls
         x, y = z.real, z.imag
         outside = np.maximum(xmin - x, 0) + np.maximum(x - xmax, 0) + np.maximum(ymin - y, 0) + np.maximum(y - ymax, 0)
         cost += terms.penalty * outside
     return cost
+
+
+def _shape_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
+    """The shapes' hills and clearance penalty at the candidates z."""
+    distance = signed_distances(z.real, z.imag, terms.shapes)  # (J, K) centre to surface
+    total = np.zeros(z.shape, dtype=REAL)
+    if terms.shape_guards and terms.penalty:
+        short = terms.shape_limit - distance[: terms.shape_guards]
+        shortfall = short.max(axis=0, initial=0.0)
+        shortfall *= terms.penalty
+        total += shortfall
+    distance -= terms.robot_radius
+    np.maximum(distance, 0.0, out=distance)
+    distance *= distance
+    distance += terms.b
+    np.divide(terms.shape_heights, distance, out=distance)
+    total += distance.sum(axis=0)
+    return total
+
+
+def shape_hills(points: np.ndarray, shapes: Outline, heights: np.ndarray, b: float, robot_radius: float) -> np.ndarray:
+    """The shapes' term of eq. (1) at absolute (..., 2) points, float64 (for maps)."""
+    points = np.asarray(points, dtype=float)
+    flat = points.reshape(-1, 2)
+    if not len(shapes):
+        return np.zeros(points.shape[:-1])
+    gap = np.maximum(signed_distances(flat[:, 0], flat[:, 1], shapes) - robot_radius, 0.0)
+    values = (np.asarray(heights, dtype=float).reshape(-1, 1) / (b + gap * gap)).sum(axis=0)
+    return values.reshape(points.shape[:-1])
 
 
 def hills(
@@ -246,8 +326,13 @@ def imaginary_map(
     alpha: float,
     b: float,
     robot_radius: float,
+    shapes: Outline | None = None,
+    shape_heights: np.ndarray | None = None,
 ) -> np.ndarray:
     """Eq. (1) at absolute (..., 2) points, float64, without the safety penalties (the map a user looks at)."""
     points = np.asarray(points, dtype=float)
     sunken = alpha * np.linalg.norm(points - np.asarray(target, dtype=float), axis=-1)
-    return sunken + hills(points, centres, radii, c, b, robot_radius)
+    values = sunken + hills(points, centres, radii, c, b, robot_radius)
+    if shapes is not None and len(shapes):
+        values += shape_hills(points, shapes, shape_heights, b, robot_radius)
+    return values

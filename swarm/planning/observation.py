@@ -10,7 +10,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["NOTHING_SENSED", "Observation", "Sensed"]
+from swarm.geometry.outline import Outline
+
+__all__ = ["NOTHING_SENSED", "NO_SHAPES", "Observation", "Sensed", "SensedShapes"]
 
 
 @dataclass(frozen=True)
@@ -29,6 +31,26 @@ NOTHING_SENSED = Sensed()
 
 
 @dataclass(frozen=True)
+class SensedShapes:
+    """Shapes within sensor range (boxes, polygons, walls): ids, each one's vertices (k, 2) in metres as they are
+    now, whether it is closed (a polygon) or open (a wall), and its thickness (0 for closed shapes)."""
+
+    ids: tuple[str, ...] = ()
+    vertices: tuple[np.ndarray, ...] = ()
+    closed: tuple[bool, ...] = ()
+    thickness: tuple[float, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def outline(self) -> Outline:
+        return Outline.of(self.vertices, self.closed, [t / 2 for t in self.thickness])
+
+
+NO_SHAPES = SensedShapes()
+
+
+@dataclass(frozen=True)
 class Observation:
     tick: int
     time: float  # seconds since the start of the run
@@ -37,3 +59,4 @@ class Observation:
     target: np.ndarray | None  # (2,), None when the robot has no target left
     obstacles: Sensed = NOTHING_SENSED
     peers: Sensed = NOTHING_SENSED
+    shapes: SensedShapes = NO_SHAPES

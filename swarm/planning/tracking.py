@@ -10,9 +10,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm.planning.observation import Sensed
+from swarm.geometry.outline import Outline
+from swarm.planning.observation import Sensed, SensedShapes
 
-__all__ = ["BodyMemory", "PointTracker", "Recalled", "Surroundings", "SurroundingsMemory"]
+__all__ = [
+    "BodyMemory",
+    "KnownShapes",
+    "PointTracker",
+    "Recalled",
+    "ShapeMemory",
+    "Surroundings",
+    "SurroundingsMemory",
+]
 
 
 @dataclass(frozen=True)
@@ -145,3 +154,53 @@ class SurroundingsMemory:
             still=np.concatenate([o.still, p.still]),
             is_peer=np.arange(len(o.ids) + len(p.ids)) >= len(o.ids),
         )
+
+
+@dataclass(frozen=True)
+class KnownShapes:
+    """The shapes a robot knows of this tick (sensed, or recalled by the rules of :class:`BodyMemory`), each placed
+    where its vertices' mean is predicted to be one tick ahead (translation only: a shape's turning is not
+    estimated)."""
+
+    ids: tuple[str, ...]
+    vertices: tuple[np.ndarray, ...]
+    closed: tuple[bool, ...]
+    thickness: tuple[float, ...]
+    still: np.ndarray  # (k,) bool
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def outline(self) -> Outline:
+        return Outline.of(self.vertices, self.closed, [t / 2 for t in self.thickness])
+
+
+NO_KNOWN_SHAPES = KnownShapes((), (), (), (), np.zeros(0, dtype=bool))
+
+
+class ShapeMemory:
+    """Velocity and recall of sensed shapes, tracked by the mean of their vertices."""
+
+    def __init__(self, dt: float, recall: int = 0):
+        self._anchors = BodyMemory(dt, recall=recall)
+        self._last: dict[str, tuple[np.ndarray, np.ndarray, bool, float]] = {}  # vertices, their mean, closed, t
+
+    def update(self, tick: int, sensed: SensedShapes, predict: bool = True) -> KnownShapes:
+        if not len(sensed) and not self._last:
+            return NO_KNOWN_SHAPES
+        means = np.array([v.mean(axis=0) for v in sensed.vertices], dtype=float).reshape(-1, 2)
+        for shape_id, vertices, mean, closed, thickness in zip(
+            sensed.ids, sensed.vertices, means, sensed.closed, sensed.thickness
+        ):
+            self._last[shape_id] = (vertices, mean, closed, thickness)
+        recalled = self._anchors.update(tick, Sensed(sensed.ids, means, np.zeros(len(sensed.ids))))
+        if len(self._last) > len(recalled.ids):
+            self._last = {i: self._last[i] for i in recalled.ids}
+        ahead = recalled.positions + recalled.velocities * self._anchors.dt if predict else recalled.positions
+        vertices, closed, thickness = [], [], []
+        for shape_id, where in zip(recalled.ids, ahead):
+            points, mean, is_closed, t = self._last[shape_id]
+            vertices.append(points + (where - mean))
+            closed.append(is_closed)
+            thickness.append(t)
+        return KnownShapes(recalled.ids, tuple(vertices), tuple(closed), tuple(thickness), recalled.still)

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from msgspec import UNSET
 
-from swarm.planning.observation import Observation, Sensed
+from swarm.planning.observation import NO_SHAPES, Observation, Sensed, SensedShapes
 from swarm.protocol.codec import ProtocolError, pack_f32, unpack_f32
 from swarm.protocol.messages import (
     MAX_POPULATION,
@@ -26,6 +26,8 @@ from swarm.protocol.messages import (
     ObstacleState,
     RobotState,
     Sense,
+    Shape,
+    ShapeState,
     State,
     TargetState,
 )
@@ -58,6 +60,13 @@ def _bodies(sensed: Sensed) -> list[Body]:
     ]
 
 
+def _shapes(sensed: SensedShapes) -> list[Shape]:
+    return [
+        Shape(id=shape_id, closed=closed, points=[(p[0], p[1]) for p in vertices.tolist()], thickness=thickness)
+        for shape_id, vertices, closed, thickness in zip(sensed.ids, sensed.vertices, sensed.closed, sensed.thickness)
+    ]
+
+
 def sense_from_observation(observation: Observation, *, target_id: str | None, deadline: float | None) -> Sense:
     return Sense(
         tick=observation.tick,
@@ -69,6 +78,7 @@ def sense_from_observation(observation: Observation, *, target_id: str | None, d
         obstacles=_bodies(observation.obstacles),
         peers=_bodies(observation.peers),
         deadline=deadline,
+        shapes=_shapes(observation.shapes) if len(observation.shapes) else UNSET,
     )
 
 
@@ -82,6 +92,19 @@ def _sensed(bodies: list[Body]) -> Sensed:
     )
 
 
+def _sensed_shapes(shapes: list[Shape]) -> SensedShapes:
+    """The rule a schema cannot state: a polygon has at least 3 points."""
+    for k, shape in enumerate(shapes):
+        if shape.closed and len(shape.points) < 3:
+            raise ProtocolError(f"field 'shapes[{k}].points': a polygon needs at least 3 points")
+    return SensedShapes(
+        tuple(s.id for s in shapes),
+        tuple(np.array(s.points, dtype=float) for s in shapes),
+        tuple(s.closed for s in shapes),
+        tuple(s.thickness for s in shapes),
+    )
+
+
 def observation_from_sense(sense: Sense) -> Observation:
     return Observation(
         tick=int(sense.tick),
@@ -91,6 +114,7 @@ def observation_from_sense(sense: Sense) -> Observation:
         target=None if sense.target is None else np.array(sense.target, dtype=float),
         obstacles=_sensed(sense.obstacles),
         peers=_sensed(sense.peers),
+        shapes=NO_SHAPES if sense.shapes is UNSET else _sensed_shapes(sense.shapes),
     )
 
 
@@ -196,8 +220,25 @@ def _finite_or_none(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
+def _shape_states(world: World, detected: np.ndarray) -> list[ShapeState]:
+    _, vertices = world.shape_outline()
+    robot_ids = world.robot_ids
+    return [
+        ShapeState(
+            id=shape_id,
+            closed=spec.closed,
+            points=[(p[0], p[1]) for p in points.tolist()],
+            thickness=spec.thickness,
+            detected_by=[robot_ids[k] for k in np.flatnonzero(detected[:, j])],
+        )
+        for j, (shape_id, spec, points) in enumerate(zip(world.shape_ids, world.scenario.shapes, vertices))
+    ]
+
+
 def state_from_world(world: World, events: list[WorldEvent]) -> State:
-    detected = world.detected_obstacle_mask()
+    mask = world.detected_obstacle_mask()
+    discs = len(world.obstacle_ids)
+    detected = mask[:, :discs]
     robot_ids = world.robot_ids
     return State(
         tick=world.tick,
@@ -235,4 +276,5 @@ def state_from_world(world: World, events: list[WorldEvent]) -> State:
             for tid, p, c in zip(world.target_ids, world.target_positions.tolist(), world.target_caught.tolist())
         ],
         events=[Event(kind=e.kind, robot=e.robot, other=e.other, detail=e.detail) for e in events],
+        shapes=_shape_states(world, mask[:, discs:]) if world.shape_ids else UNSET,
     )

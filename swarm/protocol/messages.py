@@ -33,6 +33,7 @@ __all__ = [
     "Info",
     "InfoObstacle",
     "InfoRobot",
+    "InfoShape",
     "InfoTarget",
     "Integer",
     "Join",
@@ -45,6 +46,8 @@ __all__ = [
     "RobotState",
     "Sense",
     "Severity",
+    "Shape",
+    "ShapeState",
     "State",
     "Status",
     "TargetState",
@@ -56,6 +59,7 @@ MAX_COORDINATE = 1e9  # metres; a position beyond this is garbage, not a place
 MAX_ITEMS = 10_000  # bodies, robots or events in one message
 MAX_POPULATION = 1000  # points of a debug message's population
 MAX_CELLS = 120  # a debug map's cells per side
+MAX_VERTICES = 10_000  # points of one shape
 ID_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}(?![\s\S])"  # not "$": Python's "$" also matches before a final "\n"
 
 
@@ -190,6 +194,27 @@ class Body(Struct, kw_only=True):
     radius: Metres
 
 
+ShapePoints = Annotated[
+    list[Point],
+    Meta(
+        min_length=2,
+        max_length=MAX_VERTICES,
+        description="the vertices as they are now, in order (a polygon: at least 3, its last joined to its first)",
+    ),
+]
+Closed = Annotated[bool, Meta(description="true: a polygon (a box is sent as its four corners); false: a wall")]
+Thickness = Annotated[Metres, Meta(description="a wall's thickness: its surface lies half of it from the polyline")]
+
+
+class Shape(Struct, kw_only=True):
+    """A sensed obstacle that is not a disc: a polygon, or a wall (a polyline with a thickness)."""
+
+    id: Annotated[Id, Meta(description="stable across ticks; shared with the discs' ids")]
+    closed: Closed
+    points: ShapePoints
+    thickness: Thickness = 0.0
+
+
 class Sense(Message, tag="sense"):
     """world -> agent on ``swarm/<run>/sense/<robot>``: what the robot senses at a tick."""
 
@@ -206,6 +231,16 @@ class Sense(Message, tag="sense"):
     deadline: Annotated[
         PositiveSeconds | None, Meta(description="seconds the world waits for the command (lockstep) or the period")
     ]
+    shapes: (
+        Annotated[
+            list[Shape],
+            Meta(
+                max_length=MAX_ITEMS,
+                description="boxes, polygons and walls whose surface is within sensor range; absent if none",
+            ),
+        ]
+        | UnsetType
+    ) = UNSET
 
 
 class Cmd(Message, tag="cmd"):
@@ -235,6 +270,14 @@ class ObstacleState(Struct, kw_only=True):
     detected_by: Annotated[list[Id], Meta(max_length=MAX_ITEMS, description="robots that sense it now")]
 
 
+class ShapeState(Struct, kw_only=True):
+    id: Id
+    closed: Closed
+    points: ShapePoints
+    thickness: Thickness = 0.0
+    detected_by: Annotated[list[Id], Meta(max_length=MAX_ITEMS, description="robots that sense it now")]
+
+
 class TargetState(Struct, kw_only=True):
     id: Id
     position: Point
@@ -257,6 +300,10 @@ class State(Message, tag="state"):
     obstacles: Annotated[list[ObstacleState], Meta(max_length=MAX_ITEMS)]
     targets: Annotated[list[TargetState], Meta(max_length=MAX_ITEMS)]
     events: Annotated[list[Event], Meta(max_length=MAX_ITEMS, description="what happened in this tick")]
+    shapes: (
+        Annotated[list[ShapeState], Meta(max_length=MAX_ITEMS, description="the obstacles that are not discs")]
+        | UnsetType
+    ) = UNSET
 
 
 class Status(Message, tag="status"):
@@ -296,6 +343,13 @@ class InfoObstacle(Struct, kw_only=True):
     radius: Metres
 
 
+class InfoShape(Struct, kw_only=True):
+    id: Id
+    closed: Closed
+    thickness: Thickness = 0.0
+    moving: Annotated[bool, Meta(description="it moves or turns (else its points never change)")] = False
+
+
 class InfoTarget(Struct, kw_only=True):
     id: Id
 
@@ -313,6 +367,7 @@ class Info(Message, tag="info"):
     robots: Annotated[list[InfoRobot], Meta(max_length=MAX_ITEMS)]
     obstacles: Annotated[list[InfoObstacle], Meta(max_length=MAX_ITEMS)]
     targets: Annotated[list[InfoTarget], Meta(max_length=MAX_ITEMS)]
+    shapes: Annotated[list[InfoShape], Meta(max_length=MAX_ITEMS)] | UnsetType = UNSET
 
 
 # -- planning data for recorders -------------------------------------------------------------------------------------

@@ -29,6 +29,7 @@ from swarm.protocol import (
     Info,
     InfoObstacle,
     InfoRobot,
+    InfoShape,
     InfoTarget,
     Join,
     JoinOk,
@@ -521,6 +522,11 @@ class WorldHost:
             ],
             obstacles=[InfoObstacle(id=o.id, radius=o.radius) for o in s.obstacles],
             targets=[InfoTarget(id=t.id) for t in s.targets],
+            shapes=[
+                InfoShape(id=shape.id, closed=shape.closed, thickness=shape.thickness, moving=shape.moving)
+                for shape in s.shapes
+            ]
+            or UNSET,
         )
 
     def report(self) -> dict[str, Any]:

@@ -4,7 +4,10 @@ Each tick the robot builds a small RVO2 simulation of what it senses and takes o
 - itself, as agent 0, at its position with its last velocity, preferring a full step toward the target;
 - every sensed peer robot, as an agent at its position with its estimated velocity (ORCA assumes it runs ORCA
   too and so takes half of the avoidance);
-- every sensed obstacle, as an agent moving with its estimated velocity (preferred velocity = that velocity).
+- every sensed obstacle, as an agent moving with its estimated velocity (preferred velocity = that velocity);
+- every sensed shape, as RVO2's static polygon obstacles where it is now (a polygon counter-clockwise, each
+  segment of a wall as the rectangle of its thickness): RVO2 has no moving polygons, so a moving shape is
+  avoided as if it stood still this tick.
 ORCA gets exactly the observations SOMA gets (no ground truth, the same finite-difference velocity estimates).
 What it assumes beyond them: that every other body *reciprocates* — shares the avoidance — which the
 obstacles, blind to the robot, do not. Radii carry ``margin`` as a safety buffer.
@@ -12,15 +15,17 @@ obstacles, blind to the robot, do not. Radii carry ``margin`` as a safety buffer
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
 
 from swarm.config import spec
+from swarm.geometry.outline import polygon_area
 from swarm.planning.observation import Observation
 from swarm.planning.planners.base import Plan, Planner, register_planner
 from swarm.planning.planners.greedy import step_toward
-from swarm.planning.tracking import SurroundingsMemory
+from swarm.planning.tracking import ShapeMemory, SurroundingsMemory
 
 __all__ = ["OrcaParams", "OrcaPlanner"]
 
@@ -46,6 +51,7 @@ class OrcaPlanner(Planner):
 
         self._rvo = pyrvo
         self._memory = SurroundingsMemory(body.dt)
+        self._shapes = ShapeMemory(body.dt)
         self._last: tuple[int, np.ndarray] | None = None
 
     def plan(self, observation: Observation) -> Plan:
@@ -75,9 +81,27 @@ class OrcaPlanner(Planner):
             sim.set_agent_max_speed(other, max(float(np.hypot(*v)), speed))
             sim.set_agent_velocity(other, _pair(v))
             sim.set_agent_pref_velocity(other, _pair(v))
+        shapes = self._shapes.update(observation.tick, observation.shapes, predict=False)
+        for vertices, closed, thickness in zip(shapes.vertices, shapes.closed, shapes.thickness):
+            for polygon in rvo_polygons(vertices, closed, thickness):
+                sim.add_obstacle([_pair(v) for v in polygon])
+        if len(shapes):
+            sim.process_obstacles()
         sim.do_step()
         x, y = sim.get_agent_position(me).to_tuple()
         return Plan(waypoint=np.array([x, y]))
+
+
+def rvo_polygons(vertices: np.ndarray, closed: bool, thickness: float) -> list[np.ndarray]:
+    """A shape as RVO2 obstacles: counter-clockwise polygons (a wall: one rectangle per segment)."""
+    if closed:
+        return [vertices if polygon_area(vertices) > 0 else vertices[::-1]]
+    rectangles = []
+    for a, b in itertools.pairwise(vertices):
+        along = b - a
+        normal = np.array([-along[1], along[0]]) / np.hypot(*along) * (thickness / 2)
+        rectangles.append(np.array([a - normal, b - normal, b + normal, a + normal]))
+    return rectangles
 
 
 def _pair(v) -> tuple[float, float]:

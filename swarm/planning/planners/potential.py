@@ -1,7 +1,8 @@
 """``potential``: the classic artificial potential field (Khatib 1986), descending its gradient one step a tick.
 
 Attraction of constant magnitude ``k_att`` toward the target; each sensed body within ``influence`` m (surface to
-surface) repels with ``k_rep · (1/d − 1/influence) / d²`` along the line from it, d the gap. The robot moves one
+surface) repels with ``k_rep · (1/d − 1/influence) / d²`` along the line from it, d the gap (a shape: from its
+surface point closest to the robot). The robot moves one
 moving step along the total force — or less, in proportion, when the force is weaker than ``k_att`` (it slows
 down where forces cancel). It has no notion of a trap: in a local minimum it stalls, which is the point of the
 comparison with SOMA's trap escape. Bodies are placed at their predicted positions, as SOMA's are.
@@ -14,9 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.config import spec
+from swarm.geometry.outline import closest_points, signed_distances
 from swarm.planning.observation import Observation
 from swarm.planning.planners.base import Plan, Planner, register_planner
-from swarm.planning.tracking import SurroundingsMemory
+from swarm.planning.tracking import ShapeMemory, SurroundingsMemory
 
 __all__ = ["PotentialParams", "PotentialPlanner"]
 
@@ -36,6 +38,7 @@ class PotentialPlanner(Planner):
     def __init__(self, body, params, rng):
         super().__init__(body, params, rng)
         self._memory = SurroundingsMemory(body.dt)
+        self._shapes = ShapeMemory(body.dt)
 
     def plan(self, observation: Observation) -> Plan:
         here = np.asarray(observation.position, dtype=float)
@@ -56,6 +59,17 @@ class PotentialPlanner(Planner):
             gap = np.maximum(centre_distance - radii - self.body.radius, 1e-3)
             push = np.where(gap < p.influence, p.k_rep * (1.0 / gap - 1.0 / p.influence) / gap**2, 0.0)
             force = force + (push / centre_distance) @ away
+        shapes = self._shapes.update(observation.tick, observation.shapes)
+        if len(shapes):
+            # a shape repels from its closest point, as a disc from its centre (outward when the centre is inside)
+            outline = shapes.outline()
+            x, y = here[:1], here[1:]
+            surface = signed_distances(x, y, outline)[:, 0]
+            away = (here - closest_points(x, y, outline)[:, 0]) * np.sign(surface)[:, None]
+            length = np.maximum(np.hypot(away[:, 0], away[:, 1]), 1e-9)
+            gap = np.maximum(surface - self.body.radius, 1e-3)
+            push = np.where(gap < p.influence, p.k_rep * (1.0 / gap - 1.0 / p.influence) / gap**2, 0.0)
+            force = force + (push / length) @ away
         magnitude = float(np.hypot(*force))
         if magnitude < 1e-12:
             return Plan(waypoint=here.copy())

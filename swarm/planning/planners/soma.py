@@ -17,11 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.config import spec
+from swarm.geometry.outline import equivalent_radius, signed_distances
 from swarm.planning.fitness import MapTerms, imaginary_map, map_cost
 from swarm.planning.observation import Observation
 from swarm.planning.planners.base import Plan, Planner, RobotBody, register_planner
 from swarm.planning.soma import SomaSettings, soma_minimize
-from swarm.planning.tracking import PointTracker, Surroundings, SurroundingsMemory
+from swarm.planning.tracking import PointTracker, ShapeMemory, Surroundings, SurroundingsMemory
 
 __all__ = ["SomaParams", "SomaPlanner"]
 
@@ -105,6 +106,7 @@ class SomaPlanner(Planner):
         super().__init__(body, params, rng)
         self._settings = params.soma
         self._memory = SurroundingsMemory(body.dt, recall=params.memory)
+        self._shape_memory = ShapeMemory(body.dt, recall=params.memory)
         self._target = PointTracker(body.dt)
         self._trap = TrapMonitor(params, body.moving_step)
         self._last: tuple[int, np.ndarray] | None = None  # (tick, position) of the previous plan
@@ -123,16 +125,23 @@ class SomaPlanner(Planner):
         known = self._memory.update(observation.tick, observation.obstacles, observation.peers)
         ids, positions, radii, still, is_peer = known.ids, known.positions, known.radii, known.still, known.is_peer
         predicted = positions + known.velocities * body.dt if params.predict else positions
+        shapes = self._shape_memory.update(observation.tick, observation.shapes, predict=params.predict)
+        outline = shapes.outline() if len(shapes) else None
         distance = math.hypot(tx - float(here[0]), ty - float(here[1]))
-        trapped = self._trap.update(observation.tick, distance, tuple(i for i, s in zip(ids, still) if s))
+        still_ids = tuple(i for i, s in zip(ids, still) if s) + tuple(i for i, s in zip(shapes.ids, shapes.still) if s)
+        trapped = self._trap.update(observation.tick, distance, still_ids)
         reserve = weights = None
         if is_peer.any():
             reserve, weights = np.zeros(len(ids)), np.ones(len(ids))
             reserve[is_peer], weights[is_peer] = self._peer_guards(
-                observation.robot_id, known, predicted, self._trap.held
+                observation.robot_id, known, predicted, self._trap.held, outline
             )
             predicted = np.where(is_peer[:, None], positions, predicted)
         c = params.c * self._trap.gains(ids)
+        shape_c = params.c * self._trap.gains(shapes.ids)
+        shape_radii = np.array(
+            [equivalent_radius(v, k, t) for v, k, t in zip(shapes.vertices, shapes.closed, shapes.thickness)]
+        )
 
         terms = MapTerms.relative_to(
             here,
@@ -155,8 +164,18 @@ class SomaPlanner(Planner):
             smooth_beyond=params.smooth_beyond,
             lean_right=params.trap_lean if self._trap.escaping else 0.0,
             last_move=self._last_move(observation.tick, here),
+            shapes=outline,
+            shape_radii=shape_radii,
+            shape_c=shape_c,
         )
-        self._map_inputs = {"target": predicted_target, "centres": predicted, "radii": radii, "c": c}
+        self._map_inputs = {
+            "target": predicted_target,
+            "centres": predicted,
+            "radii": radii,
+            "c": c,
+            "shapes": outline,
+            "shape_heights": shape_c + shape_radii if outline is not None else None,
+        }
         result = soma_minimize(lambda z: map_cost(z, terms), body.moving_step, self._settings, self.rng)
         waypoint = here + np.array([result.best.real, result.best.imag])
         self._last = (observation.tick, here)
@@ -164,7 +183,7 @@ class SomaPlanner(Planner):
         return Plan(waypoint=waypoint, fitness=result.best_cost, population=population, trapped=trapped)
 
     def _peer_guards(
-        self, robot_id: str, known: Surroundings, predicted: np.ndarray, held: bool
+        self, robot_id: str, known: Surroundings, predicted: np.ndarray, held: bool, shapes=None
     ) -> tuple[np.ndarray, np.ndarray]:
         """For each sensed peer: how far beyond its current body our waypoint keeps the margin, and the weight
         of that clearance's penalty.
@@ -198,6 +217,9 @@ class SomaPlanner(Planner):
             offsets = where[:, None, :] - predicted[None, obstacles, :]
             gaps = np.hypot(offsets[..., 0], offsets[..., 1]) - size[:, None] - known.radii[obstacles][None, :]
             room = gaps.min(axis=1)
+        if shapes is not None:
+            to_shapes = signed_distances(where[:, 0], where[:, 1], shapes).min(axis=0) - size
+            room = np.minimum(room, to_shapes)
         if body.bounds is not None:
             xmin, ymin, xmax, ymax = body.bounds
             walls = (
@@ -221,6 +243,8 @@ class SomaPlanner(Planner):
             alpha=self.params.alpha,
             b=self.params.b,
             robot_radius=self.body.radius,
+            shapes=m["shapes"],
+            shape_heights=m["shape_heights"],
         )
 
     def _last_move(self, tick: int, here: np.ndarray) -> np.ndarray | None:

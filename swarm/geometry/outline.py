@@ -1,0 +1,223 @@
+"""Exact distances from points to polygons and thick polylines, vectorised over points and shapes.
+
+A set of shapes at one instant is an :class:`Outline`: every edge of every shape in flat arrays, each shape's edges
+contiguous, so one pass over ``(points, edges)`` arrays and one ``reduceat`` per shape give every distance.
+Two kinds of shape cover boxes, polygons and walls:
+
+- a *closed* shape (polygon, box): its boundary is the closed chain of its vertices; the signed distance is the
+  distance to that boundary, negative inside;
+- an *open* shape (wall): a polyline with a half-thickness ``h``; the distance is the distance to the polyline
+  minus ``h`` (a chain of capsules), negative inside.
+
+Coordinates may be float64 (the world's ground truth) or float32 (a planner's candidates relative to its robot):
+the functions keep the dtype of their inputs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "Outline",
+    "closest_points",
+    "edge_distances",
+    "equivalent_radius",
+    "polygon_area",
+    "segments_cross",
+    "signed_distances",
+]
+
+
+@dataclass(frozen=True)
+class Outline:
+    """The edges of ``len(starts)`` shapes: edge k runs from ``origins[k]`` to ``origins[k] + edges[k]``."""
+
+    origins: np.ndarray  # (E, 2)
+    edges: np.ndarray  # (E, 2)
+    inverse_length2: np.ndarray  # (E,) 1/|edge|², 0 for a one-point edge
+    first_edge: np.ndarray  # (J,) index of each shape's first edge, increasing
+    closed: np.ndarray  # (J,) bool
+    half_thickness: np.ndarray  # (J,) 0 for closed shapes
+
+    @classmethod
+    def of(
+        cls,
+        vertices: Sequence[np.ndarray],
+        closed: Sequence[bool],
+        half_thickness: Sequence[float],
+        dtype: type = np.float64,
+    ) -> Outline:
+        """Shapes from their vertex arrays (k, 2): a closed shape's last edge joins its last vertex to its first."""
+        origins, ends, first = [], [], []
+        count = 0
+        for points, is_closed in zip(vertices, closed):
+            points = np.asarray(points, dtype=float).reshape(-1, 2)
+            first.append(count)
+            tail = np.roll(points, -1, axis=0) if is_closed else points[1:]
+            heads = points if is_closed else points[:-1]
+            if not len(heads):  # a single point: a disc of the half-thickness
+                heads, tail = points, points
+            origins.append(heads)
+            ends.append(tail)
+            count += len(heads)
+        if not first:
+            empty = np.zeros((0, 2), dtype=dtype)
+            return cls(empty, empty, np.zeros(0, dtype), np.zeros(0, int), np.zeros(0, bool), np.zeros(0, dtype))
+        a = np.concatenate(origins)
+        e = np.concatenate(ends) - a
+        length2 = (e * e).sum(axis=1)
+        inverse = np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0)
+        return cls(
+            a.astype(dtype),
+            e.astype(dtype),
+            inverse.astype(dtype),
+            np.asarray(first, dtype=int),
+            np.asarray(closed, dtype=bool),
+            np.asarray(half_thickness, dtype=dtype),
+        )
+
+    def __len__(self) -> int:
+        return len(self.first_edge)
+
+    def shifted(self, offset: Sequence[float], dtype: type | None = None) -> Outline:
+        """The same shapes with ``offset`` subtracted from every point (e.g. relative to a robot)."""
+        dtype = dtype or self.origins.dtype
+        return Outline(
+            (self.origins - np.asarray(offset, dtype=float)).astype(dtype),
+            self.edges.astype(dtype),
+            self.inverse_length2.astype(dtype),
+            self.first_edge,
+            self.closed,
+            self.half_thickness.astype(dtype),
+        )
+
+    def select(self, shapes: Sequence[int]) -> Outline:
+        """The shapes of the given indices, in that order."""
+        ends = np.append(self.first_edge[1:], len(self.origins))
+        pieces = [np.arange(self.first_edge[j], ends[j]) for j in shapes]
+        rows = np.concatenate(pieces) if pieces else np.zeros(0, int)
+        sizes = [len(p) for p in pieces]
+        index = list(shapes)
+        return Outline(
+            self.origins[rows],
+            self.edges[rows],
+            self.inverse_length2[rows],
+            np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int) if sizes else np.zeros(0, int),
+            self.closed[index],
+            self.half_thickness[index],
+        )
+
+
+def _projection(x: np.ndarray, y: np.ndarray, outline: Outline) -> tuple[np.ndarray, np.ndarray]:
+    """(E, N) offsets from each edge's closest point to each point (x, y of shape (N,))."""
+    ax, ay = outline.origins[:, 0:1], outline.origins[:, 1:2]
+    ex, ey = outline.edges[:, 0:1], outline.edges[:, 1:2]
+    dx = x[None, :] - ax
+    dy = y[None, :] - ay
+    t = (dx * ex + dy * ey) * outline.inverse_length2[:, None]
+    np.clip(t, 0.0, 1.0, out=t)
+    dx -= t * ex
+    dy -= t * ey
+    return dx, dy
+
+
+def edge_distances(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarray:
+    """(E, N) distance from each point to each edge (as a segment)."""
+    dx, dy = _projection(x, y, outline)
+    return np.hypot(dx, dy)
+
+
+def _inside(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarray:
+    """(J, N) bool: the point is inside the closed shape (crossing number; open shapes: never)."""
+    ax, ay = outline.origins[:, 0:1], outline.origins[:, 1:2]
+    ex, ey = outline.edges[:, 0:1], outline.edges[:, 1:2]
+    below_a = ay <= y[None, :]
+    below_b = (ay + ey) <= y[None, :]
+    straddles = below_a != below_b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        crossing_x = ax + (y[None, :] - ay) * (ex / np.where(ey == 0, 1, ey))
+    crosses = straddles & (x[None, :] < crossing_x)
+    counts = np.add.reduceat(crosses.astype(np.int32), outline.first_edge, axis=0)
+    return (counts % 2 == 1) & outline.closed[:, None]
+
+
+def signed_distances(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarray:
+    """(J, N) signed distance from each point to each shape's surface: negative inside."""
+    if not len(outline):
+        return np.zeros((0, len(x)), dtype=np.result_type(x, outline.origins))
+    distance = np.minimum.reduceat(edge_distances(x, y, outline), outline.first_edge, axis=0)
+    distance -= outline.half_thickness[:, None]
+    if outline.closed.any():
+        np.negative(distance, out=distance, where=_inside(x, y, outline))
+    return distance
+
+
+def closest_points(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarray:
+    """(J, N, 2) the point of each shape's surface closest to each point (for a point inside, the boundary's)."""
+    dx, dy = _projection(x, y, outline)
+    distance = np.hypot(dx, dy)
+    ends = np.append(outline.first_edge[1:], len(outline.origins))
+    out = np.empty((len(outline), len(x), 2), dtype=distance.dtype)
+    columns = np.arange(len(x))
+    for j, (start, end) in enumerate(zip(outline.first_edge, ends)):
+        best = start + distance[start:end].argmin(axis=0)
+        gap = distance[best, columns]
+        # from the point back along its offset to the edge, then out by the half-thickness
+        scale = np.divide(outline.half_thickness[j], gap, out=np.zeros_like(gap), where=gap > 0)
+        out[j, :, 0] = x - dx[best, columns] * (1.0 - scale)
+        out[j, :, 1] = y - dy[best, columns] * (1.0 - scale)
+    return out
+
+
+def polygon_area(points: np.ndarray) -> float:
+    """Signed area (shoelace): positive when the vertices run counter-clockwise."""
+    x, y = points[:, 0], points[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def equivalent_radius(points: np.ndarray, closed: bool, thickness: float) -> float:
+    """The radius of the disc of the same area as the shape (a wall: its capsules, ends rounded)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    if closed:
+        area = abs(polygon_area(points))
+    else:
+        length = float(np.hypot(*np.diff(points, axis=0).T).sum())
+        area = length * thickness + math.pi * (thickness / 2) ** 2
+    return math.sqrt(area / math.pi)
+
+
+def segments_cross(points: np.ndarray, closed: bool) -> tuple[int, int] | None:
+    """Two non-adjacent edges of the chain that touch or cross, as their indices; None for a simple chain."""
+    heads = points if closed else points[:-1]
+    tails = np.roll(points, -1, axis=0) if closed else points[1:]
+    count = len(heads)
+    for i in range(count):
+        for k in range(i + 1, count):
+            if k == i + 1 or (closed and i == 0 and k == count - 1):
+                continue  # neighbours share a vertex
+            if _touch(heads[i], tails[i], heads[k], tails[k]):
+                return i, k
+    return None
+
+
+def _touch(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> bool:
+    def orient(a, b, c) -> float:
+        return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+    def on(a, b, c) -> bool:  # c on segment ab, given collinear
+        return min(a[0], b[0]) <= c[0] <= max(a[0], b[0]) and min(a[1], b[1]) <= c[1] <= max(a[1], b[1])
+
+    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
+    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
+    if ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4)):
+        return True
+    return (
+        (d1 == 0 and on(q1, q2, p1))
+        or (d2 == 0 and on(q1, q2, p2))
+        or (d3 == 0 and on(p1, p2, q1))
+        or (d4 == 0 and on(p1, p2, q2))
+    )
