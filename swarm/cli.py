@@ -184,8 +184,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
         scenario = load_scenario(path)
         for warning in scenario_warnings(scenario):
             print(f"warning: {warning}", file=sys.stderr)
+        shapes = f" and {len(scenario.shapes)} shape(s)" if scenario.shapes else ""
         print(
-            f"{path}: ok: {len(scenario.robots)} robot(s), {len(scenario.obstacles)} obstacle(s), "
+            f"{path}: ok: {len(scenario.robots)} robot(s), {len(scenario.obstacles)} obstacle(s){shapes}, "
             f"{len(scenario.targets)} target(s), max {scenario.max_ticks} ticks of {scenario.dt:g} s"
         )
     return 0

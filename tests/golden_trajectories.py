@@ -60,14 +60,22 @@ def load() -> dict[str, dict]:
     return json.loads(GOLDEN.read_text(encoding="utf-8"))
 
 
-def write() -> None:
-    golden = {case_id(*case): compute(*case) for case in cases()}
+def write(only_new: bool) -> None:
+    """Every case anew, or (``only_new``) only the cases the file lacks, after checking that every case it has
+    still gives its recorded trajectories: a new scenario must not move an old one."""
+    golden = load() if only_new else {}
+    for case in cases():
+        key = case_id(*case)
+        result = compute(*case)
+        if key in golden and golden[key] != result:
+            sys.exit(f"{key}: differs from the golden file; nothing written")
+        golden[key] = result
     GOLDEN.parent.mkdir(parents=True, exist_ok=True)
     GOLDEN.write_text(json.dumps(golden, indent=1, sort_keys=True) + "\n", encoding="utf-8")
     print(f"{GOLDEN}: {len(golden)} cases")
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] != ["--write"]:
-        sys.exit("usage: python -m tests.golden_trajectories --write")
-    write()
+    if sys.argv[1:] not in (["--write"], ["--add"]):
+        sys.exit("usage: python -m tests.golden_trajectories --write | --add (only the cases the file lacks)")
+    write(only_new=sys.argv[1] == "--add")

@@ -29,6 +29,7 @@ ZENOH_CASES = [
     ("tests/scenarios/three.toml", "soma", None, None),
     ("scenarios/crowd.toml", "orca", None, None),
     ("scenarios/circle-swap-8.toml", "soma", None, None),
+    ("scenarios/corridor.toml", "soma", None, None),  # walls: shapes on the wire
 ]
 
 

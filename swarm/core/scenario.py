@@ -90,7 +90,7 @@ class Scenario:
         )
 
     def body(self, robot: RobotSpec) -> RobotBody:
-        return RobotBody(robot.id, robot.radius, robot.moving_step, self.dt, self.bounds)
+        return RobotBody(robot.id, robot.radius, robot.moving_step, self.dt, self.bounds, robot.sensor_range)
 
     def catch_radius_of(self, robot: RobotSpec) -> float:
         return robot.radius if self.catch_radius is None else self.catch_radius
@@ -130,6 +130,7 @@ _TOP_KEYS = (
     "bounds",
     "end",
     "catch_radius",
+    "enclosed",
     "robot_defaults",
     "robots",
     "obstacles",
@@ -230,6 +231,11 @@ def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
     _unique([r.id for r in robots], "robots")
 
     bodies = [_obstacle(o, f"obstacles[{i}]") for i, o in enumerate(_array_of_tables(table, "obstacles"))]
+    enclosed = table.get("enclosed", False)
+    if not isinstance(enclosed, bool):
+        raise ConfigError("enclosed", f"expected true or false, got {enclosed!r}"[:200])
+    if enclosed:
+        bodies += bounding_walls(bounds)
     _unique([o.id for o in bodies], "obstacles")
     obstacles = tuple(o for o in bodies if isinstance(o, ObstacleSpec))
     shapes = tuple(o for o in bodies if isinstance(o, ShapeSpec))
@@ -251,6 +257,25 @@ def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
     )
     _check_motions(scenario, bodies)
     return scenario
+
+
+BOUNDING_WALL = 0.2  # metres: the thickness of the walls that ``enclosed = true`` puts along the bounds
+
+
+def bounding_walls(bounds: tuple[float, ...]) -> list[ShapeSpec]:
+    """Four walls just outside the bounds (their surface on the bounds), sensed like any other wall."""
+    xmin, ymin, xmax, ymax = bounds
+    h = BOUNDING_WALL / 2
+    sides = {
+        "bounds-south": ((xmin - h, ymin - h), (xmax + h, ymin - h)),
+        "bounds-east": ((xmax + h, ymin - h), (xmax + h, ymax + h)),
+        "bounds-north": ((xmax + h, ymax + h), (xmin - h, ymax + h)),
+        "bounds-west": ((xmin - h, ymax + h), (xmin - h, ymin - h)),
+    }
+    return [
+        shape_from_table({"id": name, "shape": "wall", "points": [list(a), list(b)], "thickness": BOUNDING_WALL}, name)
+        for name, (a, b) in sides.items()
+    ]
 
 
 def _unique(ids: list[str], key: str) -> None:

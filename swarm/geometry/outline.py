@@ -26,6 +26,7 @@ __all__ = [
     "closest_points",
     "edge_distances",
     "equivalent_radius",
+    "pieces",
     "polygon_area",
     "segments_cross",
     "signed_distances",
@@ -149,7 +150,9 @@ def signed_distances(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarr
     """(J, N) signed distance from each point to each shape's surface: negative inside."""
     if not len(outline):
         return np.zeros((0, len(x)), dtype=np.result_type(x, outline.origins))
-    distance = np.minimum.reduceat(edge_distances(x, y, outline), outline.first_edge, axis=0)
+    distance = edge_distances(x, y, outline)
+    if len(outline) < len(outline.origins):  # some shape has several edges
+        distance = np.minimum.reduceat(distance, outline.first_edge, axis=0)
     distance -= outline.half_thickness[:, None]
     if outline.closed.any():
         np.negative(distance, out=distance, where=_inside(x, y, outline))
@@ -177,6 +180,23 @@ def polygon_area(points: np.ndarray) -> float:
     """Signed area (shoelace): positive when the vertices run counter-clockwise."""
     x, y = points[:, 0], points[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def pieces(vertices: np.ndarray, closed: bool, longest: float) -> np.ndarray:
+    """The shape's boundary cut into straight pieces of at most ``longest`` metres, (k, 2, 2): each edge into
+    equal parts, in order along the boundary (so the k-th piece of a shape is the same piece at every tick)."""
+    vertices = np.asarray(vertices, dtype=float).reshape(-1, 2)
+    heads = vertices if closed else vertices[:-1]
+    tails = np.roll(vertices, -1, axis=0) if closed else vertices[1:]
+    lengths = np.hypot(*(tails - heads).T)
+    parts = np.maximum(np.ceil(lengths / longest - 1e-9), 1).astype(int)
+    edge = np.repeat(np.arange(len(heads)), parts)
+    first = np.repeat(np.cumsum(parts) - parts, parts)
+    k = np.arange(len(edge)) - first
+    share = parts[edge].astype(float)
+    a = heads[edge] + (tails[edge] - heads[edge]) * (k / share)[:, None]
+    b = heads[edge] + (tails[edge] - heads[edge]) * ((k + 1) / share)[:, None]
+    return np.stack([a, b], axis=1)
 
 
 def equivalent_radius(points: np.ndarray, closed: bool, thickness: float) -> float:

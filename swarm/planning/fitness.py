@@ -49,11 +49,11 @@ class MapTerms:
     curvature: np.float32  # A
     twist: np.complex64  # conj(B)
     walls: tuple[float, float, float, float] | None  # relative xmin, ymin, xmax, ymax for the centre, if near
-    # shapes (boxes, polygons, walls), relative, float32, the first ``shape_guards`` of them guarded: a hill each,
-    # dis_obs the gap from the robot's surface to the shape's (docs/method.md)
-    shapes: Outline | None = None
-    shape_heights: np.ndarray | None = None  # (J, 1) c_j + r_j
-    shape_guards: int = 0
+    # shapes (boxes, polygons, walls) relative to the robot, float32: those within reach are guarded whole (their
+    # inside counts), and each piece of their surfaces on the robot's map is a hill (docs/method.md)
+    guarded_shapes: Outline | None = None
+    pieces: Outline | None = None
+    piece_heights: np.ndarray | None = None  # (pieces, 1) c_j
     shape_limit: np.float32 | None = None  # signed distance from the centre below which the margin is not kept
     robot_radius: np.float32 | None = None
 
@@ -82,8 +82,8 @@ class MapTerms:
         smooth_beyond: float = np.inf,
         guard_weights: np.ndarray | None = None,
         shapes: Outline | None = None,
-        shape_radii: np.ndarray | None = None,
-        shape_c: np.ndarray | float = 1.0,
+        pieces: Outline | None = None,
+        piece_c: np.ndarray | float = 1.0,
     ) -> MapTerms:
         """Terms for candidates within ``reach`` of ``origin`` (absolute coordinates in, relative out).
 
@@ -96,8 +96,9 @@ class MapTerms:
         step their third-order remainder is far below any difference SOMA ranks, and each such body then costs
         nothing per candidate instead of a row of the (bodies × candidates) arrays.
 
-        ``shapes`` (absolute) get a hill each of height ``shape_c + shape_radii`` and are guarded like bodies
-        when some candidate within ``reach`` could come within ``margin`` of them; they are evaluated exactly.
+        ``shapes`` (absolute) are guarded like bodies when some candidate within ``reach`` could come within
+        ``margin`` of them; each of the ``pieces`` of their surfaces is a hill of height ``piece_c``. Both are
+        evaluated exactly.
         """
         ox, oy = float(origin[0]), float(origin[1])
         radii = np.asarray(radii, dtype=float).reshape(-1)
@@ -115,9 +116,16 @@ class MapTerms:
         far = [i for i, (n, f) in enumerate(zip(near, smooth)) if not n and f]
         guards = len(guarded)
         gradient, curvature, twist = 0j, 0.0, 0j
+        shape_terms: dict = {}
         if far:
             w = -rel[far]  # origin minus centre
             gradient, curvature, twist = _hill_taylor(w[:, 0] + 1j * w[:, 1], contact[far], heights[far], b)
+        if pieces is not None and len(pieces):
+            exact_pieces, piece_heights, *taylor = _piece_hills(
+                pieces, piece_c, (ox, oy), robot_radius=robot_radius, b=b, smooth=smooth_beyond
+            )
+            shape_terms["pieces"], shape_terms["piece_heights"] = exact_pieces, piece_heights
+            gradient, curvature, twist = gradient + taylor[0], curvature + taylor[1], twist + taylor[2]
         if keeps_right is None:
             leaning = guards > 0
         else:
@@ -149,11 +157,13 @@ class MapTerms:
         if moving:
             anchors[1] = complex(last_move[0], last_move[1])
         anchors[1 + moving :, 0] = kept[:, 0] + 1j * kept[:, 1]
-        shape_terms = {}
         if shapes is not None and len(shapes):
-            shape_terms = _shape_terms(
-                shapes, (ox, oy), shape_radii, shape_c, robot_radius=robot_radius, margin=margin, reach=reach
+            shape_terms["guarded_shapes"] = _guarded_shapes(
+                shapes, (ox, oy), robot_radius=robot_radius, margin=margin, reach=reach
             )
+        if shape_terms:
+            shape_terms["shape_limit"] = REAL(robot_radius + margin)
+            shape_terms["robot_radius"] = REAL(robot_radius)
         return cls(
             anchors=anchors,
             bodies_from=1 + moving,
@@ -176,40 +186,52 @@ class MapTerms:
         )
 
 
-def _shape_terms(
-    shapes: Outline,
-    origin: tuple[float, float],
-    radii: np.ndarray | None,
-    c: np.ndarray | float,
-    *,
-    robot_radius: float,
-    margin: float,
-    reach: float,
-) -> dict:
-    """The shapes relative to the origin in float32, those a candidate within ``reach`` could come within
-    ``margin`` of first."""
+def _guarded_shapes(
+    shapes: Outline, origin: tuple[float, float], *, robot_radius: float, margin: float, reach: float
+) -> Outline | None:
+    """The shapes some candidate within ``reach`` could come within ``margin`` of, relative, in float32."""
     relative = shapes.shifted(origin)
     at_origin = signed_distances(np.zeros(1), np.zeros(1), relative)[:, 0] - robot_radius
-    order = sorted(range(len(shapes)), key=lambda j: at_origin[j] - margin >= reach)
-    guards = int((at_origin - margin < reach).sum())
-    heights = np.broadcast_to(np.asarray(c, dtype=float), (len(shapes),)) + (
-        np.zeros(len(shapes)) if radii is None else np.asarray(radii, dtype=float)
-    )
-    return {
-        "shapes": relative.select(order).shifted((0.0, 0.0), dtype=REAL),
-        "shape_heights": heights[order].astype(REAL)[:, None],
-        "shape_guards": guards,
-        "shape_limit": REAL(robot_radius + margin),
-        "robot_radius": REAL(robot_radius),
-    }
+    guarded = np.flatnonzero(at_origin - margin < reach).tolist()
+    return relative.select(guarded).shifted((0.0, 0.0), dtype=REAL) if guarded else None
 
 
-def _hill_taylor(w: np.ndarray, contact: np.ndarray, heights: np.ndarray, b: float) -> tuple[complex, float, complex]:
+def _piece_hills(
+    pieces: Outline, c: np.ndarray | float, origin: tuple[float, float], *, robot_radius: float, b: float, smooth: float
+) -> tuple[Outline | None, np.ndarray | None, complex, float, complex]:
+    """The hills of straight surface pieces (one edge each): those whose gap at the origin exceeds ``smooth``
+    to second order (as :func:`_hill_taylor`, around the piece's point closest to the origin), the rest exact.
+    Returns the exact pieces (relative, float32), their heights, and the far ones' gradient and Hessian terms."""
+    heights = np.broadcast_to(np.asarray(c, dtype=float), (len(pieces),))
+    a = pieces.origins - np.asarray(origin, dtype=float)
+    e = pieces.edges
+    t = np.clip(-(a * e).sum(axis=1) * pieces.inverse_length2, 0.0, 1.0)
+    foot = a + t[:, None] * e
+    contact = robot_radius + pieces.half_thickness
+    gap = np.hypot(foot[:, 0], foot[:, 1]) - contact
+    far = gap > smooth
+    gradient, curvature, twist = 0j, 0.0, 0j
+    if far.any():
+        w = -(foot[far, 0] + 1j * foot[far, 1])
+        flat = (t[far] > 0.0) & (t[far] < 1.0)
+        gradient, curvature, twist = _hill_taylor(w, contact[far], heights[far], b, flat)
+    near = np.flatnonzero(~far).tolist()
+    if not near:
+        return None, None, gradient, curvature, twist
+    exact = pieces.shifted(origin).select(near).shifted((0.0, 0.0), dtype=REAL)
+    return exact, heights[near].astype(REAL)[:, None], gradient, curvature, twist
+
+
+def _hill_taylor(
+    w: np.ndarray, contact: np.ndarray, heights: np.ndarray, b: float, flat: np.ndarray | None = None
+) -> tuple[complex, float, complex]:
     """The far hills h_j = H_j / (b + g_j²), g_j = |w_j| − R_j, to second order at the origin, summed.
 
     ``w_j`` = origin − o_j as complex numbers. Returns the gradient G (as gx + i·gy), and the Hessian as
     A = (hxx + hyy)/4 and B = (hxx − hyy)/4 + i·hxy/2, so that ½ zᵀHz = A|z|² + Re(conj(B)·z²). For a radial
     function the Hessian is h'' ûûᵀ + (h'/ρ)(I − ûûᵀ), which in complex form is the sums below (û = w/ρ).
+    Where ``flat`` is true, o_j is the foot of the perpendicular on a straight surface: the distance changes
+    along û only, and the term across the radius vanishes.
     """
     rho = np.abs(w)
     g = rho - contact
@@ -217,6 +239,8 @@ def _hill_taylor(w: np.ndarray, contact: np.ndarray, heights: np.ndarray, b: flo
     radial = -2.0 * heights * g * inv * inv  # dh/drho
     along = heights * inv * inv * (8.0 * g * g * inv - 2.0)  # d2h/drho2
     across = radial / rho  # curvature across the radius
+    if flat is not None:
+        across = np.where(flat, 0.0, across)
     unit = w / rho
     return (
         complex((radial * unit).sum()),
@@ -263,7 +287,7 @@ def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
         gap += terms.b
         np.divide(terms.heights, gap, out=gap)
         cost += gap.sum(axis=0)
-    if terms.shapes is not None:
+    if terms.guarded_shapes is not None or terms.pieces is not None:
         cost += _shape_cost(z, terms)
     if terms.walls is not None and terms.penalty:
         xmin, ymin, xmax, ymax = terms.walls
@@ -274,20 +298,21 @@ def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
 
 
 def _shape_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
-    """The shapes' hills and clearance penalty at the candidates z."""
-    distance = signed_distances(z.real, z.imag, terms.shapes)  # (J, K) centre to surface
+    """The shapes' clearance penalty and their pieces' hills at the candidates z."""
     total = np.zeros(z.shape, dtype=REAL)
-    if terms.shape_guards and terms.penalty:
-        short = terms.shape_limit - distance[: terms.shape_guards]
+    if terms.guarded_shapes is not None and terms.penalty:
+        short = terms.shape_limit - signed_distances(z.real, z.imag, terms.guarded_shapes)
         shortfall = short.max(axis=0, initial=0.0)
         shortfall *= terms.penalty
         total += shortfall
-    distance -= terms.robot_radius
-    np.maximum(distance, 0.0, out=distance)
-    distance *= distance
-    distance += terms.b
-    np.divide(terms.shape_heights, distance, out=distance)
-    total += distance.sum(axis=0)
+    if terms.pieces is not None:
+        gap = signed_distances(z.real, z.imag, terms.pieces)
+        gap -= terms.robot_radius
+        np.maximum(gap, 0.0, out=gap)
+        gap *= gap
+        gap += terms.b
+        np.divide(terms.piece_heights, gap, out=gap)
+        total += gap.sum(axis=0)
     return total
 
 

@@ -10,15 +10,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm.geometry.outline import Outline
+from swarm.geometry.outline import Outline, pieces
 from swarm.planning.observation import Sensed, SensedShapes
 
 __all__ = [
     "BodyMemory",
     "KnownShapes",
+    "PieceMemory",
     "PointTracker",
     "Recalled",
     "ShapeMemory",
+    "SurfacePieces",
     "Surroundings",
     "SurroundingsMemory",
 ]
@@ -204,3 +206,70 @@ class ShapeMemory:
             closed.append(is_closed)
             thickness.append(t)
         return KnownShapes(recalled.ids, tuple(vertices), tuple(closed), tuple(thickness), recalled.still)
+
+
+@dataclass(frozen=True)
+class SurfacePieces:
+    """Straight pieces of the shapes' surfaces on a robot's map: ``segments[k]`` runs from ``[k, 0]`` to ``[k, 1]``,
+    its surface ``half_thickness[k]`` from that line (a wall's; 0 for a polygon's edge)."""
+
+    ids: tuple[str, ...]  # "<shape>#<k>": the k-th piece along the shape's boundary
+    segments: np.ndarray  # (n, 2, 2)
+    half_thickness: np.ndarray  # (n,)
+    still: np.ndarray  # (n,) bool
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def outline(self) -> Outline:
+        return Outline.of(list(self.segments), [False] * len(self.ids), self.half_thickness)
+
+
+NO_PIECES = SurfacePieces((), np.zeros((0, 2, 2)), np.zeros(0), np.zeros(0, dtype=bool))
+
+
+class PieceMemory:
+    """The pieces of shapes' surfaces a robot has sensed: every piece within its sensor range now, and the pieces
+    of shapes standing still that it sensed within the last ``recall`` ticks (a moving shape's pieces only while
+    in range: where they were is no longer where they are)."""
+
+    def __init__(self, recall: int, longest: float):
+        self.recall = recall
+        self.longest = longest
+        self._seen: dict[str, tuple[int, np.ndarray, float, bool]] = {}  # id -> tick, segment, half-thickness, still
+        self._cuts: dict[tuple[str, bytes], np.ndarray] = {}
+
+    def _cut(self, shape_id: str, vertices: np.ndarray, closed: bool) -> np.ndarray:
+        key = (shape_id, vertices.tobytes())
+        cut = self._cuts.get(key)
+        if cut is None:
+            if len(self._cuts) > 4096:
+                self._cuts.clear()
+            cut = self._cuts[key] = pieces(vertices, closed, self.longest)
+        return cut
+
+    def update(self, tick: int, shapes: KnownShapes, here: np.ndarray, sensor_range: float) -> SurfacePieces:
+        if not len(shapes) and not self._seen:
+            return NO_PIECES
+        x, y = float(here[0]), float(here[1])
+        seen = self._seen
+        for shape_id, vertices, closed, thickness, still in zip(
+            shapes.ids, shapes.vertices, shapes.closed, shapes.thickness, shapes.still
+        ):
+            cut = self._cut(shape_id, vertices, closed)
+            a, e = cut[:, 0], cut[:, 1] - cut[:, 0]
+            t = np.clip(((x - a[:, 0]) * e[:, 0] + (y - a[:, 1]) * e[:, 1]) / (e * e).sum(axis=1), 0.0, 1.0)
+            gap = np.hypot(x - a[:, 0] - t * e[:, 0], y - a[:, 1] - t * e[:, 1]) - thickness / 2
+            for k in np.flatnonzero(gap <= sensor_range).tolist():
+                seen[f"{shape_id}#{k}"] = (tick, cut[k], thickness / 2, bool(still))
+        kept = {i: v for i, v in seen.items() if tick - v[0] <= (self.recall if v[3] else 0)}
+        self._seen = kept
+        if not kept:
+            return NO_PIECES
+        rows = list(kept.values())
+        return SurfacePieces(
+            tuple(kept),
+            np.array([r[1] for r in rows], dtype=float),
+            np.array([r[2] for r in rows], dtype=float),
+            np.array([r[3] for r in rows], dtype=bool),
+        )

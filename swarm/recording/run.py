@@ -12,7 +12,7 @@ import rerun as rr
 
 from swarm import defaults
 from swarm.core.kinds import EventKind
-from swarm.protocol import Error, Info, State, Status
+from swarm.protocol import Error, Info, ShapeState, State, Status
 from swarm.protocol.convert import DebugData
 from swarm.recording.blueprint import TRAILS, run_blueprint
 from swarm.recording.stream import RecordingFile
@@ -23,6 +23,7 @@ OBSTACLE = (110, 110, 120, 255)
 OBSTACLE_DETECTED = (220, 50, 47, 255)
 TARGET = (240, 190, 20, 255)
 SENSOR = (90, 160, 230, 255)
+SHAPE_LINE = 0.04  # metres: how thick a polygon's outline is drawn
 POPULATION = (160, 160, 160, 255)
 WAYPOINT = (20, 200, 90, 255)
 PALETTE = [
@@ -125,6 +126,7 @@ class RunRecorder:
         self._styled: set[str] = set()
         self._mesh_cells: dict[str, int] = {}  # robot -> the grid size its static triangles are for
         self._mesh_warned: set[str] = set()
+        self._moving_shapes = {shape.id for shape in (info.shapes or ()) if shape.moving}
         self._log_static()
 
     @property
@@ -214,6 +216,8 @@ class RunRecorder:
                     [OBSTACLE_DETECTED if o.detected_by else OBSTACLE for o in state.obstacles], dtype=np.uint8
                 ),
             )
+        if state.shapes:
+            self._shapes(tick, state.shapes)
         for t in state.targets:
             entity = f"world/targets/{t.id}"
             self._style(entity, lambda t=t: rr.Points2D.from_fields(radii=[0.4], colors=[TARGET], labels=[t.id]))
@@ -242,6 +246,32 @@ class RunRecorder:
                 template = EVENT_TEXT.get(event.kind, "{kind}: {robot} {other}")
                 text = template.format(robot=event.robot, other=event.other, detail=event.detail, kind=event.kind)
                 self._text(text, EVENT_LEVEL.get(event.kind, "DEBUG"))
+
+    def _shapes(self, tick: int, shapes: Sequence[ShapeState]) -> None:
+        """Boxes, polygons and walls as line strips as thick as the wall (closed ones joined up). Those that never
+        move are drawn once, static, and only their colour (detected or not) is logged per tick."""
+        still = [s for s in shapes if s.id not in self._moving_shapes]
+        moving = [s for s in shapes if s.id in self._moving_shapes]
+        for entity, group in (("world/shapes/static", still), ("world/shapes/moving", moving)):
+            if not group:
+                continue
+            colours = np.array([OBSTACLE_DETECTED if s.detected_by else OBSTACLE for s in group], dtype=np.uint8)
+            if entity.endswith("moving") or entity not in self._styled:
+                strips = [list(s.points) + ([s.points[0]] if s.closed else []) for s in group]
+                radii = [max(s.thickness / 2, SHAPE_LINE) for s in group]
+                labels = [s.id for s in group]
+                if entity.endswith("static"):
+                    self._style(
+                        entity,
+                        lambda strips=strips, radii=radii, labels=labels: rr.LineStrips2D(
+                            strips, radii=radii, labels=labels
+                        ),
+                    )
+                else:
+                    self._time(tick)
+                    self.rec.log(entity, rr.LineStrips2D(strips, radii=radii, labels=labels, colors=colours))
+                    continue
+            self.buffer.add(entity, rr.LineStrips2D, tick, len(group), colors=colours)
 
     def _trails(self, tick: int, state: State) -> None:
         """One segment per body: from where it was at the previous state to where it is (a point at the first).

@@ -57,7 +57,7 @@ def planner_from(join: JoinOk) -> Planner:
     except (KeyError, ConfigError) as exc:
         raise JoinRefused(f"the world's planner configuration is unusable here: {exc}") from None
     robot = join.robot
-    body = RobotBody(robot.id, robot.radius, robot.moving_step, join.dt, tuple(join.bounds))
+    body = RobotBody(robot.id, robot.radius, robot.moving_step, join.dt, tuple(join.bounds), robot.sensor_range)
     return make_planner(body, str(name), params, robot_rng(int(join.seed), robot.id))
 
 

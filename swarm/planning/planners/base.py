@@ -22,6 +22,7 @@ class RobotBody:
     moving_step: float  # metres per tick, at most
     dt: float  # seconds per tick
     bounds: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax of the robot's centre + radius
+    sensor_range: float = float("inf")  # surfaces this close to its centre are sensed
 
 
 @dataclass

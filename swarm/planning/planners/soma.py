@@ -17,12 +17,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.config import spec
-from swarm.geometry.outline import equivalent_radius, signed_distances
+from swarm.geometry.outline import Outline, signed_distances
 from swarm.planning.fitness import MapTerms, imaginary_map, map_cost
 from swarm.planning.observation import Observation
 from swarm.planning.planners.base import Plan, Planner, RobotBody, register_planner
 from swarm.planning.soma import SomaSettings, soma_minimize
-from swarm.planning.tracking import PointTracker, ShapeMemory, Surroundings, SurroundingsMemory
+from swarm.planning.tracking import (
+    PieceMemory,
+    PointTracker,
+    ShapeMemory,
+    SurfacePieces,
+    Surroundings,
+    SurroundingsMemory,
+)
 
 __all__ = ["SomaParams", "SomaPlanner"]
 
@@ -51,6 +58,11 @@ class SomaParams:
         "Taylor); inf: all exact",
     )
     memory: int = spec(200, min=0, doc="ticks a detected obstacle stays on the map after it left sensor range")
+    piece_length: float = spec(
+        1.0,
+        exclusive_min=0.0,
+        doc="a shape's surface is on the map as straight pieces of at most this length (m), a hill each",
+    )
     keep_right: float = spec(
         0.3,
         min=0.0,
@@ -107,6 +119,8 @@ class SomaPlanner(Planner):
         self._settings = params.soma
         self._memory = SurroundingsMemory(body.dt, recall=params.memory)
         self._shape_memory = ShapeMemory(body.dt, recall=params.memory)
+        self._pieces = PieceMemory(params.memory, params.piece_length)
+        self._markers: list[tuple[int, float, float]] = []  # (tick, x, y) where the robot was trapped among shapes
         self._target = PointTracker(body.dt)
         self._trap = TrapMonitor(params, body.moving_step)
         self._last: tuple[int, np.ndarray] | None = None  # (tick, position) of the previous plan
@@ -127,9 +141,17 @@ class SomaPlanner(Planner):
         predicted = positions + known.velocities * body.dt if params.predict else positions
         shapes = self._shape_memory.update(observation.tick, observation.shapes, predict=params.predict)
         outline = shapes.outline() if len(shapes) else None
+        pieces = self._pieces.update(observation.tick, shapes, here, body.sensor_range)
+        piece_outline = None
         distance = math.hypot(tx - float(here[0]), ty - float(here[1]))
-        still_ids = tuple(i for i, s in zip(ids, still) if s) + tuple(i for i, s in zip(shapes.ids, shapes.still) if s)
+        still_ids = tuple(i for i, s in zip(ids, still) if s)
+        if len(pieces):
+            still_ids += tuple(i for i, s in zip(pieces.ids, pieces.still.tolist()) if s)
         trapped = self._trap.update(observation.tick, distance, still_ids)
+        if len(pieces):
+            piece_outline, piece_c = self._with_markers(observation.tick, here, trapped, pieces)
+        else:
+            piece_c = params.c
         reserve = weights = None
         if is_peer.any():
             reserve, weights = np.zeros(len(ids)), np.ones(len(ids))
@@ -138,10 +160,6 @@ class SomaPlanner(Planner):
             )
             predicted = np.where(is_peer[:, None], positions, predicted)
         c = params.c * self._trap.gains(ids)
-        shape_c = params.c * self._trap.gains(shapes.ids)
-        shape_radii = np.array(
-            [equivalent_radius(v, k, t) for v, k, t in zip(shapes.vertices, shapes.closed, shapes.thickness)]
-        )
 
         terms = MapTerms.relative_to(
             here,
@@ -165,22 +183,43 @@ class SomaPlanner(Planner):
             lean_right=params.trap_lean if self._trap.escaping else 0.0,
             last_move=self._last_move(observation.tick, here),
             shapes=outline,
-            shape_radii=shape_radii,
-            shape_c=shape_c,
+            pieces=piece_outline,
+            piece_c=piece_c,
         )
         self._map_inputs = {
             "target": predicted_target,
             "centres": predicted,
             "radii": radii,
             "c": c,
-            "shapes": outline,
-            "shape_heights": shape_c + shape_radii if outline is not None else None,
+            "shapes": piece_outline,
+            "shape_heights": piece_c if piece_outline is not None else None,
         }
         result = soma_minimize(lambda z: map_cost(z, terms), body.moving_step, self._settings, self.rng)
         waypoint = here + np.array([result.best.real, result.best.imag])
         self._last = (observation.tick, here)
         population = here + result.population.view(result.population.real.dtype).reshape(-1, 2)
         return Plan(waypoint=waypoint, fitness=result.best_cost, population=population, trapped=trapped)
+
+    def _with_markers(
+        self, tick: int, here: np.ndarray, trapped: bool, pieces: SurfacePieces
+    ) -> tuple[Outline, np.ndarray]:
+        """Among shapes, a trap is filled from where the robot stands: each time it is trapped, a hill of height
+        c·trap_gain is left at its position for trap_hold ticks (the pieces of a wall keep their c: raising them
+        pushes the robot straight back from a long wall instead of along it; docs/method.md)."""
+        params = self.params
+        if trapped:
+            self._markers.append((tick, float(here[0]), float(here[1])))
+        self._markers = [m for m in self._markers if tick - m[0] <= params.trap_hold]
+        c = np.full(len(pieces), params.c)
+        if not self._markers:
+            return pieces.outline(), c
+        points = [np.array([[x, y]]) for _, x, y in self._markers]
+        joined = Outline.of(
+            [*pieces.segments, *points],
+            [False] * (len(pieces) + len(points)),
+            [*pieces.half_thickness, *([0.0] * len(points))],
+        )
+        return joined, np.concatenate([c, np.full(len(points), params.c * params.trap_gain)])
 
     def _peer_guards(
         self, robot_id: str, known: Surroundings, predicted: np.ndarray, held: bool, shapes=None
