@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.geometry.outline import Outline, signed_distances
+from swarm.planning.soma_kernel import EMPTY_OUTLINE, disc_terms
 
 __all__ = ["MapTerms", "hills", "imaginary_map", "map_cost", "shape_hills"]
 
@@ -109,35 +110,30 @@ class MapTerms:
         """
         ox, oy = float(origin[0]), float(origin[1])
         radii = np.asarray(radii, dtype=float).reshape(-1)
-        heights = radii + c
+        n = len(radii)
         rel = np.asarray(centres, dtype=float).reshape(-1, 2) - (ox, oy)
-        contact = radii + robot_radius
-        gap = np.hypot(rel[:, 0], rel[:, 1]) - contact
-        slack = margin if reserve is None else margin + np.asarray(reserve, dtype=float).reshape(-1)
-        limit = contact + slack  # centre distance below which the margin is not kept
-        # A handful of bodies: sorting them in Python lists is cheaper than numpy's per-call cost.
-        near = (gap - slack < reach).tolist()
-        smooth = (gap > smooth_beyond).tolist() if np.isfinite(smooth_beyond) else [False] * len(near)
-        guarded = [i for i, n in enumerate(near) if n]
-        exact = guarded + [i for i, (n, f) in enumerate(zip(near, smooth)) if not n and not f]
-        far = [i for i, (n, f) in enumerate(zip(near, smooth)) if not n and f]
-        guards = len(guarded)
-        gradient, curvature, twist = 0j, 0.0, 0j
+        slack = np.full(n, margin) if reserve is None else margin + np.asarray(reserve, dtype=float).reshape(-1)
+        bodies, contact, heights, limit, weight, taylor, leaning = disc_terms(
+            rel,
+            radii,
+            radii + c,  # c: one value, or one per body
+            slack,
+            _all(_ONES, n) if guard_weights is None else np.asarray(guard_weights, dtype=float).reshape(-1),
+            _all(_TRUES, n) if keeps_right is None else np.asarray(keeps_right, dtype=bool).reshape(-1),
+            float(robot_radius),
+            float(reach),
+            float(smooth_beyond),
+            float(b),
+        )
+        guards = len(limit)
+        gradient, curvature, twist = complex(taylor[0], taylor[1]), float(taylor[2]), complex(taylor[3], taylor[4])
         shape_terms: dict = {}
-        if far:
-            w = -rel[far]  # origin minus centre
-            gradient, curvature, twist = _hill_taylor(w[:, 0] + 1j * w[:, 1], contact[far], heights[far], b)
         if pieces is not None and len(pieces):
             exact_pieces, piece_heights, *taylor = _piece_hills(
                 pieces, piece_c, (ox, oy), robot_radius=robot_radius, b=b, smooth=smooth_beyond
             )
             shape_terms["pieces"], shape_terms["piece_heights"] = exact_pieces, piece_heights
             gradient, curvature, twist = gradient + taylor[0], curvature + taylor[1], twist + taylor[2]
-        if keeps_right is None:
-            leaning = guards > 0
-        else:
-            flags = np.asarray(keeps_right, dtype=bool).reshape(-1).tolist()
-            leaning = any(flags[i] for i in guarded)
         walls = None
         if bounds is not None:
             xmin, ymin, xmax, ymax = bounds
@@ -157,13 +153,12 @@ class MapTerms:
             # Re(z * conj(i*u)) is the leftward part of the move z, u the unit vector toward the target
             side_bias = lean * (1j * to_target / distance).conjugate()
         side_bias += gradient.conjugate()  # Re(z * conj(G)) = G · z
-        kept = rel[exact]
         moving = last_move is not None and inertia > 0
-        anchors = np.empty((1 + moving + len(exact), 1), dtype=COMPLEX)
+        anchors = np.empty((1 + moving + len(bodies), 1), dtype=COMPLEX)
         anchors[0] = to_target
         if moving:
             anchors[1] = complex(last_move[0], last_move[1])
-        anchors[1 + moving :, 0] = kept[:, 0] + 1j * kept[:, 1]
+        anchors[1 + moving :, 0].view(REAL).reshape(-1, 2)[:] = bodies
         if shapes is not None and len(shapes):
             shape_terms["guarded_shapes"] = _guarded_shapes(
                 shapes, (ox, oy), robot_radius=robot_radius, margin=margin, reach=reach
@@ -182,12 +177,10 @@ class MapTerms:
         return cls(
             anchors=anchors,
             bodies_from=1 + moving,
-            reach=contact[exact].astype(REAL)[:, None],
-            heights=heights[exact].astype(REAL)[:, None],
-            guard_limit=limit[guarded].astype(REAL)[:, None],
-            guard_weight=None
-            if guard_weights is None
-            else np.asarray(guard_weights, dtype=REAL).reshape(-1)[guarded][:, None],
+            reach=contact[:, None],
+            heights=heights[:, None],
+            guard_limit=limit[:, None],
+            guard_weight=None if guard_weights is None else weight[:, None],
             guards=guards,
             alpha=REAL(alpha),
             b=REAL(b),
@@ -199,6 +192,60 @@ class MapTerms:
             walls=walls,
             **shape_terms,
         )
+
+    def kernel_terms(self) -> tuple:
+        """These terms as the compiled kernel takes them (:func:`swarm.planning.soma_kernel.soma_plan`)."""
+        walls = self.walls if self.walls is not None and self.penalty else None
+        scalars = np.array(
+            [
+                self.alpha,
+                self.b,
+                self.penalty,
+                self.inertia,
+                self.side_bias.real,
+                self.side_bias.imag,
+                self.curvature,
+                self.twist.real,
+                self.twist.imag,
+                walls is not None,
+                *(walls or (0.0, 0.0, 0.0, 0.0)),
+                self.shape_limit or 0.0,
+                self.robot_radius or 0.0,
+                self.guard_pieces,
+            ],
+            dtype=REAL,
+        )
+        empty = np.zeros(0, dtype=REAL)
+        return (
+            scalars,
+            self.anchors.reshape(-1).view(REAL).reshape(-1, 2),
+            self.reach.reshape(-1),
+            self.heights.reshape(-1),
+            self.guard_limit.reshape(-1),
+            empty if self.guard_weight is None else self.guard_weight.reshape(-1),
+            EMPTY_OUTLINE if self.guarded_shapes is None else _kernel_outline(self.guarded_shapes),
+            EMPTY_OUTLINE if self.pieces is None else _kernel_outline(self.pieces),
+            empty if self.piece_heights is None else self.piece_heights.reshape(-1),
+        )
+
+
+def _kernel_outline(outline: Outline) -> tuple:
+    return (
+        np.ascontiguousarray(outline.origins, dtype=REAL),
+        np.ascontiguousarray(outline.edges, dtype=REAL),
+        np.ascontiguousarray(outline.inverse_length2, dtype=REAL),
+        np.ascontiguousarray(outline.first_edge, dtype=np.int64),
+        np.ascontiguousarray(outline.closed, dtype=np.bool_),
+        np.ascontiguousarray(outline.half_thickness, dtype=REAL),
+    )
+
+
+_ONES, _TRUES = np.ones(256), np.ones(256, dtype=bool)
+
+
+def _all(filled: np.ndarray, n: int) -> np.ndarray:
+    """n copies of a constant (a weight or flag not given): a slice of ``filled`` when it is long enough."""
+    return filled[:n] if n <= len(filled) else np.full(n, filled[0])
 
 
 def _guarded_shapes(

@@ -23,7 +23,9 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["SomaResult", "SomaSettings", "jump_lengths", "soma_minimize"]
+from swarm.planning.soma_kernel import soma_plan
+
+__all__ = ["SomaResult", "SomaSettings", "jump_lengths", "soma_map", "soma_minimize"]
 
 Cost = Callable[[np.ndarray], np.ndarray]
 
@@ -60,16 +62,21 @@ def uniform16(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     return rng.bit_generator.random_raw((count + 3) // 4).view(np.uint16)[:count].reshape(shape)
 
 
-def _prt_masks(u: np.ndarray, prt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per-axis PRT masks from one 16-bit uniform per jump, with the all-zero case mapped to one random axis.
-
-    The law is exact to 1/65536 (both axes 655/65536 = 0.009995 at PRT 0.1, instead of 0.01).
-    """
+@lru_cache(maxsize=16)
+def prt_thresholds(prt: float) -> tuple[int, int]:
+    """A jump's 16-bit uniform u sets x when u < first, y when u < second or u >= first: one random axis when the
+    PRT vector would be all zeros. The law is exact to 1/65536 (both axes 655/65536 = 0.009995 at PRT 0.1,
+    instead of 0.01)."""
     p_both = prt * prt
     p_x_only = prt * (1.0 - prt) + 0.5 * (1.0 - prt) ** 2  # x alone, or all-zero resolved to x
-    mask_x = u < round((p_both + p_x_only) * UNIFORM_LEVELS)
-    mask_y = (u < round(p_both * UNIFORM_LEVELS)) | ~mask_x
-    return mask_x, mask_y
+    return round((p_both + p_x_only) * UNIFORM_LEVELS), round(p_both * UNIFORM_LEVELS)
+
+
+def _prt_masks(u: np.ndarray, prt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-axis PRT masks from one 16-bit uniform per jump (:func:`prt_thresholds`)."""
+    x_below, both_below = prt_thresholds(prt)
+    mask_x = u < x_below
+    return mask_x, (u < both_below) | ~mask_x
 
 
 @lru_cache(maxsize=16)
@@ -92,13 +99,7 @@ def soma_minimize(
     t, flat_rows = _layout(settings, dtype)
     n_jumps = t.size
     complex_type = np.complex64 if dtype == np.float32 else np.complex128
-
-    # Every random number of this plan in two calls: cheaper than many small draws, and the stream stays
-    # the same whatever the cost function does.
-    init = rng.uniform(-1.0, 1.0, size=(pop_size, 2))
-    mask_x, mask_y = _prt_masks(uniform16(rng, (migrations, pop_size, n_jumps)), settings.prt)
-    step_x = np.multiply(mask_x, t, dtype=dtype)  # t_k * PRTVector_x, (M, P, J)
-    step_y = np.multiply(mask_y, t, dtype=dtype)
+    init, step_x, step_y = _draws(settings, rng, dtype)
 
     population = (radius * (init[:, 0] + 1j * init[:, 1])).astype(complex_type)
     _project(population, radius, np.empty(pop_size, dtype=dtype))
@@ -120,6 +121,36 @@ def soma_minimize(
         np.minimum(best_values, fitness, out=fitness)
     best = int(fitness.argmin())
     return SomaResult(complex(population[best]), float(fitness[best]), population, evaluations)
+
+
+def _draws(settings: SomaSettings, rng: np.random.Generator, dtype: type) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every random number of a plan in two calls (cheaper than many small draws, and the stream stays the same
+    whatever the cost function does): the initial population in [-1, 1]², and t_k × PRTVector per axis (M, P, J)."""
+    t, _ = _layout(settings, dtype)
+    init = rng.uniform(-1.0, 1.0, size=(settings.pop_size, 2))
+    mask_x, mask_y = _prt_masks(uniform16(rng, (settings.migrations, settings.pop_size, t.size)), settings.prt)
+    return init, np.multiply(mask_x, t, dtype=dtype), np.multiply(mask_y, t, dtype=dtype)
+
+
+def soma_map(terms, radius: float, settings: SomaSettings, rng: np.random.Generator) -> SomaResult:
+    """:func:`soma_minimize` of the imaginary map :func:`swarm.planning.fitness.map_cost` with ``terms``, by the
+    compiled kernel (:mod:`swarm.planning.soma_kernel`): the same algorithm and random stream, float32."""
+    t, thresholds, shape = _kernel_layout(settings)
+    init = rng.uniform(-1.0, 1.0, size=(settings.pop_size, 2))
+    uniforms = uniform16(rng, shape)
+    x, y, fitness = soma_plan(init, uniforms, t, thresholds, float(radius), terms.kernel_terms())
+    population = np.empty(settings.pop_size, dtype=np.complex64)
+    population.real, population.imag = x, y
+    best = int(fitness.argmin())
+    return SomaResult(complex(population[best]), float(fitness[best]), population, settings.pop_size + uniforms.size)
+
+
+@lru_cache(maxsize=16)
+def _kernel_layout(settings: SomaSettings) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int]]:
+    """The kernel's per-settings constants: jump lengths (float32), PRT thresholds, the shape of a plan's uniforms."""
+    t, _ = _layout(settings, np.float32)
+    thresholds = np.array(prt_thresholds(settings.prt), dtype=np.int64)
+    return t, thresholds, (settings.migrations, settings.pop_size, t.size)
 
 
 def _project(z: np.ndarray, radius: float, scratch: np.ndarray) -> None:

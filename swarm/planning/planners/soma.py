@@ -18,11 +18,11 @@ import numpy as np
 
 from swarm.config import spec
 from swarm.geometry.outline import Outline, signed_distances
-from swarm.planning.fitness import MapTerms, imaginary_map, map_cost
+from swarm.planning.fitness import MapTerms, imaginary_map
 from swarm.planning.observation import Observation
 from swarm.planning.perception import ScanMotion, scan_pieces, scan_shapes
 from swarm.planning.planners.base import Plan, Planner, RobotBody, register_planner
-from swarm.planning.soma import SomaSettings, soma_minimize
+from swarm.planning.soma import SomaSettings, soma_map
 from swarm.planning.tracking import (
     PieceMemory,
     PointTracker,
@@ -217,7 +217,7 @@ class SomaPlanner(Planner):
             "shapes": piece_outline,
             "shape_heights": piece_c if piece_outline is not None else None,
         }
-        result = soma_minimize(lambda z: map_cost(z, terms), body.moving_step, self._settings, self.rng)
+        result = soma_map(terms, body.moving_step, self._settings, self.rng)
         waypoint = here + np.array([result.best.real, result.best.imag])
         self._last = (observation.tick, here)
         population = here + result.population.view(result.population.real.dtype).reshape(-1, 2)
