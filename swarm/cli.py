@@ -601,6 +601,24 @@ def cmd_perf_planner(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_perf_swap(args: argparse.Namespace) -> int:
+    from swarm.analysis.swap_bench import swap_benchmark
+
+    for planner in _planner_list(args.planner):
+        result = swap_benchmark(args.robots, planner, args.repeat, seed=args.seed)
+        if args.json:
+            print(json.dumps(result))
+            continue
+        runs = ", ".join(f"{r:.0f}" for r in result["robot_steps_per_s_runs"])
+        print(
+            f"{planner}: circle swap of {result['robots']} robots in-process, {result['outcome']} after "
+            f"{result['ticks']} ticks: {result['robot_steps_per_s']:.0f} robot-steps/s (median of {runs}); "
+            f"collisions {result['collisions_obstacle'] + result['collisions_robot']}, "
+            f"min clearance {result['min_clearance']:.3f} m"
+        )
+    return 0
+
+
 # -- parser --------------------------------------------------------------------------------------------------------
 
 
@@ -879,6 +897,20 @@ def build_parser() -> argparse.ArgumentParser:
     planner.add_argument("--seed", type=_non_negative_int, default=0)
     planner.add_argument("--json", action="store_true", help="print JSON")
     planner.set_defaults(func=cmd_perf_planner)
+    swap = perf_verbs.add_parser(
+        "swap",
+        help="robot-steps per second of a circle swap in-process",
+        description="N robots on a circle swap to the antipodes, run in-process on the pure core (one thread), "
+        "each planner in turn: robot-steps per second (median of --repeat runs), collisions.",
+    )
+    swap.add_argument("--robots", type=_positive_int, default=100, help="robots on the circle (default 100)")
+    swap.add_argument(
+        "--planner", default="soma", help="planner, or several: soma,orca,potential,greedy (default soma)"
+    )
+    swap.add_argument("--repeat", type=_positive_int, default=3, help="runs per planner (default 3)")
+    swap.add_argument("--seed", type=_non_negative_int, default=0)
+    swap.add_argument("--json", action="store_true", help="print JSON lines")
+    swap.set_defaults(func=cmd_perf_swap)
     lidar = perf_verbs.add_parser(
         "lidar",
         help="time a lidar scan, a world step with lidar robots, a SOMA plan from a scan",

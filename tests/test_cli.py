@@ -35,7 +35,9 @@ def test_every_verb_has_help_that_names_each_of_its_options():
 
     names = verbs()
     assert {"bench", "validate", "run", "record", "world", "agent", "floor", "perf"} <= {v[0] for v in names}
-    assert {("perf", "planner"), ("perf", "tick"), ("perf", "record")} <= {tuple(v) for v in names if len(v) == 2}
+    assert {("perf", "planner"), ("perf", "tick"), ("perf", "record"), ("perf", "swap")} <= {
+        tuple(v) for v in names if len(v) == 2
+    }
     for verb in names:
         result = run(*verb, "--help")
         assert result.returncode == 0 and result.stdout.startswith(f"usage: swarm {' '.join(verb)}"), verb
@@ -75,6 +77,19 @@ def test_perf_planner_json():
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
     assert data["obstacles"] == 10 and data["plan_ms"]["p50"] > 0 and data["plan_ms"]["p99"] >= data["plan_ms"]["p50"]
+
+
+def test_perf_swap_counts_every_robot_step_of_a_finished_swap():
+    result = run("perf", "swap", "--robots", "6", "--repeat", "2", "--planner", "soma,greedy", "--json", timeout=300)
+    assert result.returncode == 0, result.stderr
+    soma, greedy = (json.loads(line) for line in result.stdout.splitlines())
+    assert soma["planner"] == "soma" and greedy["planner"] == "greedy"
+    assert soma["outcome"] == "caught" and soma["collisions_obstacle"] + soma["collisions_robot"] == 0
+    # every robot plans every tick until it arrives: at least the robots' straight crossings, at most all ticks
+    assert 6 * 16 / 0.3 - 6 <= soma["robot_steps"] <= 6 * soma["ticks"]
+    assert len(soma["robot_steps_per_s_runs"]) == 2 and soma["robot_steps_per_s"] > 0
+    # greedy drives straight through the centre: the swap's meeting point is real
+    assert greedy["collisions_robot"] > 0
 
 
 def test_perf_record_json():

@@ -1,0 +1,81 @@
+"""``swarm perf swap``: a circle swap run in-process (the pure core, one thread), in robot-steps per second.
+
+The load users compare simulators by (IR-SIM's and ARGoS's own examples): N robots on a circle swap to the
+antipodes, so every path crosses the centre, where all of them meet. A robot-step is one robot planning and moving
+for one tick; robots that have arrived stop counting. Collisions are counted as in every run (continuously).
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["swap_benchmark", "swap_toml"]
+
+
+def swap_toml(robots: int, radius_m: float = 0.5, step: float = 0.3, sensor_range: float = 3.0) -> str:
+    """N robots on a circle (2.5 diameters apart, at least 8 m radius), each with its target at the antipode, and
+    time enough for all to cross (three times the straight crossing)."""
+    ring = max(8.0, robots * (5.0 * radius_m) / (2 * np.pi))
+    edge = ring + 5.0
+    max_ticks = int(3 * 2 * ring / step) + 50
+    lines = [
+        f'name = "swap-{robots}"',
+        f"max_ticks = {max_ticks}",
+        f"bounds = [{-edge}, {-edge}, {edge}, {edge}]",
+        "[robot_defaults]",
+        f"radius = {radius_m}",
+        f"sensor_range = {sensor_range}",
+        f"moving_step = {step}",
+    ]
+    for k in range(robots):
+        a = 2 * np.pi * k / robots
+        x, y = float(ring * np.cos(a)), float(ring * np.sin(a))
+        lines += ["[[robots]]", f'id = "r{k}"', f"start = [{x!r}, {y!r}]", f'target = "t{k}"']
+        lines += ["[[targets]]", f'id = "t{k}"', f"start = [{-x!r}, {-y!r}]"]
+    return "\n".join(lines) + "\n"
+
+
+def swap_benchmark(robots: int = 100, planner: str = "soma", repeat: int = 3, seed: int = 0) -> dict[str, Any]:
+    """``repeat`` runs of the same seeded swap (the same trajectories each time): the median robot-steps per second,
+    and what the run did (outcome, ticks, collisions)."""
+    from swarm.core.episode import run_episode
+    from swarm.core.scenario import load_scenario
+
+    with tempfile.TemporaryDirectory(prefix="swarm-swap-") as tmp:
+        path = Path(tmp) / "swap.toml"
+        path.write_text(swap_toml(robots))
+        scenario = load_scenario(path).with_planner(planner)
+    rates, result, steps = [], None, 0
+    for _ in range(repeat):
+        counted = [0]
+
+        def count(_world, plans, counted=counted):
+            counted[0] += len(plans)
+
+        started = time.perf_counter()
+        result = run_episode(scenario, seed, on_tick=count)
+        elapsed = time.perf_counter() - started
+        steps = counted[0]
+        rates.append(steps / elapsed)
+    assert result is not None
+    plan_ms = np.asarray(result.plan_seconds, dtype=float) * 1e3
+    return {
+        "robots": robots,
+        "planner": planner,
+        "repeat": repeat,
+        "outcome": result.outcome,
+        "ticks": result.ticks,
+        "robot_steps": steps,
+        "robot_steps_per_s": statistics.median(rates),
+        "robot_steps_per_s_runs": rates,
+        "collisions_obstacle": result.collisions_obstacle,
+        "collisions_robot": result.collisions_robot,
+        "min_clearance": result.min_clearance,
+        "plan_ms_p50": float(np.percentile(plan_ms, 50)) if plan_ms.size else None,
+    }
