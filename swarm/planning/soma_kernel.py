@@ -291,7 +291,8 @@ EMPTY_OUTLINE = (
 
 
 def warm_up() -> None:
-    """Compile (or load from the cache) the kernel for the argument types plans use."""
+    """Compile (or load from the cache) the kernels for the argument types plans use: 3-4 s the first time on a
+    machine, ~0.3 s from the cache."""
     rng = np.random.default_rng(0)
     uniforms = np.zeros((1, 2, 2), dtype=np.uint16)
     t = np.ones(2, dtype=np.float32)
@@ -303,3 +304,5 @@ def warm_up() -> None:
     empty = np.zeros(0, dtype=np.float32)
     terms = (terms_f, anchors, empty, empty, empty, empty, EMPTY_OUTLINE, EMPTY_OUTLINE, empty)
     soma_plan(rng.uniform(-1, 1, (2, 2)), uniforms, t, thresholds, 0.3, terms)
+    one = np.ones(1)
+    disc_terms(np.ones((1, 2)), one, one, one, one, np.ones(1, dtype=np.bool_), 0.4, 0.3, np.inf, 1.0)
