@@ -15,7 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.geometry.outline import Outline, signed_distances
-from swarm.planning.soma_kernel import EMPTY_OUTLINE, disc_terms
 
 __all__ = ["MapTerms", "hills", "imaginary_map", "map_cost", "shape_hills"]
 
@@ -109,17 +108,20 @@ class MapTerms:
         beyond ``smooth_beyond``, farther than any candidate's shortfall can reach when it exceeds reach + margin.
         """
         ox, oy = float(origin[0]), float(origin[1])
-        radii = np.asarray(radii, dtype=float).reshape(-1)
+        # contiguous: the compiled pass takes C-ordered arrays only (one compilation, not one per memory layout)
+        radii = np.ascontiguousarray(radii, dtype=float).reshape(-1)
         n = len(radii)
         rel = np.asarray(centres, dtype=float).reshape(-1, 2) - (ox, oy)
         slack = np.full(n, margin) if reserve is None else margin + np.asarray(reserve, dtype=float).reshape(-1)
+        from swarm.planning.soma_kernel import disc_terms  # numba: loaded by the first plan, not by every reader
+
         bodies, contact, heights, limit, weight, taylor, leaning = disc_terms(
             rel,
             radii,
             radii + c,  # c: one value, or one per body
             slack,
-            _all(_ONES, n) if guard_weights is None else np.asarray(guard_weights, dtype=float).reshape(-1),
-            _all(_TRUES, n) if keeps_right is None else np.asarray(keeps_right, dtype=bool).reshape(-1),
+            _all(_ONES, n) if guard_weights is None else np.ascontiguousarray(guard_weights, dtype=float).reshape(-1),
+            _all(_TRUES, n) if keeps_right is None else np.ascontiguousarray(keeps_right, dtype=bool).reshape(-1),
             float(robot_radius),
             float(reach),
             float(smooth_beyond),
@@ -223,10 +225,16 @@ class MapTerms:
             self.heights.reshape(-1),
             self.guard_limit.reshape(-1),
             empty if self.guard_weight is None else self.guard_weight.reshape(-1),
-            EMPTY_OUTLINE if self.guarded_shapes is None else _kernel_outline(self.guarded_shapes),
-            EMPTY_OUTLINE if self.pieces is None else _kernel_outline(self.pieces),
+            _NO_OUTLINE if self.guarded_shapes is None else _kernel_outline(self.guarded_shapes),
+            _NO_OUTLINE if self.pieces is None else _kernel_outline(self.pieces),
             empty if self.piece_heights is None else self.piece_heights.reshape(-1),
         )
+
+
+_NO_POINTS = np.zeros((0, 2), dtype=REAL)
+# an outline's arrays as the kernel takes them (origins, edges, 1/|edge|², first edges, closed, half-thickness)
+_NO_INDEX, _NO_FLAGS, _NO_VALUES = np.zeros(0, np.int64), np.zeros(0, np.bool_), np.zeros(0, REAL)
+_NO_OUTLINE = (_NO_POINTS, _NO_POINTS, _NO_VALUES, _NO_INDEX, _NO_FLAGS, _NO_VALUES)
 
 
 def _kernel_outline(outline: Outline) -> tuple:

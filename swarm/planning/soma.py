@@ -23,8 +23,6 @@ from functools import lru_cache
 
 import numpy as np
 
-from swarm.planning.soma_kernel import soma_plan
-
 __all__ = ["SomaResult", "SomaSettings", "jump_lengths", "soma_map", "soma_minimize"]
 
 Cost = Callable[[np.ndarray], np.ndarray]
@@ -135,6 +133,8 @@ def _draws(settings: SomaSettings, rng: np.random.Generator, dtype: type) -> tup
 def soma_map(terms, radius: float, settings: SomaSettings, rng: np.random.Generator) -> SomaResult:
     """:func:`soma_minimize` of the imaginary map :func:`swarm.planning.fitness.map_cost` with ``terms``, by the
     compiled kernel (:mod:`swarm.planning.soma_kernel`): the same algorithm and random stream, float32."""
+    from swarm.planning.soma_kernel import soma_plan  # numba: loaded by the first plan, not by every reader
+
     t, thresholds, shape = _kernel_layout(settings)
     init = rng.uniform(-1.0, 1.0, size=(settings.pop_size, 2))
     uniforms = uniform16(rng, shape)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["EMPTY_OUTLINE", "disc_terms", "soma_plan", "warm_up"]
+__all__ = ["disc_terms", "soma_plan", "warm_up"]
 
 F32 = np.float32
 
@@ -278,31 +278,21 @@ def disc_terms(rel, radii, heights, slack, weights, keeps_right, robot_radius, r
     return centres, contact32, heights32, limit32, weight32, taylor, leaning
 
 
-_NO_POINTS = np.zeros((0, 2), dtype=np.float32)
-# an outline's arrays as the kernel takes them (origins, edges, 1/|edge|², first edges, closed, half-thickness)
-EMPTY_OUTLINE = (
-    _NO_POINTS,
-    _NO_POINTS,
-    np.zeros(0, F32),
-    np.zeros(0, np.int64),
-    np.zeros(0, np.bool_),
-    np.zeros(0, F32),
-)
-
-
 def warm_up() -> None:
-    """Compile (or load from the cache) the kernels for the argument types plans use: 3-4 s the first time on a
-    machine, ~0.3 s from the cache."""
-    rng = np.random.default_rng(0)
-    uniforms = np.zeros((1, 2, 2), dtype=np.uint16)
-    t = np.ones(2, dtype=np.float32)
-    thresholds = np.array([1, 0], dtype=np.int64)
-    terms_f = np.zeros(17, dtype=np.float32)
-    terms_f[0] = 1.0
-    terms_f[1] = 1.0
-    anchors = np.zeros((1, 2), dtype=np.float32)
-    empty = np.zeros(0, dtype=np.float32)
-    terms = (terms_f, anchors, empty, empty, empty, empty, EMPTY_OUTLINE, EMPTY_OUTLINE, empty)
-    soma_plan(rng.uniform(-1, 1, (2, 2)), uniforms, t, thresholds, 0.3, terms)
-    one = np.ones(1)
-    disc_terms(np.ones((1, 2)), one, one, one, one, np.ones(1, dtype=np.bool_), 0.4, 0.3, np.inf, 1.0)
+    """Compile (or load from the cache) the kernels for the argument types plans use, by making a plan: 3-4 s the
+    first time on a machine, ~0.3 s from the cache."""
+    from swarm.planning.fitness import MapTerms
+    from swarm.planning.soma import SomaSettings, soma_map
+
+    terms = MapTerms.relative_to(
+        np.zeros(2),
+        target=np.array([5.0, 0.0]),
+        centres=np.array([[1.0, 0.5]]),
+        radii=np.array([0.3]),
+        c=1.0,
+        robot_radius=0.4,
+        alpha=1.0,
+        b=1.0,
+        reach=0.3,
+    )
+    soma_map(terms, 0.3, SomaSettings(pop_size=2, migrations=1), np.random.default_rng(0))
