@@ -8,6 +8,7 @@ bench both drive this class, which is why their trajectories are identical.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -15,13 +16,15 @@ import numpy as np
 
 from swarm.core.kinds import EventKind, Outcome, RobotStatus
 from swarm.core.kinematics import DriveState, advance, holonomic_heading, toward_waypoint
-from swarm.core.scenario import MAP_PREFIX, Scenario
+from swarm.core.scenario import Scenario
 from swarm.core.seeding import robot_rng
 from swarm.core.shapes import ShapeSet
+from swarm.core.views import Rows, Views
 from swarm.geometry.outline import Outline, closest_points, signed_distances
+from swarm.geometry.pairs import grid_pairs
 from swarm.geometry.raycast import apply_noise, beam_layout, cast_scans, segments_of
-from swarm.geometry.sweep import swept_disc_gaps, swept_shape_distances
-from swarm.planning.observation import NO_SHAPES, Observation, Scan, Sensed, SensedShapes
+from swarm.geometry.sweep import swept_disc_gaps, swept_pair_gaps, swept_shape_distances
+from swarm.planning.observation import Observation, Scan
 
 __all__ = ["MAP_BODY", "Event", "RobotStats", "VelocityCommand", "World"]
 
@@ -81,9 +84,10 @@ class World:
             ],
             dtype=float,
         )
-        self._steering = [r.kinematics.kind != "holonomic" for r in scenario.robots]
+        self._steering = np.array([r.kinematics.kind != "holonomic" for r in scenario.robots], dtype=bool)
         self._fov_limited = np.array([not r.sensor.full_circle for r in scenario.robots], dtype=bool)
-        self._lidar = [r.sensor.is_lidar for r in scenario.robots]
+        self._half_fov = np.array([r.sensor.fov / 2 for r in scenario.robots], dtype=float)
+        self._lidar = np.array([r.sensor.is_lidar for r in scenario.robots], dtype=bool)
         self.map = scenario.map
         self.catch_radii = np.array([scenario.catch_radius_of(r) for r in scenario.robots], dtype=float)
         self.obstacle_radii = np.array([o.radius for o in scenario.obstacles], dtype=float)
@@ -116,6 +120,7 @@ class World:
         self.active = np.ones(len(self.robot_ids), dtype=bool)
         self.target_caught = np.zeros(len(self.target_ids), dtype=bool)
         self.stats = {rid: RobotStats() for rid in self.robot_ids}
+        self._stats = [self.stats[rid] for rid in self.robot_ids]  # in robot order
         self.events: list[Event] = []  # the last step's
         self._interim: list[Event] = []  # robots lost, absent or rejoined since the last step
         self._chunk_start = -1
@@ -127,7 +132,8 @@ class World:
             k: np.array(t.motion.start, dtype=float) for k, t in enumerate(self.scenario.targets) if t.motion.stateful
         }
         self._overlap_obstacle = np.zeros((len(self.robot_ids), len(self.body_ids)), dtype=bool)
-        self._overlap_robot = np.zeros((len(self.robot_ids),) * 2, dtype=bool)
+        self._overlap_pairs = np.zeros(0, dtype=np.int64)  # i·n + j of the robot pairs (i, j) overlapping now
+        self._known = np.zeros((len(self.robot_ids), len(self.body_ids)), dtype=bool)  # ever detected, per robot
         self._evaluate()
 
     @property
@@ -210,82 +216,75 @@ class World:
     def observe(self, robot_id: str) -> Observation:
         """What robot ``robot_id`` senses now: with the disc sensor, bodies whose surface is within its sensor range
         of its centre (and field of view); with a lidar, its scan (and nothing else)."""
-        i = self._index[robot_id]
-        here = self.robot_positions[i]
+        return self.views().observation(self._index[robot_id])
+
+    def views(self) -> Views:
+        """What every robot senses now, computed once per tick for all of them (see :class:`Views`)."""
+        if self._views is None:
+            self._views = self._make_views()
+        return self._views
+
+    def _make_views(self) -> Views:
         obstacles, targets = self._sample(self.tick)
-        target_index = self.robot_target[i]
-        target = None
-        if target_index >= 0 and not self.target_caught[target_index]:
-            target = targets[target_index].copy()
-        heading = float(self.robot_headings[i])
-        if self._lidar[i]:
-            return Observation(
-                tick=self.tick,
-                time=self.time,
-                robot_id=robot_id,
-                position=here.copy(),
-                target=target,
-                heading=heading,
-                scan=self.scan_of(i),
-            )
-        m, j = len(self.obstacle_ids), len(self.shape_ids)
-        seen = self._detected_obstacles[i, :m]
-        peers = self._detected_peers[i]
-        shapes = self._sensed_shapes(self._detected_obstacles[i, m : m + j])
-        if self.map is not None and self._detected_obstacles[i, m + j]:
-            shapes = _joined(shapes, self._sensed_map(i))
-        return Observation(
+        n, m, j = len(self.robot_ids), len(self.obstacle_ids), len(self.shape_ids)
+        has_target = self.robot_target >= 0
+        if len(self.target_ids):
+            has_target &= ~self.target_caught[np.maximum(self.robot_target, 0)]
+        else:
+            has_target[:] = False
+        target_xy = np.full((n, 2), np.nan)
+        target_xy[has_target] = targets[self.robot_target[has_target]]
+        disc = ~self._lidar
+        detected = self._detected_obstacles & disc[:, None]
+        peers = self._peers
+        seen = peers.seen & disc[peers.i]
+        vertices = self.shape_outline()[1] if j and detected[:, m : m + j].any() else []
+        if self.map is not None:
+            sensing = np.flatnonzero(detected[:, m + j]).tolist()
+            pieces = [self._sensed_map(i) for i in sensing]
+            rows = np.repeat(np.array(sensing, dtype=np.int64), [len(p) for p in pieces])
+            map_pieces = Rows.of(rows, np.concatenate(pieces) if pieces else np.zeros(0, np.int64), n)
+            map_segments = self.map.segments
+        else:
+            map_pieces, map_segments = Rows.of_mask(np.zeros((n, 0), dtype=bool)), np.zeros((0, 2, 2))
+        specs = self.scenario.shapes
+        return Views(
             tick=self.tick,
             time=self.time,
-            robot_id=robot_id,
-            position=here.copy(),
-            target=target,
-            obstacles=Sensed(
-                tuple(self.obstacle_ids[k] for k in np.flatnonzero(seen)),
-                obstacles[seen].copy(),
-                self.obstacle_radii[seen].copy(),
-            ),
-            peers=Sensed(
-                tuple(self.robot_ids[k] for k in np.flatnonzero(peers)),
-                self.robot_positions[peers].copy(),
-                self.robot_radii[peers].copy(),
-            ),
-            shapes=shapes,
-            heading=heading,
+            robot_ids=self.robot_ids,
+            positions=self.robot_positions.copy(),
+            headings=self.robot_headings.copy(),
+            radii=self.robot_radii,
+            targets=target_xy,
+            has_target=has_target,
+            obstacle_ids=self.obstacle_ids,
+            obstacle_positions=obstacles,
+            obstacle_radii=self.obstacle_radii,
+            obstacles=Rows.of_mask(detected[:, :m]),
+            peers=Rows.of(peers.i[seen], peers.j[seen], n),
+            shape_ids=self.shape_ids,
+            shape_vertices=vertices,
+            shape_closed=tuple(spec.closed for spec in specs),
+            shape_thickness=tuple(spec.thickness for spec in specs),
+            shapes=Rows.of_mask(detected[:, m : m + j]),
+            map_segments=map_segments,
+            map_pieces=map_pieces,
+            scans={i: self.scan_of(i) for i in self.scans},
+            lidar=self._lidar,
         )
 
-    def _sensed_map(self, i: int) -> SensedShapes:
-        """The map's surface segments within robot i's range (and view), as thin walls ``map.<k>``."""
+    def _sensed_map(self, i: int) -> np.ndarray:
+        """The indices (increasing) of the map's surface segments within robot i's range (and view)."""
         here, reach = self.robot_positions[i], float(self.sensor_ranges[i])
         near = self.map.segments_near(here, reach)
         segments = self.map.segments[near]
         if not len(segments):
-            return NO_SHAPES
+            return np.zeros(0, dtype=np.int64)
         closest = _closest_on_segments(here, segments)
         keep = np.hypot(*(closest - here).T) <= reach
         if self._fov_limited[i]:
-            half = self.scenario.robots[i].sensor.fov / 2
-            keep &= _within_view(here, float(self.robot_headings[i]), half, closest)
-        which = np.flatnonzero(keep).tolist()
-        return SensedShapes(
-            tuple(f"{MAP_PREFIX}{int(near[k])}" for k in which),
-            tuple(segments[k].copy() for k in which),
-            (False,) * len(which),
-            (0.0,) * len(which),
-        )
-
-    def _sensed_shapes(self, seen: np.ndarray) -> SensedShapes:
-        if not seen.any():
-            return NO_SHAPES
-        _, vertices = self.shape_outline()
-        which = np.flatnonzero(seen).tolist()
-        specs = self.scenario.shapes
-        return SensedShapes(
-            tuple(self.shape_ids[k] for k in which),
-            tuple(vertices[k].copy() for k in which),
-            tuple(specs[k].closed for k in which),
-            tuple(specs[k].thickness for k in which),
-        )
+            keep &= _within_view(here, self.robot_headings[i], self._half_fov[i], closest)
+        return near[keep].astype(np.int64)
 
     # -- stepping ----------------------------------------------------------------------------------------------
 
@@ -297,24 +296,41 @@ class World:
         self.events, self._interim = self._interim, []
         previous = self.robot_positions.copy()
         before = self._bodies_now()
-        for i, robot_id in enumerate(self.robot_ids):
-            if not self.active[i]:
-                continue
-            stats = self.stats[robot_id]
-            stats.steps += 1
-            command = commands.get(robot_id)
-            problem = _command_problem(command, previous[i])
-            if problem:
-                stats.missed_ticks += 1
-                self.events.append(Event(self.tick + 1, EventKind.HOLD, robot_id, detail=problem))
-                if self._steering[i]:
-                    self._drive(i, VelocityCommand(0.0, 0.0))  # a moving robot brakes within its limits
-                continue
-            if self._steering[i] or isinstance(command, VelocityCommand):
-                self._drive(i, command)
+        holds: list[tuple[int, str]] = []
+        jumps: list[int] = []  # holonomic robots given a waypoint: they move together, in _jump
+        waypoints: list[np.ndarray] = []
+        steered: list[tuple[int, np.ndarray | VelocityCommand]] = []
+        for i in np.flatnonzero(self.active).tolist():
+            self._stats[i].steps += 1
+            command = commands.get(self.robot_ids[i])
+            if command is None:
+                holds.append((i, "no command"))
+            elif isinstance(command, VelocityCommand):
+                if math.isfinite(command.v) and math.isfinite(command.omega):
+                    steered.append((i, command))
+                else:
+                    holds.append((i, "non-finite velocity"))
             else:
-                self._jump(i, np.asarray(command, dtype=float))
-            stats.path_length += float(np.hypot(*(self.robot_positions[i] - previous[i])))
+                jumps.append(i)
+                waypoints.append(np.asarray(command, dtype=float))
+        if jumps:
+            where, targets = np.array(jumps), np.array(waypoints).reshape(-1, 2)
+            move = targets - previous[where]
+            finite = np.isfinite(np.hypot(move[:, 0], move[:, 1]))
+            holds += [(i, "non-finite waypoint") for i in where[~finite].tolist()]
+            steering = self._steering[where]
+            steered += [(i, targets[k]) for k in np.flatnonzero(finite & steering).tolist() for i in (jumps[k],)]
+            moving = finite & ~steering
+            self._jump(where[moving], targets[moving], previous)
+        for i, command in steered:
+            self._drive(i, command)
+            self._stats[i].path_length += float(np.hypot(*(self.robot_positions[i] - previous[i])))
+        holds.sort()
+        for i, problem in holds:
+            self._stats[i].missed_ticks += 1
+            self.events.append(Event(self.tick + 1, EventKind.HOLD, self.robot_ids[i], detail=problem))
+            if self._steering[i]:
+                self._drive(i, VelocityCommand(0.0, 0.0))  # a moving robot brakes within its limits
         for k, position in self._stateful_targets.items():
             if not self.target_caught[k]:
                 motion = self.scenario.targets[k].motion
@@ -325,17 +341,28 @@ class World:
         self._evaluate((previous, *before))
         return self.events
 
-    def _jump(self, i: int, waypoint: np.ndarray) -> None:
-        """Today's (the paper's) holonomic move: straight to the waypoint, clipped to the moving step and bounds."""
-        here = self.robot_positions[i]
-        move = waypoint - here
-        length = float(np.hypot(move[0], move[1]))
-        if length > self.moving_steps[i]:
-            move *= self.moving_steps[i] / length
-        target = self._inside(i, here + move)
+    def _jump(self, robots: np.ndarray, waypoints: np.ndarray, previous: np.ndarray) -> None:
+        """Today's (the paper's) holonomic move of these robots: straight to each one's waypoint, clipped to its
+        moving step and the bounds."""
+        if not len(robots):
+            return
+        here = previous[robots]
+        move = waypoints - here
+        length = np.hypot(move[:, 0], move[:, 1])
+        steps = self.moving_steps[robots]
+        far = length > steps
+        move[far] *= (steps[far] / length[far])[:, None]
+        xmin, ymin, xmax, ymax = self.scenario.bounds
+        r = self.robot_radii[robots]
+        target = np.clip(here + move, np.stack([xmin + r, ymin + r], axis=1), np.stack([xmax - r, ymax - r], axis=1))
         moved = target - here
-        self.robot_headings[i] = holonomic_heading(float(self.robot_headings[i]), float(moved[0]), float(moved[1]))
-        self.robot_positions[i] = target
+        self.robot_positions[robots] = target
+        headings = self.robot_headings
+        for i, dx, dy, length in zip(
+            robots.tolist(), moved[:, 0].tolist(), moved[:, 1].tolist(), np.hypot(moved[:, 0], moved[:, 1]).tolist()
+        ):
+            headings[i] = holonomic_heading(float(headings[i]), dx, dy)
+            self._stats[i].path_length += length
 
     def _drive(self, i: int, command: np.ndarray | VelocityCommand) -> None:
         """A move by the robot's kinematics: a velocity command as given, a waypoint through the controller."""
@@ -390,20 +417,22 @@ class World:
         then shapes)."""
         return self._detected_obstacles & self.active[:, None]
 
-    def _limit_to_view(self, obstacles: np.ndarray) -> None:
+    def _limit_to_view(self, obstacles: np.ndarray, peers: _PeerPairs) -> None:
         """Robots whose sensor has a field of view detect only bodies whose nearest point lies within it (a disc's:
         toward its centre)."""
-        outline = self.shape_outline()[0] if self.shape_ids else None
-        for i in np.flatnonzero(self._fov_limited).tolist():
-            half = self.scenario.robots[i].sensor.fov / 2
-            here, heading = self.robot_positions[i], float(self.robot_headings[i])
-            nearest = [obstacles]  # one point per body, in the order of body_ids
-            if outline is not None:
-                nearest.append(closest_points(here[:1], here[1:], outline)[:, 0])
-            if self.map is not None:
-                nearest.append(self._map_nearest(here))
-            self._detected_obstacles[i] &= _within_view(here, heading, half, np.vstack(nearest))
-            self._detected_peers[i] &= _within_view(here, heading, half, self.robot_positions)
+        fov = np.flatnonzero(self._fov_limited)
+        here, heading, half = self.robot_positions[fov], self.robot_headings[fov], self._half_fov[fov]
+        nearest = [np.broadcast_to(obstacles, (len(fov), *obstacles.shape))]  # one point per body, as body_ids
+        if self.shape_ids:
+            nearest.append(closest_points(here[:, 0], here[:, 1], self.shape_outline()[0]).transpose(1, 0, 2))
+        if self.map is not None:
+            nearest.append(np.stack([self._map_nearest(h) for h in here]))
+        points = np.concatenate(nearest, axis=1)
+        self._detected_obstacles[fov] &= _within_view(here[:, None], heading[:, None], half[:, None], points)
+        ask = np.flatnonzero(peers.seen & self._fov_limited[peers.i])
+        observer, seen = peers.i[ask], self.robot_positions[peers.j[ask]]
+        looking = self.robot_positions[observer], self.robot_headings[observer], self._half_fov[observer]
+        peers.seen[ask] = _within_view(*looking, seen)
 
     def _map_nearest(self, here: np.ndarray) -> np.ndarray:
         """(1, 2): the nearest point of the map's surface to ``here`` (here itself if the map is out of reach)."""
@@ -475,11 +504,11 @@ class World:
             return obstacles, self._shape_chunk[self.tick - self._chunk_start]
         return obstacles, self._shape_starts
 
-    def _swept_gaps(
+    def _swept_obstacle_gaps(
         self, before: tuple[np.ndarray, np.ndarray, np.ndarray], obstacles: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The smallest gaps during the last tick, every body moving straight from where it was to where it is:
-        (robots, bodies) and (robots, robots)."""
+    ) -> np.ndarray:
+        """The smallest gaps (robots, bodies) during the last tick, every body moving straight from where it was to
+        where it is."""
         robots_then, obstacles_then, anchors_then = before
         robots, radii = self.robot_positions, self.robot_radii
         swept_obstacle = swept_disc_gaps(robots_then, robots, radii, obstacles_then, obstacles, self.obstacle_radii)
@@ -500,13 +529,46 @@ class World:
         if self.map is not None:
             along = self.map.swept_distance(robots_then, robots) - radii
             swept_obstacle = np.hstack([swept_obstacle, along[:, None]])
-        swept_robot = swept_disc_gaps(robots_then, robots, radii, robots_then, robots, radii)
-        np.fill_diagonal(swept_robot, np.inf)
-        return swept_obstacle, swept_robot
+        return swept_obstacle
+
+    def _peer_pairs(self, robots_then: np.ndarray | None) -> _PeerPairs:
+        """The pairs of robots that may matter now (a grid's neighbours: the gaps to anybody farther cannot
+        decide a detection, a contact or a smallest clearance), with their gaps now and during the last tick."""
+        robots, radii = self.robot_positions, self.robot_radii
+        n = len(robots)
+        if n < 2:
+            return _PeerPairs.none()
+        moved = np.zeros(n) if robots_then is None else np.hypot(*(robots - robots_then).T)
+        step, biggest = float(moved.max()), float(radii.max())
+        # a pair beyond `reach` can be neither detected, nor touching, nor touch during the tick
+        reach = max(float(self.sensor_ranges.max()) + biggest, 2 * biggest + 2 * step)
+        cell = reach * (1 + 1e-6) + 1e-9
+        i, j = grid_pairs(robots, cell)
+        centres = np.hypot(*(robots[i] - robots[j]).T)
+        nearest = np.full(n, np.inf)
+        np.minimum.at(nearest, i, centres)
+        # robot i's smallest gap, now or during the tick, is to a peer at most this far: beyond the cells, look at all
+        lonely = np.flatnonzero((nearest + (biggest - float(radii.min())) + 2 * step) * (1 + 1e-6) + 1e-9 > cell)
+        if len(lonely):
+            keep = ~np.isin(i, lonely)
+            others = np.arange(n - 1)[None, :]
+            every = (others + (others >= lonely[:, None])).ravel()
+            i = np.concatenate([i[keep], np.repeat(lonely, n - 1)])
+            j = np.concatenate([j[keep], every])
+            order = np.lexsort((j, i))
+            i, j = i[order], j[order]
+        gap = np.hypot(robots[i, 0] - robots[j, 0], robots[i, 1] - robots[j, 1]) - radii[i] - radii[j]
+        if robots_then is None:
+            swept = gap
+        else:
+            swept = swept_pair_gaps(robots_then[i], robots[i], radii[i], robots_then[j], robots[j], radii[j])
+        seen = gap + radii[i] <= self.sensor_ranges[i]
+        return _PeerPairs(i, j, i * n + j, gap, swept, seen, np.searchsorted(i, np.arange(n + 1)))
 
     def _evaluate(self, before: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> None:
         """Collisions, clearances, catches and detections on the current state; ``before`` (robots, obstacles and
         shape anchors at the previous tick) makes contacts and minimum clearances count along the tick's moves."""
+        self._views = None
         obstacles, targets = self._sample(self.tick)
         robots = self.robot_positions
         n = len(self.robot_ids)
@@ -517,18 +579,15 @@ class World:
             gap_obstacle = np.hstack([gap_obstacle, surface - self.robot_radii[:, None]])
         if self.map is not None:
             gap_obstacle = np.hstack([gap_obstacle, (self.map.distance_at(robots) - self.robot_radii)[:, None]])
-        gap_robot = _gaps(robots, robots, self.robot_radii, self.robot_radii)  # (n, n)
-        np.fill_diagonal(gap_robot, np.inf)
-        swept_obstacle, swept_robot = (
-            (gap_obstacle, gap_robot) if before is None else self._swept_gaps(before, obstacles)
-        )
+        swept_obstacle = gap_obstacle if before is None else self._swept_obstacle_gaps(before, obstacles)
+        peers = self._peers = self._peer_pairs(None if before is None else before[0])
 
         # Per-robot clearance now (surface to surface, any body) and distance to its target, for recorders.
         nearest = np.full(n, np.inf)
         if gap_obstacle.shape[1]:
             nearest = np.minimum(nearest, gap_obstacle.min(axis=1))
         if n > 1:
-            nearest = np.minimum(nearest, gap_robot.min(axis=1))
+            nearest = np.minimum(nearest, peers.row_min(peers.gap))
         self.clearance_now = nearest
         has_target = self.robot_target >= 0
         self.target_distance_now = np.full(n, np.nan)
@@ -538,84 +597,113 @@ class World:
 
         # Detection: the body's surface lies within sensor range of the robot's centre (and its field of view).
         self._detected_obstacles = gap_obstacle + self.robot_radii[:, None] <= self.sensor_ranges[:, None]
-        self._detected_peers = gap_robot + self.robot_radii[:, None] <= self.sensor_ranges[:, None]
         if self._fov_limited.any():
-            self._limit_to_view(obstacles)
-        lidars = [i for i in range(n) if self._lidar[i] and self.active[i]]
+            self._limit_to_view(obstacles, peers)
+        lidars = np.flatnonzero(self._lidar & self.active).tolist()
         shape_segments = segments_of(self.shape_outline()[0]) if lidars and self.shape_ids else None
         self.scans = self._scan(lidars, obstacles, shape_segments)
 
-        overlap_obstacle = gap_obstacle < 0.0
-        overlap_robot = gap_robot < 0.0
         # a contact starts when a pair that did not overlap at the last tick overlaps at any moment of this one
+        fresh = self._detected_obstacles & self.active[:, None] & ~self._known
+        self._known |= fresh
         new_obstacle = (swept_obstacle < 0.0) & ~self._overlap_obstacle
-        new_robot = (swept_robot < 0.0) & ~self._overlap_robot
-        self._overlap_obstacle, self._overlap_robot = overlap_obstacle, overlap_robot
-
-        for i, robot_id in enumerate(self.robot_ids):
-            stats = self.stats[robot_id]
-            if self.active[i]:
-                for k in np.flatnonzero(self._detected_obstacles[i]):
-                    if self.body_ids[k] not in stats.detected:
-                        stats.detected.add(self.body_ids[k])
-                        self.events.append(Event(self.tick, EventKind.DETECT, robot_id, self.body_ids[k]))
-            for k in np.flatnonzero(new_obstacle[i]):
-                stats.collisions_obstacle += 1
-                self.events.append(
-                    Event(
-                        self.tick,
-                        EventKind.COLLISION,
-                        robot_id,
-                        self.body_ids[k],
-                        f"depth {-swept_obstacle[i, k]:.3f} m",
-                    )
-                )
-            for k in np.flatnonzero(new_robot[i]):
-                stats.collisions_robot += 1
-                if i < k:  # one event per pair
-                    self.events.append(
-                        Event(
-                            self.tick,
-                            EventKind.COLLISION,
-                            robot_id,
-                            "robot:" + self.robot_ids[k],
-                            f"depth {-swept_robot[i, k]:.3f} m",
-                        )
-                    )
-            if gap_obstacle.shape[1]:
-                stats.min_clearance_obstacle = min(stats.min_clearance_obstacle, float(swept_obstacle[i].min()))
-            if n > 1:
-                stats.min_clearance_robot = min(stats.min_clearance_robot, float(swept_robot[i].min()))
+        new_robot = (peers.swept < 0.0) & ~np.isin(peers.codes, self._overlap_pairs)
+        self._overlap_obstacle = gap_obstacle < 0.0
+        self._overlap_pairs = peers.codes[peers.gap < 0.0]
+        self._count_contacts(fresh, new_obstacle, swept_obstacle, new_robot, peers)
+        if gap_obstacle.shape[1]:
+            obstacle_min = swept_obstacle.min(axis=1).tolist()
+            for stats, value in zip(self._stats, obstacle_min):
+                stats.min_clearance_obstacle = min(stats.min_clearance_obstacle, value)
+        if n > 1:
+            for stats, value in zip(self._stats, peers.row_min(peers.swept).tolist()):
+                stats.min_clearance_robot = min(stats.min_clearance_robot, value)
+        for stats in self._stats:
             stats.min_clearance = min(stats.min_clearance_obstacle, stats.min_clearance_robot)
 
-        for i, robot_id in enumerate(self.robot_ids):
+        aimed = self.active & has_target
+        if len(self.target_ids):
+            aimed &= ~self.target_caught[np.maximum(self.robot_target, 0)]
+        for i in np.flatnonzero(aimed & (self.target_distance_now <= self.catch_radii)).tolist():
             t = self.robot_target[i]
-            if not self.active[i] or t < 0 or self.target_caught[t]:
-                continue
-            if np.hypot(*(robots[i] - targets[t])) <= self.catch_radii[i]:
-                self.target_caught[t] = True
-                stats = self.stats[robot_id]
-                stats.caught, stats.catch_tick, stats.status = True, self.tick, RobotStatus.CAUGHT
-                self.events.append(Event(self.tick, EventKind.CATCH, robot_id, self.target_ids[t]))
+            if self.target_caught[t]:
+                continue  # a teammate earlier in the order caught it this tick
+            self.target_caught[t] = True
+            stats = self._stats[i]
+            stats.caught, stats.catch_tick, stats.status = True, self.tick, RobotStatus.CAUGHT
+            self.events.append(Event(self.tick, EventKind.CATCH, self.robot_ids[i], self.target_ids[t]))
         # Robots whose target is caught (by themselves or a teammate) are done and stop.
-        for i, robot_id in enumerate(self.robot_ids):
-            t = self.robot_target[i]
-            if self.active[i] and t >= 0 and self.target_caught[t]:
+        if len(self.target_ids):
+            for i in np.flatnonzero(self.active & has_target & self.target_caught[np.maximum(self.robot_target, 0)]):
                 self.active[i] = False
-                if self.stats[robot_id].status == RobotStatus.ACTIVE:
-                    self.stats[robot_id].status = RobotStatus.DONE
+                if self._stats[i].status == RobotStatus.ACTIVE:
+                    self._stats[i].status = RobotStatus.DONE
         if self._end_rule_met():
             self.active[:] = False
 
+    def _count_contacts(
+        self,
+        fresh: np.ndarray,
+        new_obstacle: np.ndarray,
+        swept_obstacle: np.ndarray,
+        new_robot: np.ndarray,
+        peers: _PeerPairs,
+    ) -> None:
+        """The events of new detections and contacts, robot by robot in order (each robot's detections, then its
+        contacts with bodies, then with robots), and the contacts' counts."""
+        detections: dict[int, list[int]] = {}
+        for i, k in zip(*(a.tolist() for a in np.nonzero(fresh))):
+            detections.setdefault(i, []).append(k)
+        contacts: dict[int, list[int]] = {}
+        for i, k in zip(*(a.tolist() for a in np.nonzero(new_obstacle))):
+            contacts.setdefault(i, []).append(k)
+        touches: dict[int, list[int]] = {}
+        for i, k in zip(peers.i[new_robot].tolist(), peers.j[new_robot].tolist()):
+            touches.setdefault(i, []).append(k)
+        for i in sorted(detections.keys() | contacts.keys() | touches.keys()):
+            robot_id, stats = self.robot_ids[i], self._stats[i]
+            for k in detections.get(i, ()):
+                if self.body_ids[k] not in stats.detected:
+                    stats.detected.add(self.body_ids[k])
+                    self.events.append(Event(self.tick, EventKind.DETECT, robot_id, self.body_ids[k]))
+            for k in contacts.get(i, ()):
+                stats.collisions_obstacle += 1
+                depth = f"depth {-swept_obstacle[i, k]:.3f} m"
+                self.events.append(Event(self.tick, EventKind.COLLISION, robot_id, self.body_ids[k], depth))
+            for k in touches.get(i, ()):
+                stats.collisions_robot += 1
+                if i < k:  # one event per pair
+                    depth = f"depth {-peers.swept_of(i, k):.3f} m"
+                    self.events.append(
+                        Event(self.tick, EventKind.COLLISION, robot_id, "robot:" + self.robot_ids[k], depth)
+                    )
 
-def _command_problem(command: object, here: np.ndarray) -> str:
-    """Why a command cannot drive the robot this tick ("" when it can)."""
-    if command is None:
-        return "no command"
-    if isinstance(command, VelocityCommand):
-        return "" if np.isfinite(command.v) and np.isfinite(command.omega) else "non-finite velocity"
-    move = np.asarray(command, dtype=float) - here
-    return "" if np.isfinite(np.hypot(move[0], move[1])) else "non-finite waypoint"
+
+@dataclass
+class _PeerPairs:
+    """Ordered pairs of robots (i, j), sorted by i then j, that include every pair that matters at this tick: their
+    gap now and the smallest during the last tick (surface to surface), and whether i detects j."""
+
+    i: np.ndarray
+    j: np.ndarray
+    codes: np.ndarray  # i·n + j
+    gap: np.ndarray
+    swept: np.ndarray
+    seen: np.ndarray  # bool
+    start: np.ndarray  # (n + 1,): robot i's pairs are [start[i], start[i + 1])
+
+    @classmethod
+    def none(cls) -> _PeerPairs:
+        empty, nothing = np.zeros(0, dtype=np.int64), np.zeros(0)
+        return cls(empty, empty, empty, nothing, nothing, np.zeros(0, dtype=bool), np.zeros(2, dtype=np.int64))
+
+    def row_min(self, values: np.ndarray) -> np.ndarray:
+        """Each robot's smallest value over its pairs (every robot has one when there are two robots or more)."""
+        return np.minimum.reduceat(values, self.start[:-1])
+
+    def swept_of(self, i: int, j: int) -> float:
+        k = self.start[i] + int(np.searchsorted(self.j[self.start[i] : self.start[i + 1]], j))
+        return float(self.swept[k])
 
 
 def _closest_on_segments(point: np.ndarray, segments: np.ndarray) -> np.ndarray:
@@ -626,18 +714,13 @@ def _closest_on_segments(point: np.ndarray, segments: np.ndarray) -> np.ndarray:
     return start + np.clip(along, 0.0, 1.0)[:, None] * edge
 
 
-def _joined(a: SensedShapes, b: SensedShapes) -> SensedShapes:
-    if not len(a):
-        return b
-    return SensedShapes(a.ids + b.ids, a.vertices + b.vertices, a.closed + b.closed, a.thickness + b.thickness)
-
-
-def _within_view(here: np.ndarray, heading: float, half_fov: float, points: np.ndarray) -> np.ndarray:
-    """Which points lie within ``half_fov`` of the heading, seen from ``here`` (a point at ``here``: yes)."""
+def _within_view(here: np.ndarray, heading, half_fov, points: np.ndarray) -> np.ndarray:
+    """Which points lie within ``half_fov`` of the heading, seen from ``here`` (a point at ``here``: yes); any shapes
+    that broadcast, the points' coordinates on the last axis."""
     offset = points - here
-    bearing = np.arctan2(offset[:, 1], offset[:, 0]) - heading
+    bearing = np.arctan2(offset[..., 1], offset[..., 0]) - heading
     off_axis = np.abs((bearing + np.pi) % (2 * np.pi) - np.pi)
-    return (off_axis <= half_fov + 1e-12) | (np.hypot(offset[:, 0], offset[:, 1]) < 1e-12)
+    return (off_axis <= half_fov + 1e-12) | (np.hypot(offset[..., 0], offset[..., 1]) < 1e-12)
 
 
 def _positions(bodies, times: np.ndarray) -> np.ndarray:

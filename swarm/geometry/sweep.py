@@ -7,7 +7,7 @@ import numpy as np
 
 from swarm.geometry.outline import Outline, signed_distances
 
-__all__ = ["swept_disc_gaps", "swept_shape_distances"]
+__all__ = ["swept_disc_gaps", "swept_pair_gaps", "swept_shape_distances"]
 
 
 def swept_disc_gaps(
@@ -16,13 +16,21 @@ def swept_disc_gaps(
     """(n, m) smallest surface gap between discs a (n) and b (m) while each moves straight from *0 to *1."""
     if a0.size == 0 or b0.size == 0:
         return np.zeros((a0.shape[0], b0.shape[0]))
-    start = a0[:, None, :] - b0[None, :, :]  # (n, m, 2) offsets at the start of the tick
-    change = (a1 - a0)[:, None, :] - (b1 - b0)[None, :, :]
+    return swept_pair_gaps(a0[:, None, :], a1[:, None, :], ra[:, None], b0[None, :, :], b1[None, :, :], rb[None, :])
+
+
+def swept_pair_gaps(
+    a0: np.ndarray, a1: np.ndarray, ra: np.ndarray, b0: np.ndarray, b1: np.ndarray, rb: np.ndarray
+) -> np.ndarray:
+    """The same gap for discs paired element by element (any shapes that broadcast; points on the last axis): a
+    pair gives the same bits here as in :func:`swept_disc_gaps`'s matrix, which is this with a grid of pairs."""
+    start = a0 - b0  # offsets at the start of the tick
+    change = (a1 - a0) - (b1 - b0)
     length2 = (change * change).sum(axis=-1)
     s = np.divide(-(start * change).sum(axis=-1), length2, out=np.zeros_like(length2), where=length2 > 0)
     np.clip(s, 0.0, 1.0, out=s)
     closest = start + s[..., None] * change
-    return np.hypot(closest[..., 0], closest[..., 1]) - ra[:, None] - rb[None, :]
+    return np.hypot(closest[..., 0], closest[..., 1]) - ra - rb
 
 
 def _point_segment(px, py, ax, ay, ex, ey):

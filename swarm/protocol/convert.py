@@ -52,11 +52,13 @@ __all__ = [
     "debug_from_plan",
     "info_map",
     "kinematics_message",
+    "laser_scan",
     "map_grid",
     "map_surface",
     "observation_from_sense",
     "sense_from_observation",
     "sensor_message",
+    "shape_message",
     "state_from_world",
 ]
 
@@ -72,11 +74,12 @@ def _bodies(sensed: Sensed) -> list[Body]:
     ]
 
 
+def shape_message(shape_id: str, vertices: np.ndarray, closed: bool, thickness: float) -> Shape:
+    return Shape(id=shape_id, closed=closed, points=[(p[0], p[1]) for p in vertices.tolist()], thickness=thickness)
+
+
 def _shapes(sensed: SensedShapes) -> list[Shape]:
-    return [
-        Shape(id=shape_id, closed=closed, points=[(p[0], p[1]) for p in vertices.tolist()], thickness=thickness)
-        for shape_id, vertices, closed, thickness in zip(sensed.ids, sensed.vertices, sensed.closed, sensed.thickness)
-    ]
+    return [shape_message(*shape) for shape in zip(sensed.ids, sensed.vertices, sensed.closed, sensed.thickness)]
 
 
 def sense_from_observation(observation: Observation, *, target_id: str | None, deadline: float | None) -> Sense:
@@ -92,11 +95,11 @@ def sense_from_observation(observation: Observation, *, target_id: str | None, d
         deadline=deadline,
         shapes=_shapes(observation.shapes) if len(observation.shapes) else UNSET,
         heading=float(observation.heading),
-        scan=UNSET if observation.scan is None else _laser_scan(observation.scan),
+        scan=UNSET if observation.scan is None else laser_scan(observation.scan),
     )
 
 
-def _laser_scan(scan: Scan) -> LaserScan:
+def laser_scan(scan: Scan) -> LaserScan:
     return LaserScan(
         angle_min=float(scan.angle_min),
         angle_increment=float(scan.angle_increment),

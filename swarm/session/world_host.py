@@ -45,14 +45,9 @@ from swarm.protocol import (
     pack_debug_frames,
     too_large,
 )
-from swarm.protocol.convert import (
-    info_map,
-    kinematics_message,
-    sense_from_observation,
-    sensor_message,
-    state_from_world,
-)
+from swarm.protocol.convert import info_map, kinematics_message, sensor_message, state_from_world
 from swarm.protocol.messages import Cmd
+from swarm.protocol.sense_codec import SenseEncoder
 from swarm.session.budget import AnswerBudget, DropCounter
 from swarm.session.events import CommandArrived, InfoAsked, JoinAsked, LivelinessChanged, RecorderSeen, StopAsked
 
@@ -165,6 +160,8 @@ class WorldHost:
         self._commands: dict[str, np.ndarray] = {}
         self._tick_started = self._deadline = self._published_at = 0.0
         self._debug_frames: dict[str, bytes] = {}  # robot -> debug attachment of its accepted command
+        self._senses = SenseEncoder(self.world.robot_ids, [r.target for r in scenario.robots], self.world.obstacle_ids)
+        self._sense_keys = [self.keys.sense(rid) for rid in self.world.robot_ids]
         self._status_pub = lambda payload: send(self.keys.status, payload, None, True)
 
     # -- inputs ----------------------------------------------------------------------------------------------------
@@ -406,15 +403,13 @@ class WorldHost:
         self._tick_open = True
         self._tick_started = now
         self._commands = {}
-        self._pending = set()
+        ids, active, drivers = self.world.robot_ids, self.world.active.tolist(), self.drivers
+        robots = [i for i, rid in enumerate(ids) if active[i] and drivers[rid].token]
+        senses = self._senses.encode(self.world.views(), robots, self.settings.tick_deadline)
+        for i, payload in zip(robots, senses):
+            self._send(self._sense_keys[i], payload, None, False)
+        self._pending = {ids[i] for i in robots}
         deadline = self.settings.tick_deadline
-        for i, robot in enumerate(self.world.robot_ids):
-            if self.world.active[i] and self.drivers[robot].token:
-                sense = sense_from_observation(
-                    self.world.observe(robot), target_id=self.scenario.robots[i].target, deadline=deadline
-                )
-                self._send(self.keys.sense(robot), encode(sense), None, False)
-                self._pending.add(robot)
         self._published_at = self._clock()
         self._deadline = self._published_at + deadline
 

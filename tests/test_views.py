@@ -1,0 +1,288 @@
+"""Every robot observed at once (issue 17): the world's views of all robots, found through a grid of who is near
+whom, equal what the world gave robot by robot before (measured from each robot to every body and every peer,
+densely), value for value and bit for bit; their ``sense`` bytes equal the message types' encoding; and the
+clearances and contacts between robots, now counted over the grid's pairs, equal the dense count. On random worlds
+of discs, peers, boxes, walls, moving shapes, fields of view, lidars, steering robots and a map."""
+
+import functools
+
+import numpy as np
+import pytest
+
+from swarm.core.scenario import parse_scenario
+from swarm.core.world import World
+from swarm.geometry.outline import closest_points, signed_distances
+from swarm.geometry.pairs import grid_pairs
+from swarm.geometry.sweep import swept_disc_gaps
+from swarm.planning.observation import NO_SHAPES, Observation, Sensed, SensedShapes
+from swarm.protocol.codec import encode
+from swarm.protocol.convert import sense_from_observation
+from swarm.protocol.sense_codec import SenseEncoder
+from tests.procs import ROOT
+
+MAZE = ROOT / "scenarios" / "maps" / "maze.yaml"
+
+
+# -- the reference: the world's observation before issue 17, robot by robot against everything --------------------
+
+
+def _closest_on_segments(point, segments):
+    start, edge = segments[:, 0], segments[:, 1] - segments[:, 0]
+    length2 = (edge * edge).sum(axis=1)
+    along = np.divide(((point - start) * edge).sum(axis=1), length2, out=np.zeros(len(edge)), where=length2 > 0)
+    return start + np.clip(along, 0.0, 1.0)[:, None] * edge
+
+
+def _within_view(here, heading, half_fov, points):
+    offset = points - here
+    bearing = np.arctan2(offset[:, 1], offset[:, 0]) - heading
+    off_axis = np.abs((bearing + np.pi) % (2 * np.pi) - np.pi)
+    return (off_axis <= half_fov + 1e-12) | (np.hypot(offset[:, 0], offset[:, 1]) < 1e-12)
+
+
+def _gaps(a, b, ra, rb):
+    if a.size == 0 or b.size == 0:
+        return np.zeros((a.shape[0], b.shape[0]))
+    d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    return d - ra[:, None] - rb[None, :]
+
+
+def dense_detection(w: World):
+    """(robots, bodies) and (robots, robots): who detects what, every pair measured."""
+    robots, radii, reach = w.robot_positions, w.robot_radii, w.sensor_ranges
+    obstacles = w.obstacle_positions
+    gap = _gaps(robots, obstacles, radii, w.obstacle_radii)
+    outline = w.shape_outline()[0] if w.shape_ids else None
+    if outline is not None:
+        gap = np.hstack([gap, signed_distances(robots[:, 0], robots[:, 1], outline).T - radii[:, None]])
+    if w.map is not None:
+        gap = np.hstack([gap, (w.map.distance_at(robots) - radii)[:, None]])
+    peer_gap = _gaps(robots, robots, radii, radii)
+    np.fill_diagonal(peer_gap, np.inf)
+    bodies = gap + radii[:, None] <= reach[:, None]
+    peers = peer_gap + radii[:, None] <= reach[:, None]
+    for i, spec in enumerate(w.scenario.robots):
+        if spec.sensor.full_circle:
+            continue
+        half, here, heading = spec.sensor.fov / 2, robots[i], float(w.robot_headings[i])
+        nearest = [obstacles]
+        if outline is not None:
+            nearest.append(closest_points(here[:1], here[1:], outline)[:, 0])
+        if w.map is not None:
+            near = w.map.segments_near(here, float(reach.max()))
+            if not len(near):
+                nearest.append(here[None, :].copy())
+            else:
+                candidates = _closest_on_segments(here, w.map.segments[near])
+                nearest.append(candidates[np.argmin(np.hypot(*(candidates - here).T))][None, :])
+        bodies[i] &= _within_view(here, heading, half, np.vstack(nearest))
+        peers[i] &= _within_view(here, heading, half, robots)
+    return bodies, peers, peer_gap
+
+
+def reference_observation(w: World, robot_id: str, detection) -> Observation:
+    bodies, peers, _ = detection
+    i = w.index_of(robot_id)
+    here = w.robot_positions[i]
+    obstacles, targets = w.obstacle_positions, w.target_positions
+    t = w.robot_target[i]
+    target = targets[t].copy() if t >= 0 and not w.target_caught[t] else None
+    heading = float(w.robot_headings[i])
+    if w.scenario.robots[i].sensor.is_lidar:
+        return Observation(w.tick, w.time, robot_id, here.copy(), target, heading=heading, scan=w.scan_of(i))
+    m, j = len(w.obstacle_ids), len(w.shape_ids)
+    seen, peer = bodies[i, :m], peers[i]
+    shapes = NO_SHAPES
+    if bodies[i, m : m + j].any():
+        vertices = w.shape_outline()[1]
+        which = np.flatnonzero(bodies[i, m : m + j]).tolist()
+        specs = w.scenario.shapes
+        shapes = SensedShapes(
+            tuple(w.shape_ids[k] for k in which),
+            tuple(vertices[k].copy() for k in which),
+            tuple(specs[k].closed for k in which),
+            tuple(specs[k].thickness for k in which),
+        )
+    if w.map is not None and bodies[i, m + j]:
+        reach = float(w.sensor_ranges[i])
+        near = w.map.segments_near(here, reach)
+        segments = w.map.segments[near]
+        if len(segments):
+            closest = _closest_on_segments(here, segments)
+            keep = np.hypot(*(closest - here).T) <= reach
+            spec = w.scenario.robots[i].sensor
+            if not spec.full_circle:
+                keep &= _within_view(here, heading, spec.fov / 2, closest)
+            k = np.flatnonzero(keep).tolist()
+            shapes = SensedShapes(
+                shapes.ids + tuple(f"map.{int(near[q])}" for q in k),
+                shapes.vertices + tuple(segments[q].copy() for q in k),
+                shapes.closed + (False,) * len(k),
+                shapes.thickness + (0.0,) * len(k),
+            )
+    return Observation(
+        w.tick,
+        w.time,
+        robot_id,
+        here.copy(),
+        target,
+        Sensed(tuple(w.obstacle_ids[k] for k in np.flatnonzero(seen)), obstacles[seen].copy(), w.obstacle_radii[seen]),
+        Sensed(
+            tuple(w.robot_ids[k] for k in np.flatnonzero(peer)), w.robot_positions[peer].copy(), w.robot_radii[peer]
+        ),
+        shapes,
+        heading,
+    )
+
+
+# -- random worlds ---------------------------------------------------------------------------------------------------
+
+
+@functools.cache
+def maze_map():
+    robot = '[[robots]]\nid = "r"\nstart = [1.2, 1.2]\nradius = 0.3\nsensor_range = 1\nmoving_step = 0.3\n'
+    return parse_scenario(f'map = "{MAZE}"\n{robot}').map
+
+
+def random_world(seed: int, *, with_map: bool = False, robots: int | None = None, size: float | None = None) -> World:
+    rng = np.random.default_rng(seed)
+    n = int(robots or rng.integers(2, 40))
+    size = 13.0 if with_map else size or float(rng.uniform(8, 40))
+    lines = ["max_ticks = 1000", f"bounds = [0, 0, {size}, {size}]"]
+    if with_map:
+        lines.insert(0, f'map = "{MAZE}"')
+    targets = int(rng.integers(0, 4))
+    for k in range(targets):
+        x, y = rng.uniform(0.5, size - 0.5, 2)
+        lines += ["[[targets]]", f'id = "t{k}"', f"start = [{x}, {y}]"]
+    for k in range(int(rng.integers(0, 6))):
+        x, y = rng.uniform(0, size, 2)
+        lines += ["[[obstacles]]", f'id = "o{k}"', f"start = [{x}, {y}]", f"radius = {rng.uniform(0.2, 1.5)}"]
+        if rng.random() < 0.5:
+            lines.append(f'motion = {{ type = "expr", x = "{rng.uniform(-0.2, 0.2)}*t", y = "sin(t/7)" }}')
+    if not with_map:
+        for k in range(int(rng.integers(0, 4))):
+            x, y = rng.uniform(2, size - 2, 2)
+            kind = rng.integers(0, 3)
+            lines += ["[[obstacles]]", f'id = "s{k}"']
+            if kind == 0:
+                lines += ['shape = "box"', f"start = [{x}, {y}]", "size = [1.5, 0.7]", f"angle = {rng.uniform(0, 90)}"]
+                if rng.random() < 0.5:
+                    lines.append('motion = { type = "expr", x = "0.1*t", y = "0" }')
+            elif kind == 1:
+                lines += ['shape = "wall"', f"points = [[{x}, {y}], [{x + 2}, {y}], [{x + 2}, {y + 1.5}]]"]
+                lines.append("thickness = 0.2")
+            else:
+                lines += ['shape = "polygon"', f"points = [[{x}, {y}], [{x + 1.2}, {y}], [{x + 0.4}, {y + 1}]]"]
+    occupancy = maze_map() if with_map else None
+    for k in range(n):
+        radius = rng.uniform(0.1, 0.5)
+        x, y = rng.uniform(0.7, size - 0.7, 2)
+        while occupancy is not None and occupancy.distance_at(np.array([[x, y]]))[0] <= radius + 0.05:
+            x, y = rng.uniform(0.7, size - 0.7, 2)
+        lines += ["[[robots]]", f'id = "r{k}"', f"start = [{x}, {y}]", f"radius = {radius}"]
+        lines += [f"sensor_range = {rng.uniform(0.5, 6.0)}", f"moving_step = {rng.uniform(0.1, 1.5)}"]
+        if targets:
+            lines.append(f'target = "t{rng.integers(0, targets)}"')
+        sensor = rng.integers(0, 5)
+        if sensor == 1:
+            lines.append(f"sensor = {{ fov = {rng.uniform(30, 300)} }}")
+        elif sensor == 2:
+            lines.append(f'sensor = {{ kind = "lidar", beams = {rng.integers(4, 40)} }}')
+        if rng.random() < 0.2:
+            lines.append('kinematics = { kind = "unicycle" }')
+        lines.append(f"heading = {rng.uniform(-180, 180)}")
+    return World(parse_scenario("\n".join(lines) + "\n"))
+
+
+def random_commands(w: World, rng: np.random.Generator) -> dict:
+    commands = {}
+    for i, rid in enumerate(w.robot_ids):
+        if rng.random() < 0.1:
+            continue  # holds
+        commands[rid] = w.robot_positions[i] + rng.normal(0, 1.0, 2)
+    return commands
+
+
+def assert_same(a: Observation, b: Observation) -> None:
+    assert (a.tick, a.time, a.robot_id, a.heading) == (b.tick, b.time, b.robot_id, b.heading)
+    assert a.position.tobytes() == b.position.tobytes()
+    assert (a.target is None) == (b.target is None)
+    if a.target is not None:
+        assert a.target.tobytes() == b.target.tobytes()
+    for x, y in ((a.obstacles, b.obstacles), (a.peers, b.peers)):
+        assert x.ids == y.ids
+        assert x.positions.tobytes() == y.positions.tobytes() and x.radii.tobytes() == y.radii.tobytes()
+    assert a.shapes.ids == b.shapes.ids and a.shapes.closed == b.shapes.closed
+    assert a.shapes.thickness == b.shapes.thickness
+    assert [v.tobytes() for v in a.shapes.vertices] == [v.tobytes() for v in b.shapes.vertices]
+    assert (a.scan is None) == (b.scan is None)
+    if a.scan is not None:
+        assert a.scan.ranges.tobytes() == b.scan.ranges.tobytes()
+
+
+@pytest.mark.parametrize("seed", range(24))
+def test_every_robots_view_and_sense_bytes_equal_the_per_robot_dense_ones(seed):
+    w = random_world(seed, with_map=seed % 4 == 3)
+    rng = np.random.default_rng(1000 + seed)
+    encoder = SenseEncoder(w.robot_ids, [r.target for r in w.scenario.robots], w.obstacle_ids)
+    for _ in range(12):
+        detection = dense_detection(w)
+        expected = [reference_observation(w, rid, detection) for rid in w.robot_ids]
+        for rid, reference in zip(w.robot_ids, expected):
+            assert_same(w.observe(rid), reference)
+        robots = list(range(len(w.robot_ids)))
+        deadline = [2.0, None, 0.25][seed % 3]
+        senses = encoder.encode(w.views(), robots, deadline)
+        for i, payload in zip(robots, senses):
+            target_id = w.scenario.robots[i].target
+            assert payload == encode(sense_from_observation(expected[i], target_id=target_id, deadline=deadline))
+        if w.done:
+            break
+        w.step(random_commands(w, rng))
+
+
+@pytest.mark.parametrize("seed", range(16))
+def test_clearances_and_contacts_between_robots_equal_the_dense_count(seed):
+    """Crowded: robots overlap, touch during the tick, and some stand apart from everybody (their clearance is to
+    a far peer, beyond the grid's cells); sparse (every fourth): most do."""
+    w = random_world(500 + seed, robots=30, size=300.0 if seed % 4 == 3 else None)
+    rng = np.random.default_rng(seed)
+    n = len(w.robot_ids)
+    min_robot = np.full(n, np.inf)
+    _, _, gap = dense_detection(w)
+    min_robot = np.minimum(min_robot, gap.min(axis=1))
+    overlap = gap < 0
+    contacts = overlap.sum(axis=1)  # robots that start overlapping count a contact at tick 0
+    assert [w.stats[r].collisions_robot for r in w.robot_ids] == contacts.tolist()
+    for _ in range(15):
+        if w.done:
+            break
+        before = w.robot_positions.copy()
+        w.step(random_commands(w, rng))
+        _, _, gap = dense_detection(w)
+        swept = swept_disc_gaps(before, w.robot_positions, w.robot_radii, before, w.robot_positions, w.robot_radii)
+        np.fill_diagonal(swept, np.inf)
+        contacts += ((swept < 0) & ~overlap).sum(axis=1)
+        overlap = gap < 0
+        min_robot = np.minimum(min_robot, swept.min(axis=1))
+        disc_gap = _gaps(w.robot_positions, w.obstacle_positions, w.robot_radii, w.obstacle_radii)
+        clearance = np.minimum(disc_gap.min(axis=1) if disc_gap.shape[1] else np.inf, gap.min(axis=1))
+        if not w.shape_ids and w.map is None:
+            assert w.clearance_now.tobytes() == clearance.tobytes()
+        assert [w.stats[r].min_clearance_robot for r in w.robot_ids] == min_robot.tolist()
+        assert [w.stats[r].collisions_robot for r in w.robot_ids] == contacts.tolist()
+
+
+def test_the_grid_finds_every_pair_within_reach_and_no_robot_with_itself():
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 5, 60, 300):
+        points = rng.uniform(-30, 30, (n, 2))
+        reach = float(rng.uniform(0.5, 12))
+        i, j = grid_pairs(points, reach)
+        distance = np.hypot(*(points[:, None] - points[None]).transpose(2, 0, 1))
+        np.fill_diagonal(distance, np.inf)
+        found = set(zip(i.tolist(), j.tolist()))
+        assert set(zip(*(a.tolist() for a in np.nonzero(distance <= reach)))) <= found
+        assert len(found) == len(i) and not any(a == b for a, b in found)
+        assert (np.lexsort((j, i)) == np.arange(len(i))).all()
