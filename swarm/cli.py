@@ -250,6 +250,26 @@ def cmd_perf_tick(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_perf_world(args: argparse.Namespace) -> int:
+    from swarm.analysis.world_bench import world_benchmark
+
+    try:
+        result = world_benchmark(args.robots, args.ticks, step_timeout=args.step_timeout, scenario_file=args.scenario)
+    except RuntimeError as exc:
+        raise UsageError(str(exc)) from None
+    if args.json:
+        print(json.dumps(result))
+    else:
+        ms, cpu = result["tick_ms"] or {}, result["world_cpu_us_per_robot_tick"]
+        print(
+            f"{result['robots']} robots, {result['ticks']} ticks: {result['ticks_per_s']:.1f} ticks/s, "
+            f"tick p50 {ms.get('p50', float('nan')):.1f} ms p99 {ms.get('p99', float('nan')):.1f} ms, "
+            f"world CPU {cpu if cpu is not None else float('nan'):.1f} us per robot per tick, "
+            f"{result['missed_ticks']} missed"
+        )
+    return 0
+
+
 def cmd_perf_record(args: argparse.Namespace) -> int:
     from swarm.analysis.perf import record_benchmark
 
@@ -907,6 +927,25 @@ def build_parser() -> argparse.ArgumentParser:
     tick.add_argument("--json", action="store_true", help="print JSON")
     tick.add_argument("--insecure", action="store_true", help="without credentials (to measure what they cost)")
     tick.set_defaults(func=cmd_perf_tick)
+    world_perf = perf_verbs.add_parser(
+        "world",
+        help="the world's own capacity: ticks/s with one process answering for every robot",
+        description="The real world process over Zenoh on loopback (an --insecure run: with credentials every robot "
+        "is its own Zenoh user and may drive only itself, so one process could not join as all of them) and ONE "
+        "load process that joins as all N robots and answers every sense at once with a waypoint (no planning): "
+        "ticks/s, tick p50/p99, and the world's CPU time per robot per tick (every thread of the world process, "
+        "from its first tick to its end).",
+    )
+    world_perf.add_argument("--robots", type=_positive_int, default=100)
+    world_perf.add_argument("--ticks", type=_positive_int, default=100)
+    world_perf.add_argument("--step-timeout", type=_positive_float, default=10.0)
+    world_perf.add_argument(
+        "--scenario",
+        metavar="FILE",
+        help="this scenario (scaled to --robots, at most --ticks) instead of the circle swap",
+    )
+    world_perf.add_argument("--json", action="store_true", help="print JSON")
+    world_perf.set_defaults(func=cmd_perf_world)
     flood = perf_verbs.add_parser(
         "flood",
         help="tick rate of a run flooded with bad commands",

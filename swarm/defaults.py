@@ -23,6 +23,7 @@ PENDING_JOIN_GRACE = 5.0  # a granted join whose agent has not declared its live
 INPUTS_PER_SECOND = 2000  # per robot (and for all keys that name no robot together); more are dropped unread
 ANSWERS_PER_SECOND = 20  # rejections answered on errors/<robot> per robot and second; more are counted
 LEASE_MS = 1000  # Zenoh link lease: a hung process is noticed after about this long
+TX_QUEUE_BATCHES = 16  # the world's send queue per link, in batches of 64 KiB (Zenoh's default: 2, its most: 16)
 
 # recording
 MAP_EVERY = 20  # ticks between two imaginary maps of a robot in its debug data

@@ -53,6 +53,10 @@ def world_config(
         "peer", listen=[listen] if listen else None, connect=list(connect) or None, config_file=config_file
     )
     config.insert_json5("downsampling", json.dumps(input_limits(run_id, robots)))
+    # a tick's sense messages leave in one burst, and over one link when a router (or one process) carries many
+    # robots: room for 16 batches of 64 KiB instead of 2, so that the burst is not dropped (puts that find the queue
+    # full still are: a sense is a drop-on-congestion put, and a hung agent never holds the world up)
+    config.insert_json5("transport/link/tx/queue/size/data", str(defaults.TX_QUEUE_BATCHES))
     if listen is None:
         config.insert_json5("listen/endpoints", "[]")
         if credentials is not None:

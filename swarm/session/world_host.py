@@ -128,6 +128,7 @@ class WorldHost:
         clock: Callable[[], float] = time.monotonic,
         log: Callable[[str], None] = _log_to_stderr,
         new_token: Callable[[], str] = lambda: secrets.token_hex(16),
+        cpu_clock: Callable[[], float] = time.process_time,
     ):
         self.scenario, self.seed, self.settings = scenario, seed, settings
         self.keys = Keys(settings.run_id)
@@ -143,6 +144,9 @@ class WorldHost:
         self.recorder_present = False
         self.timing = _Timing()
         self._send, self._clock, self._log, self._new_token = send, clock, log, new_token
+        self._cpu_clock = cpu_clock  # the process's CPU time (every thread): what the ticks cost the world
+        self._cpu_at_first_tick: float | None = None
+        self._ticking_cpu_s: float | None = None  # from the first tick to the end
         self._answers = AnswerBudget(defaults.ANSWERS_PER_SECOND, clock)
         self.rejoin_timeout = settings.join_timeout if settings.rejoin_timeout is None else settings.rejoin_timeout
         self.started = clock()
@@ -393,6 +397,7 @@ class WorldHost:
         if self.first_tick_at is None:
             self.first_tick_at = now - self.started
             self.first_tick_epoch = time.time()
+            self._cpu_at_first_tick = self._cpu_clock()
         if now >= self._next_progress:
             self._next_progress = now + defaults.PROGRESS_EVERY
             caught = sum(1 for s in self.world.stats.values() if s.caught)
@@ -440,6 +445,8 @@ class WorldHost:
         self._driven = sum(1 for i, r in enumerate(self.world.robot_ids) if active[i] and drivers[r].token)
 
     def _end(self, outcome: Outcome) -> None:
+        if self._cpu_at_first_tick is not None:
+            self._ticking_cpu_s = self._cpu_clock() - self._cpu_at_first_tick
         self.phase = Phase.ENDED
         self.outcome = Outcome(outcome)
         self._tick_open = False
@@ -569,6 +576,7 @@ class WorldHost:
             "startup_s": self.first_tick_at,
             "first_tick_epoch": self.first_tick_epoch,
             "wall_s": self._clock() - self.started,
+            "ticking_cpu_s": self._ticking_cpu_s,
             "timing": self.timing.summary(),
         }
         if self.settings.trajectories:
