@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import re
 import types
@@ -131,12 +132,18 @@ def _check_range(value: Any, meta: Mapping[str, Any], where: str) -> None:
         raise ConfigError(where, f"must be <= {meta['max']}, got {value!r}")
 
 
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    """A class's field types, resolved once (a 1000-robot scenario builds its robots' tables a thousand times)."""
+    return typing.get_type_hints(cls)
+
+
 def build(cls: type[T], table: Mapping[str, Any] | None, where: str = "", **fixed: Any) -> T:
     """Build ``cls`` from ``table``; ``fixed`` values are set by the caller and are not keys of the table."""
     table = {} if table is None else table
     if not isinstance(table, Mapping):
         raise ConfigError(where, f"expected a table, got {_type_name(table)}")
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     fields = [f for f in dataclasses.fields(cls) if f.init and f.name not in fixed and not f.name.startswith("_")]
     check_keys(table, [f.name for f in fields], where)
     values: dict[str, Any] = dict(fixed)

@@ -298,7 +298,7 @@ class World:
         before = self._bodies_now()
         holds: list[tuple[int, str]] = []
         jumps: list[int] = []  # holonomic robots given a waypoint: they move together, in _jump
-        waypoints: list[np.ndarray] = []
+        waypoints: list = []  # arrays or pairs of numbers
         steered: list[tuple[int, np.ndarray | VelocityCommand]] = []
         for i in np.flatnonzero(self.active).tolist():
             self._stats[i].steps += 1
@@ -312,9 +312,9 @@ class World:
                     holds.append((i, "non-finite velocity"))
             else:
                 jumps.append(i)
-                waypoints.append(np.asarray(command, dtype=float))
+                waypoints.append(command)
         if jumps:
-            where, targets = np.array(jumps), np.array(waypoints).reshape(-1, 2)
+            where, targets = np.array(jumps), np.array(waypoints, dtype=float).reshape(-1, 2)
             move = targets - previous[where]
             finite = np.isfinite(np.hypot(move[:, 0], move[:, 1]))
             holds += [(i, "non-finite waypoint") for i in where[~finite].tolist()]

@@ -153,8 +153,15 @@ class ZenohTransport:
         return lambda payload, attachment=None: put(payload, attachment=attachment)
 
     def send(self, key: str, payload: bytes, attachment: bytes | None, reliable: bool) -> None:
-        """Put on ``key`` through a publisher kept for it (the world's ``send``)."""
-        self.publisher(key, reliable=reliable)(payload, attachment)
+        """Put on ``key`` through a publisher kept for it (the world's ``send``: a thousand a tick in a big swarm)."""
+        publisher = self._publishers.get(key)
+        if publisher is None:
+            self.publisher(key, reliable=reliable)
+            publisher = self._publishers[key]
+        if attachment is None:
+            publisher.put(payload)
+        else:
+            publisher.put(payload, attachment=attachment)
 
     def subscribe(self, key_expr: str, on_sample: Callable[[Sample], None], *, limit: int = MAX_PAYLOAD) -> None:
         """Samples over ``limit`` bytes arrive as their size only."""

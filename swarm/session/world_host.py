@@ -6,6 +6,7 @@ process runs it over Zenoh; tests run it over :class:`swarm.session.transport.Me
 
 from __future__ import annotations
 
+import math
 import os
 import secrets
 import sys
@@ -159,9 +160,11 @@ class WorldHost:
         self._next_progress = self.started + defaults.PROGRESS_EVERY
         self._paused_since: float | None = None
         self._driven = 0  # active robots with a joined agent: the run ticks while there is one
+        self._joined = np.zeros(len(self.world.robot_ids), dtype=bool)  # per robot: its driver holds a token
+        self._alive = np.zeros(len(self.world.robot_ids), dtype=bool)  # per robot: its driver's liveliness token is up
         self._tick_open = False
         self._pending: set[str] = set()  # lockstep: driven robots whose command for the open tick has not come
-        self._commands: dict[str, np.ndarray] = {}
+        self._commands: dict[str, tuple[float, float] | VelocityCommand] = {}
         self._tick_started = self._deadline = self._published_at = 0.0
         self._debug_frames: dict[str, bytes] = {}  # robot -> debug attachment of its accepted command
         self._senses = SenseEncoder(self.world.robot_ids, [r.target for r in scenario.robots], self.world.obstacle_ids)
@@ -222,13 +225,14 @@ class WorldHost:
             self.world.rejoin_robot(robot)
             self._log(f"{robot} rejoined (pid {request.pid or '?'}) at tick {self.world.tick}")
         driver.token = self._new_token()
+        self._joined[self.world.index_of(robot)] = bool(driver.token)
         driver.joined_at = self._clock()
         driver.pid = None if request.pid is None or request.pid is UNSET else int(request.pid)
         driver.agent = request.agent
         driver.joins += 1
         self._recount()
-        spec = self.scenario.robot(robot)
         i = self.world.index_of(robot)
+        spec = self.scenario.robots[i]
         return JoinOk(
             run_id=self.settings.run_id,
             token=driver.token,
@@ -261,8 +265,10 @@ class WorldHost:
         if driver is None:
             return
         driver.alive = event.present
+        self._alive[self.world.index_of(robot)] = event.present
         if not event.present and driver.token:
             driver.token = None  # its commands are no longer accepted; a restarted agent must join again
+            self._joined[self.world.index_of(robot)] = False
             driver.lost_at.append(time.time())
             self._pending.discard(robot)
             if self.world.active[self.world.index_of(robot)]:
@@ -296,8 +302,9 @@ class WorldHost:
             if command.velocity is not UNSET:
                 self._commands[robot] = VelocityCommand(float(command.velocity.v), float(command.velocity.omega))
             else:
-                waypoint = np.array(command.waypoint)
-                reach = float(np.hypot(*(waypoint - self.world.robot_positions[i])))
+                waypoint = command.waypoint
+                x, y = self.world.robot_positions[i].tolist()
+                reach = math.hypot(waypoint[0] - x, waypoint[1] - y)
                 step = self.world.moving_steps[i]
                 if reach > step * (1 + STEP_TOLERANCE) + 1e-9:
                     self._reject(
@@ -349,7 +356,7 @@ class WorldHost:
 
     def _wait_for_joins(self, now: float) -> float | None:
         recorder_ready = self.recorder_present or not self.settings.wait_for_recorder
-        if recorder_ready and all(d.token and d.alive for d in self.drivers.values()):
+        if recorder_ready and (self._joined & self._alive).all():
             self._start()
             return None
         if now >= self._join_deadline:
@@ -408,8 +415,8 @@ class WorldHost:
         self._tick_open = True
         self._tick_started = now
         self._commands = {}
-        ids, active, drivers = self.world.robot_ids, self.world.active.tolist(), self.drivers
-        robots = [i for i, rid in enumerate(ids) if active[i] and drivers[rid].token]
+        ids = self.world.robot_ids
+        robots = np.flatnonzero(self.world.active & self._joined).tolist()
         senses = self._senses.encode(self.world.views(), robots, self.settings.tick_deadline)
         for i, payload in zip(robots, senses):
             self._send(self._sense_keys[i], payload, None, False)
@@ -441,8 +448,7 @@ class WorldHost:
         self.timing.tick_s.append(self._clock() - self._tick_started)
 
     def _recount(self) -> None:
-        active, drivers = self.world.active, self.drivers
-        self._driven = sum(1 for i, r in enumerate(self.world.robot_ids) if active[i] and drivers[r].token)
+        self._driven = int(np.count_nonzero(self.world.active & self._joined))
 
     def _end(self, outcome: Outcome) -> None:
         if self._cpu_at_first_tick is not None:
