@@ -319,7 +319,7 @@ class World:
             finite = np.isfinite(np.hypot(move[:, 0], move[:, 1]))
             holds += [(i, "non-finite waypoint") for i in where[~finite].tolist()]
             steering = self._steering[where]
-            steered += [(i, targets[k]) for k in np.flatnonzero(finite & steering).tolist() for i in (jumps[k],)]
+            steered += [(jumps[k], targets[k]) for k in np.flatnonzero(finite & steering).tolist()]
             moving = finite & ~steering
             self._jump(where[moving], targets[moving], previous)
         for i, command in steered:

@@ -101,11 +101,11 @@ class SenseEncoder:
         rows, pieces = views.shapes, views.map_pieces
         if not len(rows.index) and not len(pieces.index):
             return None
-        written = {
-            k: encode(shape_message(views.shape_ids[k], views.shape_vertices[k], views.shape_closed[k], thickness))
-            for k in set(rows.index.tolist())
-            for thickness in (views.shape_thickness[k],)
-        }
+        written = {}  # the shapes' own: they may move, so written anew each tick
+        for k in set(rows.index.tolist()):
+            shape = shape_message(views.shape_ids[k], views.shape_vertices[k], views.shape_closed[k],
+                                  views.shape_thickness[k])  # fmt: skip
+            written[k] = encode(shape)
         for k in set(pieces.index.tolist()) - self._map.keys():
             self._map[k] = encode(shape_message(f"{MAP_PREFIX}{k}", views.map_segments[k], False, 0.0))
 
