@@ -53,6 +53,10 @@ def world_config(
         "peer", listen=[listen] if listen else None, connect=list(connect) or None, config_file=config_file
     )
     config.insert_json5("downsampling", json.dumps(input_limits(run_id, robots)))
+    # a tick's sense messages leave in one burst, and over one link when a router (or one process) carries many
+    # robots: room for 16 batches of 64 KiB instead of 2, so that the burst is not dropped (puts that find the queue
+    # full still are: a sense is a drop-on-congestion put, and a hung agent never holds the world up)
+    config.insert_json5("transport/link/tx/queue/size/data", str(defaults.TX_QUEUE_BATCHES))
     if listen is None:
         config.insert_json5("listen/endpoints", "[]")
         if credentials is not None:
@@ -149,8 +153,15 @@ class ZenohTransport:
         return lambda payload, attachment=None: put(payload, attachment=attachment)
 
     def send(self, key: str, payload: bytes, attachment: bytes | None, reliable: bool) -> None:
-        """Put on ``key`` through a publisher kept for it (the world's ``send``)."""
-        self.publisher(key, reliable=reliable)(payload, attachment)
+        """Put on ``key`` through a publisher kept for it (the world's ``send``: a thousand a tick in a big swarm)."""
+        publisher = self._publishers.get(key)
+        if publisher is None:
+            self.publisher(key, reliable=reliable)
+            publisher = self._publishers[key]
+        if attachment is None:
+            publisher.put(payload)
+        else:
+            publisher.put(payload, attachment=attachment)
 
     def subscribe(self, key_expr: str, on_sample: Callable[[Sample], None], *, limit: int = MAX_PAYLOAD) -> None:
         """Samples over ``limit`` bytes arrive as their size only."""
