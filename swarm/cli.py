@@ -234,18 +234,27 @@ def cmd_perf_tick(args: argparse.Namespace) -> int:
 
     try:
         result = tick_benchmark(
-            args.robots, args.ticks, step_timeout=args.step_timeout, insecure=args.insecure, scenario_file=args.scenario
+            args.robots,
+            args.ticks,
+            step_timeout=args.step_timeout,
+            insecure=args.insecure,
+            scenario_file=args.scenario,
+            agent_start=args.agent_start,
         )
     except RuntimeError as exc:
         raise UsageError(str(exc)) from None
     if args.json:
         print(json.dumps(result))
     else:
-        ms = result["tick_ms"] or {}
+        ms, floor, pss = result["tick_ms"] or {}, result["floor"], result["pss_mb_per_robot"] or {}
         print(
             f"{result['robots']} robots, {result['ticks']} ticks: {result['ticks_per_s']:.1f} ticks/s, "
-            f"tick p50 {ms.get('p50', float('nan')):.1f} ms p99 {ms.get('p99', float('nan')):.1f} ms, "
-            f"startup {result['startup_s']:.2f} s, {result['rss_mb_per_robot']:.0f} MB RSS per robot (peak)"
+            f"tick p50 {ms.get('p50', float('nan')):.1f} ms p99 {ms.get('p99', float('nan')):.1f} ms; "
+            f"floor {floor['floor_ms']:.1f} ms ({result['robots']} x plan p50 {floor['plan_ms']['p50']:.2f} ms / "
+            f"{floor['cores']} cores), tick p50 / floor {result['tick_over_floor'] or float('nan'):.2f}; "
+            f"launch to first tick {result['startup_s']:.2f} s; PSS per agent median "
+            f"{pss.get('median', float('nan')):.1f} MB, max {pss.get('max', float('nan')):.1f} MB "
+            f"({result['rss_mb_per_robot']:.0f} MB RSS peak)"
         )
     return 0
 
@@ -437,6 +446,17 @@ def cmd_agent(args: argparse.Namespace) -> int:
     return run_agent_process(
         AgentOptions(args.connect, settings, args.join_timeout, zenoh_config=args.zenoh_config, credentials=credentials)
     )
+
+
+def cmd_template(args: argparse.Namespace) -> int:
+    from swarm.agents.template import prepare, serve
+
+    prepare()  # before any fork: everything agents import, except Zenoh
+    parser = build_parser()  # once, for every agent forked
+    code = serve(args.control_fd, lambda argv: main(argv, parser))
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)  # at once: no Zenoh here, nothing to close; the interpreter's teardown would only keep it around
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -849,6 +869,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     agent.set_defaults(func=cmd_agent)
 
+    template = verbs.add_parser(
+        "template",
+        help="the agent template that swarm run forks its agents from (not for direct use)",
+        description="Import what agents need except Zenoh, then fork one agent (swarm agent ARGS) per JSON request "
+        "read from the control socket; started by swarm run and swarm perf tick.",
+    )
+    template.add_argument("--control-fd", type=int, required=True, help="the launcher's socket (a file descriptor)")
+    template.set_defaults(func=cmd_template)
+
     floor = verbs.add_parser(
         "floor",
         help="earliest catch any planner could achieve (space-time search)",
@@ -906,6 +935,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tick.add_argument("--json", action="store_true", help="print JSON")
     tick.add_argument("--insecure", action="store_true", help="without credentials (to measure what they cost)")
+    tick.add_argument(
+        "--agent-start",
+        choices=("fork", "spawn"),
+        default="fork",
+        help="fork agents from the agent template as swarm run does (default), or spawn each (to compare)",
+    )
     tick.set_defaults(func=cmd_perf_tick)
     flood = perf_verbs.add_parser(
         "flood",
@@ -939,8 +974,8 @@ def _is_scenario_error(exc: Exception) -> bool:
     return scenario is not None and isinstance(exc, scenario.ScenarioError)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, parser: argparse.ArgumentParser | None = None) -> int:
+    parser = parser or build_parser()
     args = parser.parse_args(argv)
     func: Callable[[argparse.Namespace], int] = args.func
     try:

@@ -84,110 +84,163 @@ def _peak_rss_mb(pid: int) -> float | None:
     return None
 
 
-def tick_benchmark(
-    robots: int, ticks: int, step_timeout: float = 10.0, insecure: bool = False, scenario_file: str | None = None
-) -> dict[str, Any]:
-    """A lockstep run over Zenoh on loopback: world + one agent process per robot, circle-swap load (or
-    ``scenario_file`` scaled to ``robots`` by ``--robots``, for ``ticks`` ticks at most); logged in with the run's
-    credentials (as every run is by default) unless ``insecure``."""
-    import json
-    import subprocess
-    import sys
-    import tempfile
-    from pathlib import Path
+def pss_mb(pid: int) -> float | None:
+    """A process's proportional set size (its private pages plus its share of each page it shares), in MiB."""
+    try:
+        for line in open(f"/proc/{pid}/smaps_rollup"):
+            if line.startswith("Pss:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
 
-    from swarm.process.credentials import ensure_credentials, role_file, run_users
-    from swarm.process.launch import free_port, spawn_child, stop_all
-    from swarm.protocol.access import robot_user
+
+def _cores() -> int:
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def plan_floor(scenario_file: str | Path, robots: int | None, ticks: int) -> dict[str, Any]:
+    """The tick a machine could reach if agents cost only their plans: one robot of the run's own scenario (its
+    first) planned in this process for up to ``ticks`` ticks (capped at 200), the others driven straight at their
+    targets (greedy: nearly free) so that the timed robot sees the peers it would; robots × its plan p50 / cores."""
+    from swarm.core.episode import build_planners, command_of
+    from swarm.core.scaling import scale_robots
+    from swarm.core.scenario import load_scenario
+    from swarm.core.world import World
+    from swarm.planning.planners.greedy import GreedyParams
+
+    scenario = load_scenario(scenario_file)
+    if robots is not None and robots != len(scenario.robots):
+        scenario = scale_robots(scenario, robots)
+    world = World(scenario)
+    timed = scenario.robots[0].id
+    planners = build_planners(scenario, scenario.seed)
+    for spec in scenario.robots[1:]:
+        planners[spec.id] = make_planner(scenario.body(spec), "greedy", GreedyParams(), None)
+    times = []
+    for _ in range(min(ticks, 200)):
+        if world.done:
+            break
+        commands = {}
+        for i, rid in enumerate(world.robot_ids):
+            if not world.active[i]:
+                continue
+            observation = world.observe(rid)
+            started = time.perf_counter()
+            plan = planners[rid].plan(observation)
+            if rid == timed:
+                times.append(time.perf_counter() - started)
+            commands[rid] = command_of(plan)
+        world.step(commands)
+    plan_ms = percentiles_ms(times)
+    count, cores = len(scenario.robots), _cores()
+    return {
+        "robot": timed,
+        "plans": len(times),
+        "plan_ms": plan_ms,
+        "cores": cores,
+        "floor_ms": count * plan_ms["p50"] / cores,
+    }
+
+
+def tick_benchmark(
+    robots: int,
+    ticks: int,
+    step_timeout: float = 10.0,
+    insecure: bool = False,
+    scenario_file: str | None = None,
+    agent_start: str = "fork",
+) -> dict[str, Any]:
+    """A lockstep run over Zenoh on loopback, started as ``swarm run`` starts one (swarm.process.launch.Run: agents
+    forked from the agent template unless ``agent_start="spawn"``): world + one agent process per robot,
+    circle-swap load (or ``scenario_file`` scaled to ``robots`` by ``--robots``, for ``ticks`` ticks at most);
+    logged in with the run's credentials (as every run is by default) unless ``insecure``. Before the run, the
+    floor (:func:`plan_floor`) on the same load."""
+    import tempfile
+
+    from swarm.process.launch import Run, RunOptions
 
     with tempfile.TemporaryDirectory(prefix="swarm-perf-") as tmp:
         if scenario_file is None:
             scenario = Path(tmp) / "circle.toml"
             scenario.write_text(circle_swap_toml(robots, ticks))
-            robot_ids, load = [f"r{k}" for k in range(robots)], []
+            robot_ids, load = [f"r{k}" for k in range(robots)], {}
         else:
             from swarm.core.scaling import scale_robots
             from swarm.core.scenario import load_scenario
 
             scenario = Path(scenario_file)
             robot_ids = [r.id for r in scale_robots(load_scenario(scenario), robots).robots]
-            load = ["--robots", str(robots), "--max-ticks", str(ticks)]
-        report = Path(tmp) / "report.json"
-        endpoint = f"tcp/127.0.0.1:{free_port()}"
-        python = [sys.executable, "-m", "swarm.cli"]
-        if insecure:
-            world_login, agent_login = ["--insecure"], {r: ["--insecure"] for r in robot_ids}
-        else:
-            credentials = Path(tmp) / "credentials"
-            ensure_credentials(credentials, "perf", run_users(robot_ids))
-            world_login = ["--credentials", str(credentials)]
-            agent_login = {r: ["--credentials", str(role_file(credentials, robot_user(r)))] for r in robot_ids}
-        launched = time.time()
-        children_before = _children_cpu_s()
-        world = spawn_child(
-            python
-            + [
-                "world",
-                str(scenario),
-                "--listen",
-                endpoint,
-                "--run-id",
-                "perf",
-                "--report",
-                str(report),
-                "--step-timeout",
-                repr(step_timeout),
-                "--join-timeout",
-                "120",
-                *load,
-                *world_login,
-            ]
+            load = {"robots": robots, "max_ticks_override": ticks}
+        floor = plan_floor(scenario, robots if scenario_file else None, ticks)
+        options = RunOptions(
+            scenario=str(scenario),
+            robot_ids=tuple(robot_ids),
+            max_ticks=ticks,
+            report=str(Path(tmp) / "report.json"),
+            run_id="perf",
+            step_timeout=step_timeout,
+            join_timeout=120.0,
+            insecure=insecure,
+            agent_start=agent_start,
+            **load,
         )
-        agents = [
-            spawn_child(
-                python
-                + ["agent", "--connect", endpoint, "--run-id", "perf", "--robot", r, "--join-timeout", "120"]
-                + agent_login[r]
-            )
-            for r in robot_ids
-        ]
         peaks: dict[int, float] = {}
-        world_peak = 0.0
-        try:
-            deadline = time.monotonic() + 240 + ticks * step_timeout
-            while world.poll() is None and time.monotonic() < deadline:
-                for p in agents:
+        pss: dict[int, float] = {}
+        world_peak = [0.0]
+        next_rss, next_pss = [0.0], [time.monotonic() + 0.5]
+
+        def sample() -> None:  # RSS peaks are cheap to read; PSS walks the page tables: every second
+            now = time.monotonic()
+            if now >= next_rss[0]:
+                next_rss[0] = now + 0.2
+                for p in run.agents.values():
                     rss = _peak_rss_mb(p.pid)
                     if rss is not None:
                         peaks[p.pid] = max(peaks.get(p.pid, 0.0), rss)
-                world_peak = max(world_peak, _peak_rss_mb(world.pid) or 0.0)
-                try:  # the end is seen at once (a 0.2 s sleep here quantised every wall time to 0.2 s)
-                    world.wait(timeout=0.2)
-                except subprocess.TimeoutExpired:
-                    pass
+                world_peak[0] = max(world_peak[0], _peak_rss_mb(run.world.pid) or 0.0)
+            if now >= next_pss[0]:
+                for p in run.agents.values():
+                    value = pss_mb(p.pid)
+                    if value is not None:
+                        pss[p.pid] = max(pss.get(p.pid, 0.0), value)
+                next_pss[0] = time.monotonic() + 1.0
+
+        children_before = _children_cpu_s()
+        with Run(options) as run:
+            run.start()
+            launched = run.launched_epoch
+            run.wait_for_world(lambda: False, on_poll=sample, budget=240 + ticks * step_timeout)
             finished = time.time()
-        finally:
-            stop_all([world], grace=5.0)
-            stop_all(agents, grace=5.0)
+            run.wait_for_the_rest()
+            code, data = run.world.returncode, run.report()
         cpu_s = _children_cpu_s() - children_before  # every process of the run, reaped
-        try:
-            data = json.loads(report.read_text())
-        except (OSError, ValueError):
-            raise RuntimeError(f"the world wrote no report (exit code {world.returncode})") from None
+        if data is None:
+            raise RuntimeError(f"the world wrote no report (exit code {code})")
     timing = data["timing"]
-    rss = list(peaks.values())
+    rss, pss_values = list(peaks.values()), list(pss.values())
+    tick_ms = {k: timing["tick_ms"][k] for k in ("p50", "p99")} if timing["tick_ms"] else None
     return {
         "scenario": "circle swap" if scenario_file is None else str(scenario_file),
         "robots": robots,
+        "agent_start": agent_start,
         "ticks": data["ticks"],
         "outcome": data["outcome"],
         "missed_ticks": sum(r["missed_ticks"] for r in data["robots"]),
         "ticks_per_s": timing["ticks_per_s"],
-        "tick_ms": {k: timing["tick_ms"][k] for k in ("p50", "p99")} if timing["tick_ms"] else None,
+        "tick_ms": tick_ms,
+        "floor": floor,
+        "tick_over_floor": tick_ms["p50"] / floor["floor_ms"] if tick_ms and floor["floor_ms"] else None,
         **_phases(data, launched),
         "rss_mb_per_robot": max(rss) if rss else None,
         "rss_mb_per_robot_mean": float(np.mean(rss)) if rss else None,
-        "world_rss_mb": world_peak or None,
+        "pss_mb_per_robot": {"median": float(np.median(pss_values)), "max": max(pss_values)} if pss_values else None,
+        "world_rss_mb": world_peak[0] or None,
         "wall_s": finished - launched,
         "cpu_s": cpu_s,
         "run_s": data["wall_s"],

@@ -1,0 +1,247 @@
+"""The agent template (``swarm template``, started by ``swarm run`` and ``swarm perf tick``): one process that imports
+everything an agent needs except Zenoh — numpy, msgspec, the protocol, the planners, the compiled SOMA kernel if
+there is one — and then forks one agent per request from itself. A forked agent starts with all of that loaded
+(and shares its pages with its siblings), imports Zenoh, and runs ``swarm agent`` as a freshly started one would.
+
+Fork is safe here because Zenoh is never imported in this process (``prepare`` checks): Zenoh's runtime threads
+and sessions do not survive a fork, so each child opens its own after it.
+
+Process tree: each agent is forked through a short-lived intermediate that exits at once, so the agent is adopted
+by the launcher (which made itself a child subreaper, ``swarm.process.launch``) and is the launcher's own child, as
+a subprocess would be: the launcher waits for it and reads its exit code. Once adopted, the agent asks to receive
+SIGTERM when the launcher dies (``PR_SET_PDEATHSIG``) and exits at once if the launcher is already gone, so no agent
+outlives it, whatever kills it.
+
+Requests and answers are JSON lines on a socket the launcher passes as a file descriptor:
+``{"argv": ["agent", ...]}`` → ``{"pid": 1234}`` (or ``{"error": "..."}``).
+"""
+
+from __future__ import annotations
+
+import gc
+import importlib
+import importlib.util
+import json
+import os
+import select
+import signal
+import socket
+import sys
+import traceback
+from collections.abc import Callable
+
+from swarm.process.launch import die_with_parent
+
+__all__ = ["KERNEL", "prepare", "serve"]
+
+KERNEL = "swarm.planning.soma_kernel"  # a compiled SOMA kernel (numba), when the planning package has one
+IDLE_TIMEOUT = 600.0  # a template nobody asks anything of for this long leaves
+ADOPTION_TIMEOUT = 5.0  # seconds an agent waits for its intermediate to exit (it exits at once)
+
+
+def prepare() -> list[str]:
+    """Import what every agent imports except Zenoh, compile or load the SOMA kernel if there is one, and freeze the
+    garbage collector's view of it all (a child's collections then do not write to, and so copy, those pages).
+    The modules loaded, for the log."""
+    loaded = [
+        "numpy",
+        "msgspec",
+        "swarm.protocol",
+        "swarm.protocol.convert",
+        "swarm.planning.planners",
+        "swarm.session.agent",
+        "swarm.session.transport",
+        "swarm.process.credentials",
+        "swarm.process.signals",
+    ]
+    for module in loaded:
+        importlib.import_module(module)
+    _warm_up()
+    if importlib.util.find_spec(KERNEL) is not None:
+        kernel = importlib.import_module(KERNEL)
+        warm_up = getattr(kernel, "warm_up", None)
+        if callable(warm_up):
+            warm_up()
+        loaded.append(KERNEL)
+    if "zenoh" in sys.modules:  # fork after Zenoh is loaded is unsafe: refuse rather than hand out broken agents
+        raise RuntimeError("zenoh was imported before the agent template forks: it must not be")
+    gc.collect()
+    gc.freeze()
+    return loaded
+
+
+def _warm_up() -> None:
+    """Do once here what every agent would do first: build the protocol's decoders of what an agent receives and
+    plan a few times (numpy's and the planner's first-call work)."""
+    import numpy as np
+
+    from swarm.core.seeding import robot_rng
+    from swarm.planning.observation import Observation, Sensed
+    from swarm.planning.planners import make_planner
+    from swarm.planning.planners.base import RobotBody
+    from swarm.planning.planners.soma import SomaParams
+    from swarm.protocol import Error, JoinOk, ProtocolError, Sense, Status, decode
+
+    for kind in (JoinOk, Error, Sense, Status):
+        try:
+            decode(b"{}", kind)
+        except ProtocolError:
+            pass
+    body = RobotBody("warm-up", radius=0.5, moving_step=0.3, dt=1.0, bounds=(-50.0, -50.0, 50.0, 50.0))
+    planner = make_planner(body, "soma", SomaParams(), robot_rng(0, "warm-up"))
+    sensed = Sensed(("o0", "o1"), np.array([[1.5, 0.0], [0.0, 2.0]]), np.array([0.5, 0.4]))
+    for tick in range(3):
+        planner.plan(Observation(tick, float(tick), "warm-up", np.zeros(2), np.array([10.0, 10.0]), sensed))
+
+
+def _read_lines(sock: socket.socket, buffer: bytearray, timeout: float) -> list[bytes] | None:
+    """Every complete line the launcher has sent by now (waiting up to ``timeout`` s for the first), or None at end
+    of file or when nothing came in time."""
+    while b"\n" not in buffer:
+        ready, _, _ = select.select([sock], [], [], timeout)
+        if not ready:
+            return None
+        chunk = sock.recv(1 << 20)
+        if not chunk:
+            return None
+        buffer += chunk
+    *lines, rest = bytes(buffer).split(b"\n")
+    buffer[:] = rest
+    return lines
+
+
+def serve(control_fd: int, run: Callable[[list[str]], int]) -> int:
+    """Answer fork requests until the launcher closes the socket (or goes away); ``run(argv)`` is what each agent
+    runs (the command line's ``main``). The requests that arrived together are forked together, then answered in
+    their order."""
+    launcher = os.getppid()
+    sock = socket.socket(fileno=control_fd)
+    buffer = bytearray()
+    try:
+        while True:
+            lines = _read_lines(sock, buffer, IDLE_TIMEOUT)
+            if lines is None or os.getppid() != launcher:
+                return 0
+            forks, pending = [], []
+            for line in lines:
+                try:
+                    argv = [str(a) for a in json.loads(line)["argv"]]
+                    forks.append(_fork_agent(argv, run, launcher, sock, pending))
+                    pending.append(forks[-1][1])
+                except Exception as exc:  # answered, not raised: the launcher decides what to do
+                    forks.append(exc)
+            answers = []
+            for fork in forks:
+                try:
+                    if isinstance(fork, Exception):
+                        raise fork
+                    answers.append({"pid": _agent_pid(*fork)})
+                except Exception as exc:
+                    answers.append({"error": f"{type(exc).__name__}: {exc}"})
+            sock.sendall(b"".join(json.dumps(answer).encode() + b"\n" for answer in answers))
+    finally:
+        sock.close()
+
+
+def _fork_agent(
+    argv: list[str], run: Callable[[list[str]], int], launcher: int, sock: socket.socket, pending: list[int]
+):
+    """Fork the intermediate that forks the agent; (its pid, the pipe on which it says the agent's pid). ``pending``:
+    the pipes of the forks not answered yet (not the business of this one: closed in it)."""
+    read_end, write_end = os.pipe()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    middle = os.fork()
+    if middle == 0:  # the intermediate: fork the agent, say its pid, leave (so the launcher adopts it)
+        code = 0
+        try:
+            for fd in (read_end, *pending):
+                os.close(fd)
+            me = os.getpid()  # read here: in the agent, getppid() may already be the launcher's
+            agent = os.fork()
+            if agent == 0:
+                os.close(write_end)
+                _become_agent(argv, run, launcher, me, sock)  # never returns
+            os.write(write_end, str(agent).encode())
+        except BaseException:
+            code = 1
+        finally:
+            os._exit(code)
+    os.close(write_end)
+    return middle, read_end
+
+
+def _agent_pid(middle: int, read_end: int) -> int:
+    try:
+        ready, _, _ = select.select([read_end], [], [], 10.0)
+        data = os.read(read_end, 32) if ready else b""
+    finally:
+        os.close(read_end)
+        _reap(middle)
+    if not data:
+        raise RuntimeError("the fork of an agent did not report its pid within 10 s")
+    return int(data)
+
+
+def _reap(pid: int) -> None:
+    import time
+
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        done, _ = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return
+        time.sleep(0.001)
+    os.kill(pid, signal.SIGKILL)
+    os.waitpid(pid, 0)
+
+
+def _name_process(argv: list[str]) -> None:
+    """``ps -o comm`` and ``top`` show ``agent <robot>`` (the command line stays the template's: only its own
+    process may set that, at exec)."""
+    robot = argv[argv.index("--robot") + 1] if "--robot" in argv[:-1] else "?"
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").prctl(15, f"agent {robot}".encode()[:15], 0, 0, 0)  # PR_SET_NAME
+    except (OSError, AttributeError):
+        pass
+
+
+def _become_agent(argv: list[str], run: Callable[[list[str]], int], launcher: int, middle: int, sock) -> None:
+    """In the forked agent: wait to be adopted by the launcher, die with it, run ``swarm agent``; never returns."""
+    import time
+
+    code = 1
+    try:
+        sock.close()
+        os.setsid()  # its own session, as the launcher's subprocesses: a Ctrl-C reaches the launcher, which decides
+        for signum in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(signum, signal.SIG_DFL)
+        deadline = time.monotonic() + ADOPTION_TIMEOUT
+        while os.getppid() == middle and time.monotonic() < deadline:
+            time.sleep(0.0005)
+        die_with_parent()
+        _name_process(argv)
+        if os.getppid() != launcher:  # the launcher died already (or did not adopt us): nobody would reap us
+            os._exit(1)
+        sys.argv = ["swarm", *argv]
+        try:
+            code = run(argv)
+        except SystemExit as exc:  # as the interpreter treats it at exit
+            if exc.code is None or isinstance(exc.code, int):
+                code = exc.code or 0
+            else:
+                print(exc.code, file=sys.stderr)
+                code = 1
+        except KeyboardInterrupt:
+            code = 130
+        except BaseException:
+            traceback.print_exc()
+            code = 1
+    finally:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(int(code) & 0xFF if isinstance(code, int) else 1)

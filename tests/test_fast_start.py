@@ -1,0 +1,185 @@
+"""Agents forked from the agent template (swarm.agents.template): ``swarm run`` works through it, nothing outlives a
+killed launcher, and an agent that crashes there is reported as one started on its own would be."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+from tests.procs import ROOT, alive, children_of, spawn, stop, wait_for_text
+
+PAPER = str(ROOT / "scenarios" / "paper.toml")
+THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
+SLOW = ["--moving-step", "0.01", "--max-ticks", "100000", "--mode", "realtime", "--tick-period", "0.05"]
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the template needs Linux")
+
+
+def cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text().replace("\0", " ")
+    except OSError:
+        return ""
+
+
+def marked(mark: str) -> list[int]:
+    """Every live process whose environment holds ``SWARM_TEST_MARK=<mark>`` (a launcher's whole tree)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit() and entry != str(os.getpid()):
+            try:
+                environ = Path(f"/proc/{entry}/environ").read_bytes()
+            except OSError:
+                continue
+            if f"SWARM_TEST_MARK={mark}".encode() in environ.split(b"\0") and alive(int(entry)):
+                found.append(int(entry))
+    return found
+
+
+@pytest.mark.parametrize("scenario,robots", [(PAPER, 1), (THREE, 3)])
+def test_swarm_run_forks_its_agents_from_the_template(tmp_path, scenario, robots):
+    report, log = tmp_path / "run.json", tmp_path / "run.log"
+    run = spawn(["run", scenario, "--report", str(report), "--moving-step", "0.4"], log=log)
+    seen: dict[int, str] = {}
+    try:
+        deadline = time.monotonic() + 120
+        while run.poll() is None and time.monotonic() < deadline:
+            for pid in children_of(run.pid):
+                seen.setdefault(pid, cmdline(pid))
+            time.sleep(0.02)
+        assert run.wait(timeout=10) == 0, log.read_text()[-3000:]
+    finally:
+        stop(run)
+    data = json.loads(report.read_text())
+    pids = [r["pid"] for r in data["robots"]]
+    assert data["outcome"] == "caught" and all(r["caught"] for r in data["robots"]) and len(set(pids)) == robots
+    for pid in pids:  # each agent was the launcher's own child, forked from the template (its command line)
+        assert pid in seen and " template --control-fd " in seen[pid], (pid, seen)
+    text = log.read_text()
+    assert "Traceback" not in text and "exited with code" not in text and "on their own" not in text, text
+    lines = text.splitlines()
+    assert sum("joined run" in line for line in lines) == robots
+    assert sum(line.startswith("[agent") and "run ended: caught" in line for line in lines) == robots
+
+
+def test_sigkill_of_the_launcher_leaves_no_process(tmp_path):
+    log, mark = tmp_path / "run.log", uuid.uuid4().hex
+    run = spawn(["run", THREE, *SLOW], log=log, env={**os.environ, "SWARM_TEST_MARK": mark})
+    try:
+        assert wait_for_text(log, "running:", timeout=60), log.read_text()
+        tree = marked(mark)
+        children = children_of(run.pid)
+        assert len(children) == 4 and set(children) <= set(tree)  # the world and 3 agents (the template has left)
+        run.send_signal(signal.SIGKILL)
+        run.wait(timeout=10)
+        deadline = time.monotonic() + 5
+        while marked(mark) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not marked(mark), [cmdline(pid) for pid in marked(mark)]
+    finally:
+        stop(run)
+        for pid in marked(mark):
+            os.kill(pid, signal.SIGKILL)
+
+
+def test_sigkill_of_the_launcher_while_the_template_forks_leaves_no_process(tmp_path):
+    log, mark = tmp_path / "run.log", uuid.uuid4().hex
+    run = spawn(["run", THREE, *SLOW, "--robots", "40"], log=log, env={**os.environ, "SWARM_TEST_MARK": mark})
+    try:
+        assert wait_for_text(log, "joined run", timeout=60), log.read_text()  # agents are being forked
+        run.send_signal(signal.SIGKILL)
+        run.wait(timeout=10)
+        deadline = time.monotonic() + 5
+        while marked(mark) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not marked(mark), [cmdline(pid) for pid in marked(mark)]
+    finally:
+        stop(run)
+        for pid in marked(mark):
+            os.kill(pid, signal.SIGKILL)
+
+
+def test_an_agent_killed_in_a_run_is_reported_with_its_exit_code(tmp_path):
+    log, report = tmp_path / "run.log", tmp_path / "run.json"
+    paced = ["--moving-step", "0.01", "--max-ticks", "300", "--mode", "realtime", "--tick-period", "0.02"]
+    run = spawn(["run", THREE, *paced, "--report", str(report)], log=log)
+    try:
+        assert wait_for_text(log, "running:", timeout=60), log.read_text()
+        agents = [pid for pid in children_of(run.pid) if " world " not in cmdline(pid)]
+        assert len(agents) == 3
+        victim = agents[0]
+        os.kill(victim, signal.SIGKILL)
+        assert run.wait(timeout=120) == 0  # the run goes on without it (incomplete is a result)
+    finally:
+        stop(run)
+    text = log.read_text()
+    data = json.loads(report.read_text())
+    lost = [r for r in data["robots"] if r["pid"] == victim]
+    assert len(lost) == 1 and lost[0]["status"] == "lost"
+    assert f"(pid {victim}) exited with code -9" in text, text[-3000:]
+
+
+CRASHING_TEMPLATE = textwrap.dedent(
+    """
+    import sys
+    from swarm.agents.template import prepare, serve
+
+    def run(argv):
+        print("agent", argv[-1], "starts", file=sys.stderr, flush=True)
+        if argv[-1] == "crash":
+            raise ZeroDivisionError("a bug in the agent")
+        return int(argv[-1])
+
+    prepare()
+    sys.exit(serve(int(sys.argv[sys.argv.index("--control-fd") + 1]), run))
+    """
+)
+
+
+def test_an_agent_that_crashes_in_the_template_prints_its_traceback_and_exits_1(tmp_path):
+    """As an agent process started on its own: the traceback on its stderr, exit code 1; the others are unaffected
+    and every exit code reaches the launcher (here, this test's process)."""
+    from swarm.process.launch import AgentTemplate, stop_all
+
+    script = tmp_path / "template.py"
+    script.write_text(CRASHING_TEMPLATE)
+    err = tmp_path / "stderr"
+    with open(err, "w") as stderr:
+        saved = os.dup(2)
+        os.dup2(stderr.fileno(), 2)  # the template and its agents inherit our stderr
+        try:
+            template = AgentTemplate([sys.executable, str(script)])
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+    try:
+        agents = template.spawn([["agent", "crash"], ["agent", "0"], ["agent", "7"]])
+    finally:
+        template.close()
+    try:
+        codes = [a.wait(timeout=30) for a in agents]
+    finally:
+        stop_all(agents, grace=1.0)
+    assert codes == [1, 0, 7]
+    assert template.process.wait(timeout=10) == 0
+    text = err.read_text()
+    assert "Traceback (most recent call last)" in text and "ZeroDivisionError: a bug in the agent" in text, text
+    assert all(f"agent {a} starts" in text for a in ("crash", "0", "7"))
+
+
+def test_the_template_refuses_to_start_once_zenoh_is_imported():
+    result = subprocess.run(
+        [sys.executable, "-c", "import zenoh; from swarm.agents.template import prepare; prepare()"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ROOT,
+    )
+    assert result.returncode != 0 and "zenoh was imported before the agent template forks" in result.stderr
