@@ -13,7 +13,7 @@ from swarm.defaults import Exit
 from swarm.planning.planners import Planner
 from swarm.process.credentials import Credentials
 from swarm.process.signals import stop_signals
-from swarm.process.zenoh_transport import ZenohTransport, agent_config
+from swarm.process.zenoh_transport import ZenohTransport, agent_config, use_one_runtime_thread
 from swarm.protocol import JoinOk
 from swarm.session.agent import AgentCore, AgentSettings, run_agent
 from swarm.session.transport import ThreadInbox
@@ -48,6 +48,9 @@ def run_agent_process(
 
     robot = options.settings.robot
     log = log or (lambda text: print(f"[agent {robot}] {text}", file=sys.stderr, flush=True))
+    ours = driver is None  # our planners never wait on the network: answer where a sense arrives, one Zenoh thread
+    if ours:
+        use_one_runtime_thread()
     with stop_signals(on_signal):
         try:
             transport = ZenohTransport.open(
@@ -68,6 +71,7 @@ def run_agent_process(
                 join_timeout=options.join_timeout,
                 world_grace=options.world_grace,
                 log=log,
+                answer_on_arrival=ours,
             )
         finally:
             transport.close()

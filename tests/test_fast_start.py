@@ -183,3 +183,31 @@ def test_the_template_refuses_to_start_once_zenoh_is_imported():
         cwd=ROOT,
     )
     assert result.returncode != 0 and "zenoh was imported before the agent template forks" in result.stderr
+
+
+def test_a_fault_while_planning_where_the_sense_arrives_fails_the_agent_as_before():
+    """In a lockstep run our agents plan on the transport's thread (swarm.session.agent._Answer): an unreadable
+    sense is logged and skipped as before; any other fault reaches the loop, which raises it (traceback, exit 1)."""
+    from swarm.protocol import ProtocolError
+    from swarm.session.agent import _Answer, _loop
+    from swarm.session.memory import MemoryInbox, MemoryNetwork
+
+    class Core:  # an AgentCore whose input is unreadable, then whose planner has a bug
+        calls = 0
+
+        def on_sense(self, payload):
+            self.calls += 1
+            if self.calls == 1:
+                raise ProtocolError("payload is not JSON")
+            raise ZeroDivisionError("a bug in the planner")
+
+    inbox, puts, logs = MemoryInbox(MemoryNetwork()), [], []
+    core = Core()
+    answer = _Answer(core, lambda *a: puts.append(a), inbox, logs.append)
+    answer(b"x")
+    assert logs == ["ignored an unreadable sense message: payload is not JSON"] and inbox.get(0) is None
+    answer(b"{}")
+    answer(b"{}")  # after a fault nothing more is planned
+    assert core.calls == 2 and puts == []
+    with pytest.raises(ZeroDivisionError, match="a bug in the planner"):
+        _loop(core, inbox, None, 1.0, logs.append)

@@ -107,7 +107,8 @@ def _cores() -> int:
 def plan_floor(scenario_file: str | Path, robots: int | None, ticks: int) -> dict[str, Any]:
     """The tick a machine could reach if agents cost only their plans: one robot of the run's own scenario (its
     first) planned in this process for up to ``ticks`` ticks (capped at 200), the others driven straight at their
-    targets (greedy: nearly free) so that the timed robot sees the peers it would; robots × its plan p50 / cores."""
+    targets (greedy: nearly free) so that the timed robot sees the peers it would; robots × its plan p50 / cores
+    (or / robots, when fewer)."""
     from swarm.core.episode import build_planners, command_of
     from swarm.core.scaling import scale_robots
     from swarm.core.scenario import load_scenario
@@ -144,7 +145,7 @@ def plan_floor(scenario_file: str | Path, robots: int | None, ticks: int) -> dic
         "plans": len(times),
         "plan_ms": plan_ms,
         "cores": cores,
-        "floor_ms": count * plan_ms["p50"] / cores,
+        "floor_ms": count * plan_ms["p50"] / min(cores, count),
     }
 
 

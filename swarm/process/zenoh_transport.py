@@ -5,6 +5,7 @@ use. With the shells, the only code that imports zenoh."""
 from __future__ import annotations
 
 import json
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -17,7 +18,19 @@ from swarm.protocol import MAX_PAYLOAD
 from swarm.protocol.access import access_control, input_limits
 from swarm.session.transport import Query, Sample
 
-__all__ = ["ZenohTransport", "agent_config", "ros_config", "router_config", "world_config"]
+__all__ = ["ZenohTransport", "agent_config", "ros_config", "router_config", "use_one_runtime_thread", "world_config"]
+
+# Every Zenoh runtime of the process handed over to the application runtime (one worker thread): receiving,
+# sending and the network tasks share one thread, so a message does not wake a thread that wakes another.
+ONE_RUNTIME_THREAD = "(rx: (handover: app), tx: (handover: app), net: (handover: app), acc: (handover: app))"
+
+
+def use_one_runtime_thread() -> None:
+    """Run this process's Zenoh on one thread (unless ZENOH_RUNTIME says otherwise): for a process with one link
+    and a few messages a tick, an agent. Measured per agent tick (2 robots, lockstep, 1500 ticks, two pairs):
+    voluntary context switches 5.4 -> 3.1, CPU outside the plan 0.30 -> 0.21-0.25 ms. Call it before the first
+    session opens (Zenoh builds its runtimes then)."""
+    os.environ.setdefault("ZENOH_RUNTIME", ONE_RUNTIME_THREAD)
 
 
 def _config(

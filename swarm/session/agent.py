@@ -163,12 +163,19 @@ def run_agent(
     join_timeout: float = defaults.JOIN_TIMEOUT,
     world_grace: float = defaults.WORLD_GRACE,
     log: Callable[[str], None] | None = None,
+    answer_on_arrival: bool = False,
 ) -> Exit:
     """Join, then plan for every sense until the run ends (or the world goes away); the process's exit code.
-    A ``("stop", None)`` put into the inbox (a signal) ends it with Exit.INTERRUPTED."""
+    A ``("stop", None)`` put into the inbox (a signal) ends it with Exit.INTERRUPTED.
+
+    ``answer_on_arrival``: in a lockstep run, plan and put the command on the transport's thread that delivers the
+    sense, instead of handing it to this loop (measured: 0.05 ms less CPU per tick, one wake-up less); only for
+    a driver that never waits on the transport itself (our planners, not a bridge that waits for another
+    middleware's answer)."""
     settings = core.settings
     log = log or _log_as(settings.robot)
     keys = Keys(settings.run_id)
+    answer: _Answer | None = None
     try:
         # only samples whose key is exactly ours count: a put on swarm/*/status reaches this subscriber too
         exactly = lambda key, kind: lambda s: s.key == key and inbox.put((kind, s.payload))  # noqa: E731
@@ -177,16 +184,49 @@ def run_agent(
         )
         transport.subscribe(keys.status, exactly(keys.status, "status"), limit=MAX_WORLD_PAYLOAD)
         join = _join(core, transport, inbox, keys, join_timeout)
-        sense_key = keys.sense(settings.robot)
-        transport.subscribe(sense_key, exactly(sense_key, "sense"), limit=MAX_WORLD_PAYLOAD)
-        transport.declare_token(keys.alive(settings.robot))
         put_command = transport.publisher(keys.cmd(settings.robot))
+        sense_key = keys.sense(settings.robot)
+        if answer_on_arrival and join.mode == "lockstep":
+            # answered where it arrives: no hand-over to this thread, no wake-up of it (the plan is all an agent
+            # should cost). The world sends the next sense only after this one's deadline, so none queue up
+            answer = _Answer(core, put_command, inbox, log)
+            transport.subscribe(sense_key, lambda s: s.key == sense_key and answer(s.payload), limit=MAX_WORLD_PAYLOAD)
+        else:  # realtime: senses come every period and may queue up behind a slow plan: the loop answers the newest
+            transport.subscribe(sense_key, exactly(sense_key, "sense"), limit=MAX_WORLD_PAYLOAD)
+        transport.declare_token(keys.alive(settings.robot))
         log(f"joined run {settings.run_id} at tick {join.tick} (pid {core.pid})")
-        return _loop(core, inbox, put_command, world_grace, log)
+        try:
+            return _loop(core, inbox, put_command, world_grace, log)
+        finally:
+            if answer is not None:
+                answer.stopped = True
     except _Stop as stop:
         if stop.code != Exit.OK:
             log(stop.message)
         return stop.code
+
+
+class _Answer:
+    """Plans for each sense on the transport's thread that delivers it and puts the command. A fault other than an
+    unreadable message goes to the loop, which raises it (the agent fails as if it had planned there itself)."""
+
+    def __init__(self, core: AgentCore, put_command, inbox: Inbox, log: Callable[[str], None]):
+        self.core, self.put_command, self.inbox, self.log = core, put_command, inbox, log
+        self.stopped = False  # the loop has ended: the session is closing, nothing more is answered
+
+    def __call__(self, payload: bytes | int) -> None:
+        if self.stopped:
+            return
+        try:
+            answer = self.core.on_sense(payload)
+            if answer is not None and not self.stopped:
+                self.put_command(*answer)
+        except ProtocolError as exc:
+            self.log(f"ignored an unreadable sense message: {exc}")
+        except BaseException as exc:  # handed to the loop, which raises it
+            if not self.stopped:
+                self.stopped = True
+                self.inbox.put(("fault", exc))
 
 
 def _join(core: AgentCore, transport: Transport, inbox: Inbox, keys: Keys, timeout: float) -> JoinOk:
@@ -223,6 +263,8 @@ def _loop(core: AgentCore, inbox: Inbox, put_command, world_grace: float, log: C
         kind, value = item if item is not None else ("idle", None)
         if kind == "stop":
             raise _Stop(Exit.INTERRUPTED, "interrupted")
+        if kind == "fault":
+            raise value
         if kind == "world":
             world_gone_at = None if value else inbox.clock()
         elif kind == "status":
