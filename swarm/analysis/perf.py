@@ -233,6 +233,7 @@ def tick_benchmark(
         "ticks": data["ticks"],
         "outcome": data["outcome"],
         "missed_ticks": sum(r["missed_ticks"] for r in data["robots"]),
+        "absent": sum(r["status"] == "absent" for r in data["robots"]),  # never joined: the run went on without
         "ticks_per_s": timing["ticks_per_s"],
         "tick_ms": tick_ms,
         "floor": floor,
