@@ -12,11 +12,14 @@ from swarm import defaults
 from swarm.defaults import Exit
 from swarm.planning.planners import Planner
 from swarm.process.credentials import Credentials
+from swarm.process.preload import preload, wait_for
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, agent_config, use_one_runtime_thread
 from swarm.protocol import JoinOk
 from swarm.session.agent import AgentCore, AgentSettings, run_agent
 from swarm.session.transport import ThreadInbox
+
+KERNEL = "swarm.planning.soma_kernel"
 
 __all__ = ["AgentOptions", "run_agent_process"]
 
@@ -51,6 +54,9 @@ def run_agent_process(
     ours = driver is None  # our planners never wait on the network: answer where a sense arrives, one Zenoh thread
     if ours:
         use_one_runtime_thread()
+        # the compiled SOMA kernel (numba: ~0.5 s to load, 3-4 s to compile once per machine) loads while the session
+        # opens, and is ready before we join: a robot's first plan is as fast as the others (a forked agent has it)
+        preload(KERNEL, "warm_up")
     with stop_signals(on_signal):
         try:
             transport = ZenohTransport.open(
@@ -63,6 +69,8 @@ def run_agent_process(
             log(f"cannot reach {options.connect}{refused}: {exc}")
             return Exit.INTERRUPTED if stopping else Exit.UNREACHABLE
         try:
+            if ours:
+                wait_for(KERNEL)
             core = AgentCore(options.settings, driver=driver)
             return run_agent(
                 core,

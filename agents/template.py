@@ -1,6 +1,6 @@
 """The agent template (``swarm template``, started by ``swarm run`` and ``swarm perf tick``): one process that imports
-everything an agent needs except Zenoh — numpy, msgspec, the protocol, the planners, the compiled SOMA kernel if
-there is one — and then forks one agent per request from itself. A forked agent starts with all of that loaded
+everything an agent needs except Zenoh — numpy, msgspec, the protocol, the planners, the compiled SOMA kernel
+(numba) — and then forks one agent per request from itself. A forked agent starts with all of that loaded
 (and shares its pages with its siblings), imports Zenoh, and runs ``swarm agent`` as a freshly started one would.
 
 Fork is safe here because Zenoh is never imported in this process (``prepare`` checks): Zenoh's runtime threads
@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import gc
 import importlib
-import importlib.util
 import json
 import os
 import select
@@ -32,15 +31,14 @@ from collections.abc import Callable
 
 from swarm.process.launch import die_with_parent
 
-__all__ = ["KERNEL", "prepare", "serve"]
+__all__ = ["prepare", "serve"]
 
-KERNEL = "swarm.planning.soma_kernel"  # a compiled SOMA kernel (numba), when the planning package has one
 IDLE_TIMEOUT = 600.0  # a template nobody asks anything of for this long leaves
 ADOPTION_TIMEOUT = 5.0  # seconds an agent waits for its intermediate to exit (it exits at once)
 
 
 def prepare() -> list[str]:
-    """Import what every agent imports except Zenoh, compile or load the SOMA kernel if there is one, and freeze the
+    """Import what every agent imports except Zenoh, compile or load the SOMA kernel (by planning), and freeze the
     garbage collector's view of it all (a child's collections then do not write to, and so copy, those pages).
     The modules loaded, for the log."""
     loaded = [
@@ -57,12 +55,7 @@ def prepare() -> list[str]:
     for module in loaded:
         importlib.import_module(module)
     _warm_up()
-    if importlib.util.find_spec(KERNEL) is not None:
-        kernel = importlib.import_module(KERNEL)
-        warm_up = getattr(kernel, "warm_up", None)
-        if callable(warm_up):
-            warm_up()
-        loaded.append(KERNEL)
+    loaded.append("swarm.planning.soma_kernel")
     if "zenoh" in sys.modules:  # fork after Zenoh is loaded is unsafe: refuse rather than hand out broken agents
         raise RuntimeError("zenoh was imported before the agent template forks: it must not be")
     gc.collect()
@@ -72,7 +65,8 @@ def prepare() -> list[str]:
 
 def _warm_up() -> None:
     """Do once here what every agent would do first: build the protocol's decoders of what an agent receives and
-    plan a few times (numpy's and the planner's first-call work)."""
+    plan a few times (numpy's and the planner's first-call work; the SOMA kernel's compilation, or its load from
+    the on-disk cache)."""
     import numpy as np
 
     from swarm.core.seeding import robot_rng

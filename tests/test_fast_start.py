@@ -3,6 +3,7 @@ killed launcher, and an agent that crashes there is reported as one started on i
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -64,9 +65,10 @@ def test_swarm_run_forks_its_agents_from_the_template(tmp_path, scenario, robots
         assert pid in seen and " template --control-fd " in seen[pid], (pid, seen)
     text = log.read_text()
     assert "Traceback" not in text and "exited with code" not in text and "on their own" not in text, text
-    lines = text.splitlines()
-    assert sum("joined run" in line for line in lines) == robots
-    assert sum(line.startswith("[agent") and "run ended: caught" in line for line in lines) == robots
+    # counted in the whole text, not per line: agents write to one pipe, and a loaded machine once gave a log where
+    # one of three "joined run" lines was not where a line-by-line count looked for it
+    assert len(re.findall(r"\[agent \w+\] joined run", text)) == robots, text
+    assert len(re.findall(r"\[agent \w+\][^\n]*run ended: caught", text)) == robots, text
 
 
 def test_sigkill_of_the_launcher_leaves_no_process(tmp_path):

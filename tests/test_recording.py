@@ -441,7 +441,7 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
     }
     try:
         assert wait_for_text(log, "running:", 60)
-        time.sleep(0.5)
+        time.sleep(2.0)  # b plans for a while (its first plan may wait for the SOMA kernel to load: ~0.5 s)
         agents["b"].send_signal(signal.SIGKILL)
         assert world.wait(timeout=180) == 0
         assert recorder.wait(timeout=60) == 0
