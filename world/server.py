@@ -7,6 +7,7 @@ import json
 import sys
 import tempfile
 import traceback
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,6 +34,9 @@ class WorldOptions:
     zenoh_config: str | None = None
     connect: tuple[str, ...] = ()  # other Zenoh nodes (a router, another world) to connect to
     credentials: Credentials | None = None  # the world's (every user of the run); None: an insecure run
+
+
+SUMMARY_ROBOTS = 12  # the end-of-run line names each robot up to this many, and counts them beyond
 
 
 def _log(text: str) -> None:
@@ -105,9 +109,14 @@ def _refuse_a_second_world(options: WorldOptions) -> None:
 
 
 def _write_report(report: dict, path_text: str | None) -> None:
-    summary = ", ".join(
-        f"{r['id']}: {r['status']}" + (f" at tick {r['catch_tick']}" if r["caught"] else "") for r in report["robots"]
-    )
+    robots = report["robots"]
+    if len(robots) <= SUMMARY_ROBOTS:
+        summary = ", ".join(
+            f"{r['id']}: {r['status']}" + (f" at tick {r['catch_tick']}" if r["caught"] else "") for r in robots
+        )
+    else:  # one line a reader can take in: how many ended how (each robot is in the report)
+        statuses = Counter(str(r["status"]) for r in robots)
+        summary = f"{len(robots)} robots: " + ", ".join(f"{count} {status}" for status, count in statuses.most_common())
     _log(f"run ended: {report['outcome']} after {report['ticks']} ticks ({summary}); collisions {report['collisions']}")
     if not path_text:
         return
