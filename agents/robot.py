@@ -70,7 +70,11 @@ def run_agent_process(
             return Exit.INTERRUPTED if stopping else Exit.UNREACHABLE
         try:
             if ours:
-                wait_for(KERNEL)
+                try:
+                    wait_for(KERNEL)
+                except Exception as exc:  # e.g. no writable cache directory, a broken numba install
+                    log(f"cannot load the compiled SOMA kernel ({KERNEL}): {type(exc).__name__}: {exc}")
+                    return Exit.FAILED
             core = AgentCore(options.settings, driver=driver)
             return run_agent(
                 core,

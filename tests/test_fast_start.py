@@ -213,3 +213,24 @@ def test_a_fault_while_planning_where_the_sense_arrives_fails_the_agent_as_befor
     assert core.calls == 2 and puts == []
     with pytest.raises(ZeroDivisionError, match="a bug in the planner"):
         _loop(core, inbox, None, 1.0, logs.append)
+
+
+def test_a_refused_fork_in_a_batch_leaves_no_agent_untracked():
+    """The template answers every request of a batch in order; one refusal (or an unreadable line) in the middle
+    must not hide the agents forked after it, or the launcher would start a second agent for their robots."""
+    import socket as sockets
+
+    from swarm.process.launch import AgentTemplate
+
+    ours, theirs = sockets.socketpair()
+    template = AgentTemplate.__new__(AgentTemplate)  # the exchange alone: no template process
+    template._socket, template._buffer = ours, b""
+    try:
+        theirs.sendall(b'{"pid": 101}\n{"error": "fork: out of memory"}\nnot json\n{"pid": 104}\n')
+        forked = template.spawn([["agent", "--robot", r] for r in "abcd"], timeout=5.0)
+    finally:
+        ours.close()
+        theirs.close()
+    assert [None if f is None else f.pid for f in forked] == [101, None, None, 104]
+    assert [f.args[-1] for f in forked if f is not None] == ["a", "d"]
+    assert len(template.refusals) == 2 and "out of memory" in template.refusals[0]

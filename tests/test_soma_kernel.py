@@ -123,3 +123,46 @@ def test_soma_map_finds_the_minimum_of_a_bowl():
     result = soma_map(terms, 0.3, TABLE3, np.random.default_rng(0))
     assert abs(result.best - 0.3 * (0.6 + 0.8j)) < 0.02
     assert result.best_cost == pytest.approx(5.0 - 0.3, abs=1e-3)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_disc_terms_sort_and_sum_the_bodies_as_specified(seed):
+    """The compiled pass against the rule in plain numpy: guarded bodies first (some candidate within reach could
+    come within their slack), then the exact ones, and the far ones summed to second order (fitness._hill_taylor)."""
+    from swarm.planning.fitness import _hill_taylor
+    from swarm.planning.soma_kernel import disc_terms
+
+    rng = np.random.default_rng(seed)
+    n, robot, reach, smooth, b = 30, 0.4, 0.3, 2.0, 1.5
+    rel = rng.uniform(-6.0, 6.0, (n, 2))
+    radii, heights = rng.uniform(0.1, 0.8, n), rng.uniform(0.5, 3.0, n)
+    slack, weights, keeps = rng.uniform(0.1, 0.5, n), rng.uniform(0.1, 1.0, n), rng.random(n) < 0.5
+    centres, contact, heights32, limit, weight, taylor, leaning = disc_terms(
+        rel, radii, heights, slack, weights, keeps, robot, reach, smooth, b
+    )
+    gap = np.hypot(rel[:, 0], rel[:, 1]) - radii - robot
+    guarded = np.flatnonzero(gap - slack < reach)
+    far = np.flatnonzero(~(gap - slack < reach) & (gap > smooth))
+    exact = np.concatenate([guarded, np.flatnonzero(~(gap - slack < reach) & ~(gap > smooth))])
+    np.testing.assert_array_equal(centres, rel[exact].astype(np.float32))
+    np.testing.assert_array_equal(contact, (radii + robot)[exact].astype(np.float32))
+    np.testing.assert_array_equal(heights32, heights[exact].astype(np.float32))
+    np.testing.assert_array_equal(limit, (radii + robot + slack)[guarded].astype(np.float32))
+    np.testing.assert_array_equal(weight, weights[guarded].astype(np.float32))
+    assert leaning == bool(keeps[guarded].any())
+    w = -(rel[far, 0] + 1j * rel[far, 1])
+    gradient, curvature, twist = _hill_taylor(w, (radii + robot)[far], heights[far], b)
+    np.testing.assert_allclose(taylor, [gradient.real, gradient.imag, curvature, twist.real, twist.imag], rtol=1e-12)
+
+
+def test_mismatched_body_arrays_are_refused_before_the_compiled_pass():
+    with pytest.raises(ValueError, match="centres has 3 entries for 1 bodies"):
+        MapTerms.relative_to(
+            np.zeros(2), target=np.ones(2), centres=np.ones((3, 2)), radii=0.3, c=1.0, robot_radius=0.4, alpha=1.0,
+            b=1.0,
+        )  # fmt: skip
+    with pytest.raises(ValueError, match="guard_weights has 2 entries for 3 bodies"):
+        MapTerms.relative_to(
+            np.zeros(2), target=np.ones(2), centres=np.ones((3, 2)), radii=np.ones(3), c=1.0, robot_radius=0.4,
+            alpha=1.0, b=1.0, guard_weights=np.ones(2),
+        )  # fmt: skip

@@ -112,7 +112,17 @@ class MapTerms:
         radii = np.ascontiguousarray(radii, dtype=float).reshape(-1)
         n = len(radii)
         rel = np.asarray(centres, dtype=float).reshape(-1, 2) - (ox, oy)
-        slack = np.full(n, margin) if reserve is None else margin + np.asarray(reserve, dtype=float).reshape(-1)
+        slack = np.full(n, margin, dtype=float)
+        if reserve is not None:
+            slack += np.asarray(reserve, dtype=float).reshape(-1)
+        c = np.asarray(c, dtype=float)
+        # the compiled pass reads every per-body array by index, unchecked: their lengths are checked here
+        for name, given in (("centres", len(rel)), ("reserve", len(slack)), ("c", c.size if c.ndim else n)):
+            if given != n:
+                raise ValueError(f"MapTerms.relative_to: {name} has {given} entries for {n} bodies")
+        for name, values in (("guard_weights", guard_weights), ("keeps_right", keeps_right)):
+            if values is not None and np.size(values) != n:
+                raise ValueError(f"MapTerms.relative_to: {name} has {np.size(values)} entries for {n} bodies")
         from swarm.planning.soma_kernel import disc_terms  # numba: loaded by the first plan, not by every reader
 
         bodies, contact, heights, limit, weight, taylor, leaning = disc_terms(
@@ -214,6 +224,7 @@ class MapTerms:
                 self.shape_limit or 0.0,
                 self.robot_radius or 0.0,
                 self.guard_pieces,
+                self.bodies_from,
             ],
             dtype=REAL,
         )

@@ -9,14 +9,33 @@ Every term of :func:`swarm.planning.fitness.map_cost` is here, in float32 as the
 numpy path only in the last bits (a magnitude is ``sqrt(x² + y²)`` here, numpy's complex ``abs`` has its own
 algorithm per CPU), so this kernel is the reference for every plan and the numpy path is kept for tests only.
 
-Numba compiles on first use and caches the machine code beside this file (or in the user's cache directory when
-that is not writable); :func:`warm_up` does that up front, e.g. in a process that forks agents.
+Numba compiles on first use and caches the machine code beside this file, or in the user's cache directory when
+that is not writable, or else in a private temporary directory; :func:`warm_up` does that up front, e.g. in a
+process that forks agents.
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
+from pathlib import Path
+
 import numpy as np
-from numba import njit
+
+
+def _cache_directory() -> None:
+    """numba caches beside this file, else in the user's cache directory, and refuses to import a cached function
+    when neither is writable (a read-only install under a read-only home): then cache in a private temporary one."""
+    if "NUMBA_CACHE_DIR" in os.environ or os.access(Path(__file__).parent, os.W_OK):
+        return
+    home_cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    if os.access(home_cache if home_cache.exists() else home_cache.parent, os.W_OK):
+        return
+    os.environ["NUMBA_CACHE_DIR"] = str(Path(tempfile.gettempdir()) / f"swarm-numba-{os.getuid()}")
+
+
+_cache_directory()
+from numba import njit  # noqa: E402  (after the cache directory is settled)
 
 __all__ = ["disc_terms", "soma_plan", "warm_up"]
 
@@ -68,7 +87,7 @@ def _costs(
     alpha, b, penalty, inertia = terms_f[0], terms_f[1], terms_f[2], terms_f[3]
     bias_re, bias_im, curvature, twist_re, twist_im = terms_f[4], terms_f[5], terms_f[6], terms_f[7], terms_f[8]
     has_walls, xmin, ymin, xmax, ymax = terms_f[9], terms_f[10], terms_f[11], terms_f[12], terms_f[13]
-    shape_limit, robot_radius, guard_pieces = terms_f[14], terms_f[15], terms_f[16]
+    shape_limit, robot_radius, guard_pieces, bodies_from = terms_f[14], terms_f[15], terms_f[16], int(terms_f[17])
     n = x.size
     gap, scratch, segment, nearest = work[0, :n], work[1, :n], work[2, :n], work[3, :n]
     tx, ty = anchors[0, 0], anchors[0, 1]
@@ -76,9 +95,7 @@ def _costs(
         dx = x[k] - tx
         dy = y[k] - ty
         cost[k] = np.sqrt(dx * dx + dy * dy) * alpha
-    bodies_from = 1
-    if inertia != 0:
-        bodies_from = 2
+    if inertia != 0 and bodies_from == 2:  # anchors[1]: the previous move
         mx, my = anchors[1, 0], anchors[1, 1]
         for k in range(n):
             dx = x[k] - mx

@@ -203,11 +203,14 @@ class AgentTemplate:
         finally:
             theirs.close()
 
-    def spawn(self, argvs: list[list[str]], timeout: float = 60.0) -> list[ForkedChild]:
+    def spawn(self, argvs: list[list[str]], timeout: float = 60.0) -> list[ForkedChild | None]:
         """Fork one agent running ``swarm <argv>`` for each of ``argvs``; the requests go out at once (the template
         forks while its first children start). ``timeout``: how long the template may take to answer them all (its
-        first answer waits for its imports). Raises OSError (the agents forked so far are in ``self.forked``)."""
-        self.forked: list[ForkedChild] = []
+        first answer waits for its imports). One entry per argv: the agent, or None where the template could not
+        fork it (its reason in ``self.refusals``). Every answer is read, so no forked agent goes untracked. Raises
+        OSError when the template stops answering (the agents answered so far are in ``self.forked``)."""
+        self.forked: list[ForkedChild | None] = []
+        self.refusals: list[str] = []
         self._socket.sendall(b"".join(json.dumps({"argv": argv}).encode() + b"\n" for argv in argvs))
         deadline = time.monotonic() + timeout
         for argv in argvs:
@@ -221,10 +224,14 @@ class AgentTemplate:
                     raise OSError(f"the agent template exited (code {self.process.poll()})")
                 self._buffer += chunk
             line, _, self._buffer = self._buffer.partition(b"\n")
-            answer = json.loads(line)
-            if "pid" not in answer:
-                raise OSError(f"the agent template could not fork an agent: {answer.get('error')}")
-            self.forked.append(ForkedChild(int(answer["pid"]), argv))
+            answer = None
+            try:
+                answer = json.loads(line)
+                self.forked.append(ForkedChild(int(answer["pid"]), argv))
+            except (ValueError, TypeError, KeyError):
+                reason = answer.get("error") if isinstance(answer, dict) else None
+                self.refusals.append(f"the agent template could not fork an agent: {reason or line[:200]!r}")
+                self.forked.append(None)
         return self.forked
 
     def close(self) -> None:
@@ -394,8 +401,12 @@ class Run:
                 except OSError as exc:
                     print(f"[run] {exc}: starting the remaining agents on their own", file=sys.stderr, flush=True)
                     forked = template.forked
-                self.agents.update(zip(argvs, forked))
-                self.processes += forked
+                for refusal in template.refusals:
+                    print(f"[run] {refusal}: starting that agent on its own", file=sys.stderr, flush=True)
+                for robot, child in zip(argvs, forked):
+                    if child is not None:
+                        self.agents[robot] = child
+                        self.processes.append(child)
             for robot, argv in argvs.items():
                 if robot not in self.agents:
                     self.agents[robot] = spawn_child(self.python + argv)

@@ -10,12 +10,16 @@ import threading
 __all__ = ["preload", "wait_for"]
 
 _THREADS: dict[str, threading.Thread] = {}
+_FAILURES: dict[str, BaseException] = {}
 
 
 def _load(module: str, warm_up: str | None) -> None:
-    loaded = importlib.import_module(module)
-    if warm_up is not None:
-        getattr(loaded, warm_up)()
+    try:
+        loaded = importlib.import_module(module)
+        if warm_up is not None:
+            getattr(loaded, warm_up)()
+    except BaseException as exc:  # kept for wait_for, which raises it where the process can say it in one line
+        _FAILURES[module] = exc
 
 
 def preload(module: str, warm_up: str | None = None) -> None:
@@ -28,8 +32,11 @@ def preload(module: str, warm_up: str | None = None) -> None:
 
 
 def wait_for(module: str):
-    """The module, once its import (started by :func:`preload`, or now) is done."""
+    """The module, once its import (started by :func:`preload`, or now) is done; what its import or warm-up raised
+    on the thread is raised here."""
     thread = _THREADS.get(module)
     if thread is not None:
         thread.join()
+    if module in _FAILURES:
+        raise _FAILURES[module]
     return importlib.import_module(module)

@@ -188,7 +188,10 @@ def run_agent(
         sense_key = keys.sense(settings.robot)
         if answer_on_arrival and join.mode == "lockstep":
             # answered where it arrives: no hand-over to this thread, no wake-up of it (the plan is all an agent
-            # should cost). The world sends the next sense only after this one's deadline, so none queue up
+            # should cost). An agent that misses a deadline answers the senses that came meanwhile in order, one
+            # late plan each (the world's next sense waits for every command or the step timeout, so at most one
+            # or two queue up); while a plan runs, Zenoh's one thread sends nothing, so a plan longer than the
+            # session lease (docs/protocol.md) would cost the robot its link
             answer = _Answer(core, put_command, inbox, log)
             transport.subscribe(sense_key, lambda s: s.key == sense_key and answer(s.payload), limit=MAX_WORLD_PAYLOAD)
         else:  # realtime: senses come every period and may queue up behind a slow plan: the loop answers the newest
