@@ -57,9 +57,6 @@ class MapTerms:
     shape_limit: np.float32 | None = None  # signed distance from the centre below which the margin is not kept
     robot_radius: np.float32 | None = None
     guard_pieces: bool = False  # the clearance guard is taken over the exact pieces (no whole shapes given)
-    # with guard_pieces, the exact pieces as complex numbers (start, edge, conj(edge)), 1/|edge|² and half-thickness,
-    # (pieces, 1) each: their distances in one fused pass over the candidates
-    piece_frames: tuple[np.ndarray, ...] | None = None
 
     @classmethod
     def relative_to(
@@ -177,8 +174,6 @@ class MapTerms:
             )
         if guard_pieces and shapes is None and "pieces" in shape_terms and smooth_beyond > reach + margin:
             shape_terms["guard_pieces"] = shape_terms["pieces"] is not None
-            if shape_terms["pieces"] is not None:
-                shape_terms["piece_frames"] = _piece_frames(shape_terms["pieces"])
         elif guard_pieces and pieces is not None and len(pieces) and shapes is None:
             shape_terms["guarded_shapes"] = _guarded_shapes(
                 pieces, (ox, oy), robot_radius=robot_radius, margin=margin, reach=reach
@@ -378,27 +373,6 @@ def map_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
     return cost
 
 
-def _piece_frames(pieces: Outline) -> tuple[np.ndarray, ...]:
-    start = (pieces.origins[:, 0] + 1j * pieces.origins[:, 1]).astype(COMPLEX)[:, None]
-    edge = (pieces.edges[:, 0] + 1j * pieces.edges[:, 1]).astype(COMPLEX)[:, None]
-    return start, edge, edge.conj(), pieces.inverse_length2[:, None], pieces.half_thickness[:, None]
-
-
-def _piece_gaps(z: np.ndarray, frames: tuple[np.ndarray, ...]) -> np.ndarray:
-    """(pieces, N) signed distance from each candidate to each piece's surface (single-edge open pieces), fused:
-    the offset from the piece's start, its projection on the edge clipped to the piece, the rest's length."""
-    start, edge, edge_conj, inverse, half = frames
-    offset = z[None, :] - start
-    along = (offset * edge_conj).real
-    along *= inverse
-    np.maximum(along, 0.0, out=along)  # two ufuncs: np.clip's own cost is most of the time on these arrays
-    np.minimum(along, 1.0, out=along)
-    offset -= along * edge
-    gap = np.abs(offset)
-    gap -= half
-    return gap
-
-
 def _shape_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
     """The shapes' clearance penalty and their pieces' hills at the candidates z."""
     total = np.zeros(z.shape, dtype=REAL)
@@ -408,10 +382,7 @@ def _shape_cost(z: np.ndarray, terms: MapTerms) -> np.ndarray:
         shortfall *= terms.penalty
         total += shortfall
     if terms.pieces is not None:
-        if terms.piece_frames is not None:
-            gap = _piece_gaps(z, terms.piece_frames)
-        else:
-            gap = signed_distances(z.real, z.imag, terms.pieces)
+        gap = signed_distances(z.real, z.imag, terms.pieces)
         if terms.guard_pieces and terms.penalty:
             shortfall = terms.shape_limit - gap.min(axis=0)
             np.maximum(shortfall, 0.0, out=shortfall)
