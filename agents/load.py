@@ -17,6 +17,7 @@ import time
 from collections.abc import Sequence
 
 from swarm.defaults import Exit
+from swarm.log import say
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, agent_config
 from swarm.session.load import SwarmLoad
@@ -26,7 +27,7 @@ __all__ = ["main"]
 
 
 def _log(text: str) -> None:
-    print(f"[load] {text}", file=sys.stderr, flush=True)
+    say(f"[load] {text}")
 
 
 def _ask(transport: ZenohTransport, key: str, payload: bytes | None, until: float) -> bytes | None:

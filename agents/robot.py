@@ -4,12 +4,12 @@ join, with the same seeded random stream."""
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
 from swarm import defaults
 from swarm.defaults import Exit
+from swarm.log import line_logger
 from swarm.planning.planners import Planner
 from swarm.process.credentials import Credentials
 from swarm.process.preload import preload, wait_for
@@ -50,7 +50,7 @@ def run_agent_process(
         inbox.put(("stop", None))
 
     robot = options.settings.robot
-    log = log or (lambda text: print(f"[agent {robot}] {text}", file=sys.stderr, flush=True))
+    log = log or line_logger(f"agent {robot}")
     ours = driver is None  # our planners never wait on the network: answer where a sense arrives, one Zenoh thread
     if ours:
         use_one_runtime_thread()

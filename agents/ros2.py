@@ -13,7 +13,6 @@ when one arrives after this tick's odometry was published; no ``cmd_vel`` yet me
 from __future__ import annotations
 
 import math
-import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -26,6 +25,7 @@ from swarm.agents.robot import AgentOptions, run_agent_process
 from swarm import defaults
 from swarm import ros2 as rmw
 from swarm.defaults import Exit
+from swarm.log import line_logger
 from swarm.planning.observation import Observation
 from swarm.planning.planners.base import Plan
 from swarm.process.credentials import Credentials
@@ -55,7 +55,7 @@ class Ros2Options:
 
 
 def _log(robot: str):
-    return lambda text: print(f"[ros2 {robot}] {text}", file=sys.stderr, flush=True)
+    return line_logger(f"ros2 {robot}")
 
 
 class _Endpoint:

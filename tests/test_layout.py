@@ -24,7 +24,11 @@ LAYERS: list[tuple[str, ...]] = [
     ("swarm.core",),  # world physics, scenarios, motions, expressions, in-process episodes
     ("swarm.planning",),  # what a robot senses and how it plans (fitness, SOMA, tracking, planners)
     ("swarm.geometry",),  # distances to shapes, shared by the world and the planners
-    ("swarm.config", "swarm.defaults"),  # typed configuration tables; every default and exit code
+    (
+        "swarm.config",
+        "swarm.defaults",
+        "swarm.log",
+    ),  # typed configuration tables; every default and exit code; log lines
 ]
 PURE = (
     "swarm.config",

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 from swarm import defaults
 from swarm.defaults import Exit
+from swarm.log import say
 from swarm.process.credentials import Credentials
 from swarm.process.preload import preload, wait_for
 from swarm.process.signals import stop_signals
@@ -44,7 +45,7 @@ class RecorderOptions:
 
 
 def _log(text: str) -> None:
-    print(f"[record] {text}", file=sys.stderr, flush=True)
+    say(f"[record] {text}")
 
 
 def _display_available() -> bool:

@@ -6,10 +6,10 @@ the world does to sessions connected to it; the world then sits behind it (``swa
 
 from __future__ import annotations
 
-import sys
 import tempfile
 import threading
 
+from swarm.log import say
 from swarm.process.credentials import Credentials, dictionary_file
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, router_config
@@ -18,7 +18,7 @@ __all__ = ["serve_router"]
 
 
 def _log(text: str) -> None:
-    print(f"[router] {text}", file=sys.stderr, flush=True)
+    say(f"[router] {text}")
 
 
 def serve_router(

@@ -4,7 +4,6 @@ over Zenoh until the run ends, then its report. Everything that decides anything
 from __future__ import annotations
 
 import json
-import sys
 import tempfile
 import traceback
 from collections import Counter
@@ -14,6 +13,7 @@ from pathlib import Path
 from swarm.core.kinds import Outcome
 from swarm.core.scenario import Scenario
 from swarm.defaults import Exit, exit_code_of
+from swarm.log import say
 from swarm.process.credentials import Credentials, dictionary_file
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, agent_config, world_config
@@ -40,7 +40,7 @@ SUMMARY_ROBOTS = 12  # the end-of-run line names each robot up to this many, and
 
 
 def _log(text: str) -> None:
-    print(f"[world] {text}", file=sys.stderr, flush=True)
+    say(f"[world] {text}")
 
 
 def serve_world(scenario: Scenario, seed: int, options: WorldOptions) -> int:

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from swarm import defaults
+from swarm.log import say
 from swarm.process.credentials import ensure_credentials, role_file, run_users
 from swarm.protocol.access import RECORDER, robot_user
 
@@ -385,7 +386,7 @@ class Run:
                 template = AgentTemplate(self.python)
                 self.processes.append(template.process)
             except OSError as exc:
-                print(f"[run] cannot fork agents from a template ({exc}): starting each on its own", file=sys.stderr)
+                say(f"[run] cannot fork agents from a template ({exc}): starting each on its own")
         try:
             self.world = spawn_child(self._world_command(world_login))
             self.processes.insert(0, self.world)
@@ -399,10 +400,10 @@ class Run:
                 try:
                     forked = template.spawn(list(argvs.values()))
                 except OSError as exc:
-                    print(f"[run] {exc}: starting the remaining agents on their own", file=sys.stderr, flush=True)
+                    say(f"[run] {exc}: starting the remaining agents on their own")
                     forked = template.forked
                 for refusal in template.refusals:
-                    print(f"[run] {refusal}: starting that agent on its own", file=sys.stderr, flush=True)
+                    say(f"[run] {refusal}: starting that agent on its own")
                 for robot, child in zip(argvs, forked):
                     if child is not None:
                         self.agents[robot] = child
@@ -417,11 +418,9 @@ class Run:
                 self.processes.remove(template.process)  # reaped
         if o.external:
             logins = "; ".join(f"{r}: {' '.join(agent_login[r])}" for r in o.external)
-            print(
+            say(
                 f"[run] waiting up to {o.join_timeout:g} s for external agents of {', '.join(o.external)}: "
-                f"--connect {self.endpoint} --run-id {self.run_id} ({logins})",
-                file=sys.stderr,
-                flush=True,
+                f"--connect {self.endpoint} --run-id {self.run_id} ({logins})"
             )
 
     def _wait_until_listening(self, timeout: float) -> None:
@@ -449,7 +448,7 @@ class Run:
         deadline = time.monotonic() + budget
         while self.world.poll() is None and not stop_asked():
             if time.monotonic() > deadline:
-                print(f"[run] the world did not finish within {budget:.0f} s; stopping it", file=sys.stderr)
+                say(f"[run] the world did not finish within {budget:.0f} s; stopping it")
                 break
             if on_poll is not None:
                 on_poll()
@@ -492,7 +491,7 @@ def launch(options: RunOptions) -> int:
             run.wait_for_world(lambda: "signal" in interrupted)
             if "signal" in interrupted:
                 name = signal.Signals(interrupted["signal"]).name
-                print(f"[run] {name}: stopping the world and {len(run.agents)} agent(s)", file=sys.stderr, flush=True)
+                say(f"[run] {name}: stopping the world and {len(run.agents)} agent(s)")
                 stop_all([run.world], grace=5.0)  # the world writes its report, then agents see it end
                 stop_all(run.processes, grace=3.0)
                 return 128 + interrupted["signal"]
@@ -508,25 +507,24 @@ def _conclude(run: Run) -> int:
     code = world.returncode
     report = run.report()
     if report is None:
-        print(f"[run] the world exited with code {code} and wrote no report", file=sys.stderr)
+        say(f"[run] the world exited with code {code} and wrote no report")
         return code or 1
     report["agent_pids"] = [p.pid for p in run.agents.values()]
     print(format_report(report))
     for robot, agent in run.agents.items():
         if agent.returncode not in (0, None):
-            print(f"[run] the agent of {robot} (pid {agent.pid}) exited with code {agent.returncode}", file=sys.stderr)
+            say(f"[run] the agent of {robot} (pid {agent.pid}) exited with code {agent.returncode}")
     if options.report:
         print(f"report: {run.report_path}")
     recorded = recorder is None or recorder.returncode == 0
     if options.record and recorded:
         print(f"recording: {options.record} (open it with: rerun {options.record})")
     if code not in (0, None):
-        print(f"[run] the world exited with code {code}: outcome {report.get('outcome')}", file=sys.stderr)
+        say(f"[run] the world exited with code {code}: outcome {report.get('outcome')}")
     if not recorded:
-        print(
+        say(
             f"[run] the recorder exited with code {recorder.returncode}: {options.record} is not complete "
-            "(its reason is above)",
-            file=sys.stderr,
+            "(its reason is above)"
         )
         return code or 1
     return code if code is not None else 1

@@ -5,7 +5,6 @@ and answer every ``sense`` with a ``cmd`` (and, with ``debug``, the planning dat
 from __future__ import annotations
 
 import os
-import sys
 import time
 import zlib
 from collections import deque
@@ -18,6 +17,7 @@ from swarm.config import ConfigError, build
 from swarm.core.kinds import Outcome
 from swarm.core.seeding import robot_rng
 from swarm.defaults import Exit
+from swarm.log import line_logger
 from swarm.planning.planners import Planner, make_planner, planner_class
 from swarm.planning.planners.base import RobotBody
 from swarm.protocol import Error, Join, JoinOk, Keys, Phase, ProtocolError, Sense, Status, decode, encode
@@ -152,7 +152,7 @@ class _Stop(Exception):
 
 
 def _log_as(robot: str) -> Callable[[str], None]:
-    return lambda text: print(f"[agent {robot}] {text}", file=sys.stderr, flush=True)
+    return line_logger(f"agent {robot}")
 
 
 def run_agent(

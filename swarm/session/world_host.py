@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 import os
 import secrets
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -24,6 +23,7 @@ from swarm.core.kinds import Outcome, RobotStatus
 from swarm.core.report import collision_totals, percentiles, robot_record
 from swarm.core.scenario import Scenario
 from swarm.core.world import VelocityCommand, World
+from swarm.log import say
 from swarm.protocol import (
     UNKNOWN_ROBOT,
     Error,
@@ -109,7 +109,7 @@ class _Timing:
 
 
 def _log_to_stderr(text: str) -> None:
-    print(f"[world] {text}", file=sys.stderr, flush=True)
+    say(f"[world] {text}")
 
 
 def _planner_table(params: Any) -> dict[str, Any]:
