@@ -662,6 +662,19 @@ def cmd_perf_swap(args: argparse.Namespace) -> int:
 # -- parser --------------------------------------------------------------------------------------------------------
 
 
+def _add_load_arguments(parser: argparse.ArgumentParser, *, robots: int) -> None:
+    """The load of a lockstep benchmark over Zenoh (perf tick, perf world): how many robots, ticks, which scenario."""
+    parser.add_argument("--robots", type=_positive_int, default=robots)
+    parser.add_argument("--ticks", type=_positive_int, default=100)
+    parser.add_argument("--step-timeout", type=_positive_float, default=10.0)
+    parser.add_argument(
+        "--scenario",
+        metavar="FILE",
+        help="run this scenario (scaled to --robots, at most --ticks) instead of the circle swap",
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="swarm", description="Swarm robots that flow like water: SOMA on an imaginary map.")
     verbs = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
@@ -977,15 +990,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="World + one agent process per robot on loopback (circle-swap load): "
         "ticks/s, tick latency, start-up time and memory per robot.",
     )
-    tick.add_argument("--robots", type=_positive_int, default=10)
-    tick.add_argument("--ticks", type=_positive_int, default=100)
-    tick.add_argument("--step-timeout", type=_positive_float, default=10.0)
-    tick.add_argument(
-        "--scenario",
-        metavar="FILE",
-        help="run this scenario (scaled to --robots, at most --ticks) instead of the circle swap",
-    )
-    tick.add_argument("--json", action="store_true", help="print JSON")
+    _add_load_arguments(tick, robots=10)
     tick.add_argument("--insecure", action="store_true", help="without credentials (to measure what they cost)")
     tick.add_argument(
         "--agent-start",
@@ -1003,15 +1008,7 @@ def build_parser() -> argparse.ArgumentParser:
         "ticks/s, tick p50/p99, and the world's CPU time per robot per tick (every thread of the world process, "
         "from its first tick to its end).",
     )
-    world_perf.add_argument("--robots", type=_positive_int, default=100)
-    world_perf.add_argument("--ticks", type=_positive_int, default=100)
-    world_perf.add_argument("--step-timeout", type=_positive_float, default=10.0)
-    world_perf.add_argument(
-        "--scenario",
-        metavar="FILE",
-        help="this scenario (scaled to --robots, at most --ticks) instead of the circle swap",
-    )
-    world_perf.add_argument("--json", action="store_true", help="print JSON")
+    _add_load_arguments(world_perf, robots=100)
     world_perf.set_defaults(func=cmd_perf_world)
     flood = perf_verbs.add_parser(
         "flood",

@@ -71,6 +71,16 @@ def test_swarm_run_forks_its_agents_from_the_template(tmp_path, scenario, robots
     assert len(re.findall(r"\[agent \w+\][^\n]*run ended: caught", text)) == robots, text
 
 
+def _kill_and_expect_nothing_left(run, mark: str) -> None:
+    """SIGKILL the launcher: within 5 s no process of the run (carrying ``mark``) may be left."""
+    run.send_signal(signal.SIGKILL)
+    run.wait(timeout=10)
+    deadline = time.monotonic() + 5
+    while marked(mark) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not marked(mark), [cmdline(pid) for pid in marked(mark)]
+
+
 def test_sigkill_of_the_launcher_leaves_no_process(tmp_path):
     log, mark = tmp_path / "run.log", uuid.uuid4().hex
     run = spawn(["run", THREE, *SLOW], log=log, env={**os.environ, "SWARM_TEST_MARK": mark})
@@ -79,12 +89,7 @@ def test_sigkill_of_the_launcher_leaves_no_process(tmp_path):
         tree = marked(mark)
         children = children_of(run.pid)
         assert len(children) == 4 and set(children) <= set(tree)  # the world and 3 agents (the template has left)
-        run.send_signal(signal.SIGKILL)
-        run.wait(timeout=10)
-        deadline = time.monotonic() + 5
-        while marked(mark) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not marked(mark), [cmdline(pid) for pid in marked(mark)]
+        _kill_and_expect_nothing_left(run, mark)
     finally:
         stop(run)
         for pid in marked(mark):
@@ -96,12 +101,7 @@ def test_sigkill_of_the_launcher_while_the_template_forks_leaves_no_process(tmp_
     run = spawn(["run", THREE, *SLOW, "--robots", "40"], log=log, env={**os.environ, "SWARM_TEST_MARK": mark})
     try:
         assert wait_for_text(log, "joined run", timeout=60), log.read_text()  # agents are being forked
-        run.send_signal(signal.SIGKILL)
-        run.wait(timeout=10)
-        deadline = time.monotonic() + 5
-        while marked(mark) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not marked(mark), [cmdline(pid) for pid in marked(mark)]
+        _kill_and_expect_nothing_left(run, mark)
     finally:
         stop(run)
         for pid in marked(mark):

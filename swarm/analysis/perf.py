@@ -14,7 +14,7 @@ from swarm.planning.planners import make_planner
 from swarm.planning.planners.base import RobotBody
 from swarm.planning.planners.soma import SomaParams
 
-__all__ = ["percentiles_ms", "planner_benchmark"]
+__all__ = ["circle_swap_toml", "percentiles_ms", "planner_benchmark", "ring_swap_toml"]
 
 
 def percentiles_ms(seconds: list[float] | np.ndarray) -> dict[str, float]:
@@ -56,14 +56,21 @@ def circle_swap_toml(robots: int, ticks: int, radius_m: float = 0.5, step: float
     arrives within ``ticks``, so every robot plans on every tick (steady load)."""
     pitch = 2 * radius_m + 1.5
     ring = max(8.0, robots * pitch / (2 * np.pi), step * ticks / 2 + 2.0)
+    return ring_swap_toml("perf-circle", robots, ring, ticks, radius_m=radius_m, step=step)
+
+
+def ring_swap_toml(
+    name: str, robots: int, ring: float, max_ticks: int, *, radius_m: float, step: float, sensor_range: float = 3.0
+) -> str:
+    """The scenario text of N robots evenly on a circle of radius ``ring``, each with its target at the antipode."""
     edge = ring + 5.0
     lines = [
-        'name = "perf-circle"',
-        f"max_ticks = {ticks}",
+        f'name = "{name}"',
+        f"max_ticks = {max_ticks}",
         f"bounds = [{-edge}, {-edge}, {edge}, {edge}]",
         "[robot_defaults]",
         f"radius = {radius_m}",
-        "sensor_range = 3.0",
+        f"sensor_range = {sensor_range}",
         f"moving_step = {step}",
     ]
     for k in range(robots):

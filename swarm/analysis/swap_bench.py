@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from swarm.analysis.perf import ring_swap_toml
+
 __all__ = ["swap_benchmark", "swap_toml"]
 
 
@@ -22,23 +24,10 @@ def swap_toml(robots: int, radius_m: float = 0.5, step: float = 0.3, sensor_rang
     """N robots on a circle (2.5 diameters apart, at least 8 m radius), each with its target at the antipode, and
     time enough for all to cross (three times the straight crossing)."""
     ring = max(8.0, robots * (5.0 * radius_m) / (2 * np.pi))
-    edge = ring + 5.0
     max_ticks = int(3 * 2 * ring / step) + 50
-    lines = [
-        f'name = "swap-{robots}"',
-        f"max_ticks = {max_ticks}",
-        f"bounds = [{-edge}, {-edge}, {edge}, {edge}]",
-        "[robot_defaults]",
-        f"radius = {radius_m}",
-        f"sensor_range = {sensor_range}",
-        f"moving_step = {step}",
-    ]
-    for k in range(robots):
-        a = 2 * np.pi * k / robots
-        x, y = float(ring * np.cos(a)), float(ring * np.sin(a))
-        lines += ["[[robots]]", f'id = "r{k}"', f"start = [{x!r}, {y!r}]", f'target = "t{k}"']
-        lines += ["[[targets]]", f'id = "t{k}"', f"start = [{-x!r}, {-y!r}]"]
-    return "\n".join(lines) + "\n"
+    return ring_swap_toml(
+        f"swap-{robots}", robots, ring, max_ticks, radius_m=radius_m, step=step, sensor_range=sensor_range
+    )
 
 
 def swap_benchmark(robots: int = 100, planner: str = "soma", repeat: int = 3, seed: int = 0) -> dict[str, Any]:

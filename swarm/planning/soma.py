@@ -97,7 +97,10 @@ def soma_minimize(
     t, flat_rows = _layout(settings, dtype)
     n_jumps = t.size
     complex_type = np.complex64 if dtype == np.float32 else np.complex128
-    init, step_x, step_y = _draws(settings, rng, dtype)
+    init, uniforms = _draws(settings, rng)
+    mask_x, mask_y = _prt_masks(uniforms, settings.prt)
+    step_x = np.multiply(mask_x, t, dtype=dtype)  # t_k * PRTVector_x, (M, P, J)
+    step_y = np.multiply(mask_y, t, dtype=dtype)
 
     population = (radius * (init[:, 0] + 1j * init[:, 1])).astype(complex_type)
     _project(population, radius, np.empty(pop_size, dtype=dtype))
@@ -121,13 +124,12 @@ def soma_minimize(
     return SomaResult(complex(population[best]), float(fitness[best]), population, evaluations)
 
 
-def _draws(settings: SomaSettings, rng: np.random.Generator, dtype: type) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every random number of a plan in two calls (cheaper than many small draws, and the stream stays the same
-    whatever the cost function does): the initial population in [-1, 1]², and t_k × PRTVector per axis (M, P, J)."""
-    t, _ = _layout(settings, dtype)
-    init = rng.uniform(-1.0, 1.0, size=(settings.pop_size, 2))
-    mask_x, mask_y = _prt_masks(uniform16(rng, (settings.migrations, settings.pop_size, t.size)), settings.prt)
-    return init, np.multiply(mask_x, t, dtype=dtype), np.multiply(mask_y, t, dtype=dtype)
+def _draws(settings: SomaSettings, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Every random number of a plan, in this order, in two calls (cheaper than many small draws, and the stream stays
+    the same whatever the cost function does): the initial population in [-1, 1]² (P, 2), and one 16-bit uniform
+    per jump (M, P, J) that :func:`prt_thresholds` turns into its PRT vector."""
+    _, _, shape = _kernel_layout(settings)
+    return rng.uniform(-1.0, 1.0, size=(settings.pop_size, 2)), uniform16(rng, shape)
 
 
 def soma_map(terms, radius: float, settings: SomaSettings, rng: np.random.Generator) -> SomaResult:
@@ -135,9 +137,8 @@ def soma_map(terms, radius: float, settings: SomaSettings, rng: np.random.Genera
     compiled kernel (:mod:`swarm.planning.soma_kernel`): the same algorithm and random stream, float32."""
     from swarm.planning.soma_kernel import soma_plan  # numba: loaded by the first plan, not by every reader
 
-    t, thresholds, shape = _kernel_layout(settings)
-    init = rng.uniform(-1.0, 1.0, size=(settings.pop_size, 2))
-    uniforms = uniform16(rng, shape)
+    t, thresholds, _ = _kernel_layout(settings)
+    init, uniforms = _draws(settings, rng)
     x, y, fitness = soma_plan(init, uniforms, t, thresholds, float(radius), terms.kernel_terms())
     population = np.empty(settings.pop_size, dtype=np.complex64)
     population.real, population.imag = x, y
@@ -147,7 +148,8 @@ def soma_map(terms, radius: float, settings: SomaSettings, rng: np.random.Genera
 
 @lru_cache(maxsize=16)
 def _kernel_layout(settings: SomaSettings) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int]]:
-    """The kernel's per-settings constants: jump lengths (float32), PRT thresholds, the shape of a plan's uniforms."""
+    """Per-settings constants of a plan: jump lengths (float32, the kernel's), PRT thresholds, the shape of its
+    uniforms."""
     t, _ = _layout(settings, np.float32)
     thresholds = np.array(prt_thresholds(settings.prt), dtype=np.int64)
     return t, thresholds, (settings.migrations, settings.pop_size, t.size)
