@@ -52,6 +52,20 @@ def test_potential_field_stalls_in_the_trap_where_soma_escapes():
     assert run_episode(load_scenario(SCENARIOS / "trap.toml"), seed=0).outcome == "caught"
 
 
+def test_the_potential_fields_forces_add_up_in_order_whatever_the_cpu():
+    """Not a BLAS product (its kernel, picked for the CPU, fuses and orders the products its own way: the same seed
+    gave other trajectories on another machine): each component is the plain sum, in order, of the products."""
+    from swarm.planning.planners.potential import _weighted_sum
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 5, 17, 40):
+        weights, vectors = rng.normal(size=n), rng.normal(size=(n, 2))
+        in_order = [0.0, 0.0]
+        for w, (x, y) in zip(weights.tolist(), vectors.tolist()):
+            in_order = [in_order[0] + w * x, in_order[1] + w * y]
+        assert _weighted_sum(weights, vectors).tolist() == in_order
+
+
 def test_orca_avoids_peers_in_a_crossing():
     result = run_episode(with_planner("orca", "crossing.toml"), seed=0)
     assert result.caught and result.collisions_robot == 0

@@ -59,7 +59,7 @@ class PotentialPlanner(Planner):
             centre_distance = np.maximum(np.hypot(away[:, 0], away[:, 1]), 1e-9)
             gap = np.maximum(centre_distance - radii - self.body.radius, 1e-3)
             push = np.where(gap < p.influence, p.k_rep * (1.0 / gap - 1.0 / p.influence) / gap**2, 0.0)
-            force = force + (push / centre_distance) @ away
+            force = force + _weighted_sum(push / centre_distance, away)
         shapes = with_scan(self._shapes.update(observation.tick, observation.shapes), observation)
         if len(shapes):
             # a shape repels from its closest point, as a disc from its centre (outward when the centre is inside)
@@ -70,9 +70,16 @@ class PotentialPlanner(Planner):
             length = np.maximum(np.hypot(away[:, 0], away[:, 1]), 1e-9)
             gap = np.maximum(surface - self.body.radius, 1e-3)
             push = np.where(gap < p.influence, p.k_rep * (1.0 / gap - 1.0 / p.influence) / gap**2, 0.0)
-            force = force + (push / length) @ away
+            force = force + _weighted_sum(push / length, away)
         magnitude = float(np.hypot(*force))
         if magnitude < 1e-12:
             return Plan(waypoint=here.copy())
         length = self.body.moving_step * min(1.0, magnitude / p.k_att)
         return Plan(waypoint=here + force / magnitude * min(length, distance))
+
+
+def _weighted_sum(weights: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """sum_k weights[k] * vectors[k], added in order: not ``weights @ vectors``, whose BLAS kernel (chosen for the
+    CPU it runs on) fuses and orders the products its own way, so that the same seed gave other trajectories on
+    another machine."""
+    return (weights[:, None] * vectors).sum(axis=0)
