@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.geometry.outline import Outline, signed_distances
+from swarm.planning.soma import compiled_kernel
 
 __all__ = ["MapTerms", "hills", "imaginary_map", "map_cost", "shape_hills"]
 
@@ -120,9 +121,7 @@ class MapTerms:
         for name, values in (("guard_weights", guard_weights), ("keeps_right", keeps_right)):
             if values is not None and np.size(values) != n:
                 raise ValueError(f"MapTerms.relative_to: {name} has {np.size(values)} entries for {n} bodies")
-        from swarm.planning.soma_kernel import disc_terms  # numba: loaded by the first plan, not by every reader
-
-        bodies, contact, heights, limit, weight, taylor, leaning = disc_terms(
+        bodies, contact, heights, limit, weight, taylor, leaning = compiled_kernel().disc_terms(
             rel,
             radii,
             radii + c,  # c: one value, or one per body

@@ -17,6 +17,7 @@ Rules (documented in docs/method.md):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
@@ -56,7 +57,7 @@ UNIFORM_LEVELS = 1 << 16  # a PRT draw is a 16-bit uniform: four per 64-bit outp
 
 def uniform16(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     """Uniform integers in [0, 65536): a quarter of the generator's work of as many doubles (docs/method.md)."""
-    count = int(np.prod(shape))
+    count = math.prod(shape)  # not np.prod: its dispatch costs more than the draw of a plan's uniforms
     return rng.bit_generator.random_raw((count + 3) // 4).view(np.uint16)[:count].reshape(shape)
 
 
@@ -132,14 +133,26 @@ def _draws(settings: SomaSettings, rng: np.random.Generator) -> tuple[np.ndarray
     return rng.uniform(-1.0, 1.0, size=(settings.pop_size, 2)), uniform16(rng, shape)
 
 
+_kernel = None
+
+
+def compiled_kernel():
+    """:mod:`swarm.planning.soma_kernel`, imported by the first plan (numba: not by every reader of the planners),
+    without an import statement's cost on every plan."""
+    global _kernel
+    if _kernel is None:
+        from swarm.planning import soma_kernel
+
+        _kernel = soma_kernel
+    return _kernel
+
+
 def soma_map(terms, radius: float, settings: SomaSettings, rng: np.random.Generator) -> SomaResult:
     """:func:`soma_minimize` of the imaginary map :func:`swarm.planning.fitness.map_cost` with ``terms``, by the
     compiled kernel (:mod:`swarm.planning.soma_kernel`): the same algorithm and random stream, float32."""
-    from swarm.planning.soma_kernel import soma_plan  # numba: loaded by the first plan, not by every reader
-
     t, thresholds, _ = _kernel_layout(settings)
     init, uniforms = _draws(settings, rng)
-    x, y, fitness = soma_plan(init, uniforms, t, thresholds, float(radius), terms.kernel_terms())
+    x, y, fitness = compiled_kernel().soma_plan(init, uniforms, t, thresholds, float(radius), terms.kernel_terms())
     population = np.empty(settings.pop_size, dtype=np.complex64)
     population.real, population.imag = x, y
     best = int(fitness.argmin())

@@ -63,37 +63,37 @@ class BodyMemory:
         self.recall = recall
         self.extrapolate = extrapolate
         self.max_gap = max_gap
-        # id → (tick last seen, position, velocity, radius, whether the velocity is measured)
+        # id → (tick last seen, position, velocity, radius, whether a measured velocity says it stands still)
         self._bodies: dict[str, tuple[int, tuple[float, float], tuple[float, float], float, bool]] = {}
 
     def update(self, tick: int, sensed: Sensed, prefix: str = "") -> Recalled:
-        # Plain floats, not numpy scalars: this runs per body per tick and numpy's per-call cost dominates.
+        # Plain floats, not numpy scalars, and the rule of _finite_difference written out: this runs per body per
+        # tick, and function calls and numpy's per-call cost are what it costs
         positions = np.asarray(sensed.positions, dtype=float).reshape(-1, 2).tolist()
         radii = np.asarray(sensed.radii, dtype=float).reshape(-1).tolist()
         bodies = self._bodies
-        seen = set()
+        dt, max_gap, still = self.dt, self.max_gap, self.STILL
         for raw_id, (x, y), radius in zip(sensed.ids, positions, radii):
             body_id = prefix + raw_id
-            seen.add(body_id)
             previous = bodies.get(body_id)
-            velocity = (
-                None
-                if previous is None
-                else _finite_difference(previous[0], previous[1], tick, (x, y), self.dt, self.max_gap)
-            )
-            bodies[body_id] = (tick, (x, y), velocity or (0.0, 0.0), radius, velocity is not None)
-        horizon = max(self.recall, self.max_gap)
-        if len(bodies) > len(seen):
+            if previous is not None and 0 < tick - previous[0] <= max_gap:
+                elapsed = (tick - previous[0]) * dt
+                vx, vy = (x - previous[1][0]) / elapsed, (y - previous[1][1]) / elapsed
+                bodies[body_id] = (tick, (x, y), (vx, vy), radius, math.hypot(vx, vy) * dt <= still)
+            else:  # no evidence of motion yet: velocity zero, and not known to stand still
+                bodies[body_id] = (tick, (x, y), (0.0, 0.0), radius, False)
+        horizon = max(self.recall, max_gap)
+        if len(bodies) > len(set(sensed.ids)):
             for body_id in [i for i, entry in bodies.items() if tick - entry[0] > horizon]:
                 del bodies[body_id]
 
         ids, rows, flags = [], [], []
-        for body_id, (last, (x, y), (vx, vy), radius, measured) in bodies.items():
+        recall, extrapolate = self.recall, self.extrapolate
+        for body_id, (last, (x, y), (vx, vy), radius, standing) in bodies.items():
             age = tick - last
-            standing = measured and math.hypot(vx, vy) * self.dt <= self.STILL
-            if age and age > (self.recall if standing else self.extrapolate):
+            if age and age > (recall if standing else extrapolate):
                 continue
-            ahead = min(age, self.extrapolate) * self.dt
+            ahead = min(age, extrapolate) * dt
             ids.append(body_id)
             rows.append((x + vx * ahead, y + vy * ahead, vx, vy, radius))
             flags.append((age == 0, standing))
@@ -133,6 +133,21 @@ class Surroundings:
     radii: np.ndarray  # (k,)
     still: np.ndarray  # (k,) bool
     is_peer: np.ndarray  # (k,) bool
+    peers_from: int | None = None  # the peers are the rows from this one on (None: wherever is_peer says)
+
+    @property
+    def has_peers(self) -> bool:
+        return self.peers_from is not None or bool(self.is_peer.any())
+
+    @property
+    def peer_rows(self) -> slice | np.ndarray:
+        """Index of the peers' rows: a slice when they are the last rows (a view, cheaper than the mask's copy)."""
+        return self.is_peer if self.peers_from is None else slice(self.peers_from, None)
+
+    def peer_ids(self) -> tuple[str, ...]:
+        if self.peers_from is not None:
+            return self.ids[self.peers_from :]
+        return tuple(i for i, peer in zip(self.ids, self.is_peer.tolist()) if peer)
 
 
 class SurroundingsMemory:
@@ -148,6 +163,8 @@ class SurroundingsMemory:
         p = self.peers.update(tick, peers, prefix="robot:")
         if not p.ids:
             return Surroundings(o.ids, o.positions, o.velocities, o.radii, o.still, np.zeros(len(o.ids), dtype=bool))
+        if not o.ids:  # peers only (a swarm in the open): nothing to join
+            return Surroundings(p.ids, p.positions, p.velocities, p.radii, p.still, np.ones(len(p.ids), dtype=bool), 0)
         return Surroundings(
             ids=o.ids + p.ids,
             positions=np.concatenate([o.positions, p.positions]),
@@ -155,6 +172,7 @@ class SurroundingsMemory:
             radii=np.concatenate([o.radii, p.radii]),
             still=np.concatenate([o.still, p.still]),
             is_peer=np.arange(len(o.ids) + len(p.ids)) >= len(o.ids),
+            peers_from=len(o.ids),
         )
 
 

@@ -175,9 +175,10 @@ class SomaPlanner(Planner):
         else:
             piece_c = params.c
         reserve = weights = None
-        if is_peer.any():
+        if known.has_peers:
             reserve, weights = np.zeros(len(ids)), np.ones(len(ids))
-            reserve[is_peer], weights[is_peer] = self._peer_guards(
+            rows = known.peer_rows
+            reserve[rows], weights[rows] = self._peer_guards(
                 observation.robot_id, known, predicted, self._trap.held, outline
             )
             predicted = np.where(is_peer[:, None], positions, predicted)
@@ -261,20 +262,21 @@ class SomaPlanner(Planner):
         peer, who keeps the margin to its current body, rather than to an obstacle, which keeps nothing.
         """
         body, params = self.body, self.params
-        peers = known.is_peer
-        speed = np.hypot(known.velocities[peers, 0], known.velocities[peers, 1]) * body.dt
+        peers = known.peer_rows
+        velocities = known.velocities[peers]
+        speed = np.hypot(velocities[:, 0], velocities[:, 1]) * body.dt
         reach = params.peer_reserve * np.maximum(speed, body.moving_step)
         weights = np.ones(len(reach))
         if not params.right_of_way:
             return reach, weights
         prefix = len("robot:")
-        yields = np.array([pid[prefix:] > robot_id for pid in np.asarray(known.ids, dtype=object)[peers]], dtype=bool)
+        yields = np.array([pid[prefix:] > robot_id for pid in known.peer_ids()], dtype=bool)
         weights[~yields] = params.yield_weight
         if not (held and yields.any()):
             return reach, weights
         where, size = known.positions[peers], known.radii[peers]
         room = np.full(len(where), np.inf)
-        obstacles = ~peers
+        obstacles = ~known.is_peer
         if obstacles.any():
             offsets = where[:, None, :] - predicted[None, obstacles, :]
             gaps = np.hypot(offsets[..., 0], offsets[..., 1]) - size[:, None] - known.radii[obstacles][None, :]
