@@ -64,10 +64,7 @@ def _scenario(args: argparse.Namespace) -> Scenario:
 
     scenario = load_scenario(args.scenario)
     if getattr(args, "planner", None) is not None and getattr(args, "verb", "") != "bench":
-        names = _planner_list(args.planner)
-        if len(names) != 1:
-            raise UsageError("--planner takes one name here")
-        scenario = scenario.with_planner(names[0])
+        scenario = scenario.with_planner(_one_planner(args.planner))
     if getattr(args, "robots", None) is not None:
         from swarm.core.scaling import scale_robots
 
@@ -163,6 +160,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _one_planner(text: str) -> str:
+    names = _planner_list(text)
+    if len(names) != 1:
+        raise UsageError("--planner takes one name here")
+    return names[0]
+
+
 def _planner_list(text: str | None) -> list[str]:
     from swarm.planning.planners import planner_names
 
@@ -240,6 +244,7 @@ def cmd_perf_tick(args: argparse.Namespace) -> int:
             insecure=args.insecure,
             scenario_file=args.scenario,
             agent_start=args.agent_start,
+            planner=None if args.planner is None else _one_planner(args.planner),
         )
     except RuntimeError as exc:
         raise UsageError(str(exc)) from None
@@ -997,6 +1002,11 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("fork", "spawn"),
         default="fork",
         help="fork agents from the agent template as swarm run does (default), or spawn each (to compare)",
+    )
+    tick.add_argument(
+        "--planner",
+        metavar="NAME",
+        help="every robot's planner instead of the scenario's (greedy: what a tick costs with next to no planning)",
     )
     tick.set_defaults(func=cmd_perf_tick)
     world_perf = perf_verbs.add_parser(

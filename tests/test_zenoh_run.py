@@ -161,6 +161,25 @@ def test_perf_tick_reports_throughput_latency_startup_and_memory():
     assert set(data["breakdown_ms"]) == {"world_publish", "wait_for_commands", "world_step", "agent_plan"}
 
 
+def test_perf_tick_runs_every_robot_on_the_planner_it_is_given():
+    import subprocess
+
+    from tests.procs import SWARM
+
+    result = subprocess.run(
+        SWARM + ["perf", "tick", "--robots", "3", "--ticks", "20", "--planner", "greedy", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        cwd=ROOT,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    data = json.loads(result.stdout)
+    assert data["planner"] == "greedy" and data["ticks"] == 20 and data["missed_ticks"] == 0
+    assert data["floor"]["plan_ms"]["p50"] < 0.08  # a greedy step, not a SOMA plan (0.1-0.5 ms)
+    assert data["breakdown_ms"]["agent_plan"]["p50"] < 0.08  # the agents' own reports: they ran greedy too
+
+
 def test_circle_swap_8_over_zenoh_has_no_collision(tmp_path):
     report = tmp_path / "run.json"
     run = spawn(

@@ -81,6 +81,9 @@ def ring_swap_toml(
     return "\n".join(lines) + "\n"
 
 
+PSS_EVERY = 5.0  # seconds between two PSS sweeps of a tick benchmark's agents
+
+
 def _peak_rss_mb(pid: int) -> float | None:
     try:
         for line in open(f"/proc/{pid}/status"):
@@ -111,11 +114,13 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def plan_floor(scenario_file: str | Path, robots: int | None, ticks: int) -> dict[str, Any]:
+def plan_floor(
+    scenario_file: str | Path, robots: int | None, ticks: int, planner: str | None = None
+) -> dict[str, Any]:
     """The tick a machine could reach if agents cost only their plans: one robot of the run's own scenario (its
-    first) planned in this process for up to ``ticks`` ticks (capped at 200), the others driven straight at their
-    targets (greedy: nearly free) so that the timed robot sees the peers it would; robots × its plan p50 / cores
-    (or / robots, when fewer)."""
+    first; with ``planner``, every robot's planner replaced as the run replaces it) planned in this process for up to
+    ``ticks`` ticks (capped at 200), the others driven straight at their targets (greedy: nearly free) so that the
+    timed robot sees the peers it would; robots × its plan p50 / cores (or / robots, when fewer)."""
     from swarm.core.episode import build_planners, command_of
     from swarm.core.scaling import scale_robots
     from swarm.core.scenario import load_scenario
@@ -123,6 +128,8 @@ def plan_floor(scenario_file: str | Path, robots: int | None, ticks: int) -> dic
     from swarm.planning.planners.greedy import GreedyParams
 
     scenario = load_scenario(scenario_file)
+    if planner is not None:
+        scenario = scenario.with_planner(planner)
     if robots is not None and robots != len(scenario.robots):
         scenario = scale_robots(scenario, robots)
     world = World(scenario)
@@ -163,10 +170,12 @@ def tick_benchmark(
     insecure: bool = False,
     scenario_file: str | None = None,
     agent_start: str = "fork",
+    planner: str | None = None,
 ) -> dict[str, Any]:
     """A lockstep run over Zenoh on loopback, started as ``swarm run`` starts one (swarm.process.launch.Run: agents
     forked from the agent template unless ``agent_start="spawn"``): world + one agent process per robot,
-    circle-swap load (or ``scenario_file`` scaled to ``robots`` by ``--robots``, for ``ticks`` ticks at most);
+    circle-swap load (or ``scenario_file`` scaled to ``robots`` by ``--robots``, for ``ticks`` ticks at most), every
+    robot's planner replaced by ``planner`` if given (``greedy``: what a tick costs with next to no planning);
     logged in with the run's credentials (as every run is by default) unless ``insecure``. Before the run, the
     floor (:func:`plan_floor`) on the same load."""
     import tempfile
@@ -185,9 +194,10 @@ def tick_benchmark(
             scenario = Path(scenario_file)
             robot_ids = [r.id for r in scale_robots(load_scenario(scenario), robots).robots]
             load = {"robots": robots, "max_ticks_override": ticks}
-        floor = plan_floor(scenario, robots if scenario_file else None, ticks)
+        floor = plan_floor(scenario, robots if scenario_file else None, ticks, planner)
         options = RunOptions(
             scenario=str(scenario),
+            planner=planner,
             robot_ids=tuple(robot_ids),
             max_ticks=ticks,
             report=str(Path(tmp) / "report.json"),
@@ -203,10 +213,12 @@ def tick_benchmark(
         world_peak = [0.0]
         next_rss, next_pss = [0.0], [time.monotonic() + 0.5]
 
-        def sample() -> None:  # RSS peaks are cheap to read; PSS walks the page tables: every second
+        # the benchmark must not load the machine it measures: a PSS sweep walks every agent's page tables (measured:
+        # 7 % of both cores at 100 agents when taken every second), and VmHWM is a peak already
+        def sample() -> None:
             now = time.monotonic()
             if now >= next_rss[0]:
-                next_rss[0] = now + 0.2
+                next_rss[0] = now + 1.0
                 for p in run.agents.values():
                     rss = _peak_rss_mb(p.pid)
                     if rss is not None:
@@ -217,7 +229,7 @@ def tick_benchmark(
                     value = pss_mb(p.pid)
                     if value is not None:
                         pss[p.pid] = max(pss.get(p.pid, 0.0), value)
-                next_pss[0] = time.monotonic() + 1.0
+                next_pss[0] = time.monotonic() + PSS_EVERY
 
         children_before = _children_cpu_s()
         with Run(options) as run:
@@ -235,6 +247,7 @@ def tick_benchmark(
     tick_ms = {k: timing["tick_ms"][k] for k in ("p50", "p99")} if timing["tick_ms"] else None
     return {
         "scenario": "circle swap" if scenario_file is None else str(scenario_file),
+        "planner": planner,
         "robots": robots,
         "agent_start": agent_start,
         "ticks": data["ticks"],

@@ -24,7 +24,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["SomaResult", "SomaSettings", "jump_lengths", "soma_map", "soma_minimize"]
+__all__ = ["SomaResult", "SomaSettings", "compiled_kernel", "jump_lengths", "soma_map", "soma_minimize"]
 
 Cost = Callable[[np.ndarray], np.ndarray]
 
