@@ -114,9 +114,7 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def plan_floor(
-    scenario_file: str | Path, robots: int | None, ticks: int, planner: str | None = None
-) -> dict[str, Any]:
+def plan_floor(scenario_file: str | Path, robots: int | None, ticks: int, planner: str | None = None) -> dict[str, Any]:
     """The tick a machine could reach if agents cost only their plans: one robot of the run's own scenario (its
     first; with ``planner``, every robot's planner replaced as the run replaces it) planned in this process for up to
     ``ticks`` ticks (capped at 200), the others driven straight at their targets (greedy: nearly free) so that the

@@ -26,6 +26,14 @@ SHAPE_KINDS = ("box", "polygon", "wall")
 MAX_VERTICES = 10_000
 
 
+def rotated(points: np.ndarray, cos: float, sin: float) -> np.ndarray:
+    """Points (k, 2) turned by the angle of (cos, sin), each coordinate two products and a sum: not a BLAS product,
+    whose kernel (chosen for the CPU) fuses them its own way, so that the same scenario would move its shapes by
+    other last bits on another machine."""
+    x, y = points[:, 0], points[:, 1]
+    return np.column_stack([x * cos - y * sin, x * sin + y * cos])
+
+
 @dataclass(frozen=True)
 class ShapeSpec:
     id: str
@@ -50,7 +58,7 @@ class ShapeSpec:
         if self.spin:
             turn = self.spin * time
             cos, sin = math.cos(turn), math.sin(turn)
-            local = local @ np.array([[cos, sin], [-sin, cos]])
+            local = rotated(local, cos, sin)
         return local + np.asarray(anchor, dtype=float)
 
 
@@ -127,7 +135,7 @@ def shape_from_table(table: Mapping[str, Any], where: str) -> ShapeSpec:
         angle = _degrees(table, "angle", where)
         corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float) * (width / 2, height / 2)
         cos, sin = math.cos(angle), math.sin(angle)
-        local = corners @ np.array([[cos, sin], [-sin, cos]])
+        local = rotated(corners, cos, sin)
         closed = True
     else:
         if "points" not in table:

@@ -82,11 +82,13 @@ class ScanMotion:
         last, self._last = self._last, (tick, points)
         if last is None or tick - last[0] != 1 or not len(last[1]) or not len(points):
             return [np.zeros(2) for _ in runs]
-        # |p - q|² = |p|² + |q|² - 2 p·q: one matrix product instead of a (k, k', 2) array of offsets (about the
-        # scan's own centre, so the terms stay small and the difference exact enough to rank neighbours)
+        # |p - q|² = |p|² + |q|² - 2 p·q: two outer products instead of a (k, k', 2) array of offsets (about the
+        # scan's own centre, so the terms stay small and the difference exact enough to rank neighbours); not a
+        # BLAS product, whose kernel (chosen for the CPU) fuses and orders the products its own way
         centre = points.mean(axis=0)
         here, before = points - centre, last[1] - centre
-        squared = (before * before).sum(axis=1)[None, :] - 2.0 * (here @ before.T)
+        dot = here[:, :1] * before[:, 0] + here[:, 1:] * before[:, 1]
+        squared = (before * before).sum(axis=1)[None, :] - 2.0 * dot
         nearest = squared.argmin(axis=1)
         moves = points - last[1][nearest]
         moves[np.hypot(moves[:, 0], moves[:, 1]) > self.max_move] = 0.0
