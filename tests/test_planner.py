@@ -121,6 +121,13 @@ def test_swarm_scenarios_have_no_robot_robot_collision(name):
     assert result.min_clearance > 0
 
 
+def test_a_robot_squeezed_between_peers_keeps_the_reach_of_a_held_up_peer():
+    # seed 34: r3 held up at the centre keeps clear of r5's current body only; r5, squeezed toward r3 by r8, gave
+    # up r3's reach while its guard of it was soft, and r3 moved into it (a contact of -0.088 m)
+    result = run_episode(load_scenario(SCENARIOS / "circle-swap-16.toml"), seed=34)
+    assert result.caught and result.collisions_robot == 0 and result.min_clearance > 0
+
+
 def test_head_on_robots_both_keep_right_and_pass():
     text = """
 bounds = [-20, -20, 20, 20]
@@ -169,20 +176,53 @@ def test_a_held_robot_takes_the_right_of_way_only_over_greater_ids_that_are_free
 
     body = RobotBody("b", radius=0.5, moving_step=0.3, dt=1.0, bounds=(-50.0, -50.0, 50.0, 50.0))
     planner = make_planner(body, "soma", SomaParams(), robot_rng(0, "b"))
-    positions = np.array([[1.5, 0.0], [-1.5, 0.0], [0.0, 5.0], [0.0, 6.6]])  # peers a, c, d; then a rock by d
+    here = np.zeros(2)
+    positions = np.array([[0.0, 6.6], [1.5, 0.0], [-1.5, 0.0], [0.0, 5.0]])  # a rock by d (obstacles first); a, c, d
     known = Surroundings(
-        ids=("robot:a", "robot:c", "robot:d", "rock"),
+        ids=("rock", "robot:a", "robot:c", "robot:d"),
         positions=positions,
         velocities=np.zeros((4, 2)),
-        radii=np.array([0.5, 0.5, 0.5, 1.0]),
+        radii=np.array([1.0, 0.5, 0.5, 0.5]),
         still=np.ones(4, dtype=bool),
-        is_peer=np.array([True, True, True, False]),
+        is_peer=np.array([False, True, True, True]),
     )
-    reserve, weights = planner._peer_guards("b", known, positions, held=False)
+    reserve, weights = planner._peer_guards("b", here, known, positions, held=False)
     assert reserve.tolist() == [0.3, 0.3, 0.3]  # moving freely: keep clear of every peer's whole reach
-    assert weights.tolist() == pytest.approx([0.1, 1.0, 1.0])  # a has the right of way over us: soft guard
-    reserve, weights = planner._peer_guards("b", known, positions, held=True)
+    assert weights.tolist() == [1.0, 1.0, 1.0]  # a has the right of way over us, but nothing boxes us in: full
+    reserve, weights = planner._peer_guards("b", here, known, positions, held=True)
     # held up: c yields (guard its body only); a does not yield to us; d is boxed in by the rock, cannot yield
     assert reserve.tolist() == [0.3, 0.0, 0.3]
     symmetric = make_planner(body, "soma", dataclasses.replace(SomaParams(), right_of_way=False), robot_rng(0, "b"))
-    assert symmetric._peer_guards("b", known, positions, held=True)[0].tolist() == [0.3, 0.3, 0.3]
+    assert symmetric._peer_guards("b", here, known, positions, held=True)[0].tolist() == [0.3, 0.3, 0.3]
+
+
+def test_the_guard_of_a_smaller_id_peers_reach_is_soft_only_while_boxed_in():
+    from swarm.planning.tracking import Surroundings
+
+    def peers_and(obstacles: list[tuple[float, float, float]]) -> Surroundings:
+        """(x, y, radius) obstacles, then peers a (a smaller id than ours, b) and c beside us at the origin."""
+        bodies = [*obstacles, (1.5, 0.0, 0.5), (-1.5, 0.0, 0.5)]
+        return Surroundings(
+            ids=(*(f"rock{k}" for k in range(len(obstacles))), "robot:a", "robot:c"),
+            positions=np.array([(x, y) for x, y, _ in bodies]),
+            velocities=np.zeros((len(bodies), 2)),
+            radii=np.array([r for _, _, r in bodies]),
+            still=np.ones(len(bodies), dtype=bool),
+            is_peer=np.arange(len(bodies)) >= len(obstacles),
+        )
+
+    def weights(bounds: tuple[float, float, float, float], known: Surroundings) -> list[float]:
+        body = RobotBody("b", radius=0.5, moving_step=0.3, dt=1.0, bounds=bounds)
+        planner = make_planner(body, "soma", SomaParams(), robot_rng(0, "b"))
+        return planner._peer_guards("b", np.zeros(2), known, known.positions, held=False)[1].tolist()
+
+    open_arena = (-50.0, -50.0, 50.0, 50.0)
+    # nothing boxes us in: a held-up a would guard only our body, so our guard of its reach is full
+    assert weights(open_arena, peers_and([])) == [1.0, 1.0]
+    # a rock 0.6 m from our surface (< 2 steps + margin): squeezed, we give way to a rather than to the rock, and
+    # a, by the same rule, sees us boxed in and keeps reserving our reach even when held up
+    assert weights(open_arena, peers_and([(0.0, -2.1, 1.0)])) == pytest.approx([0.1, 1.0])
+    # a rock farther than that leaves room
+    assert weights(open_arena, peers_and([(0.0, -2.3, 1.0)])) == [1.0, 1.0]
+    # the arena's bounds box us in like an obstacle
+    assert weights((-50.0, -0.9, 50.0, 50.0), peers_and([])) == pytest.approx([0.1, 1.0])

@@ -91,8 +91,9 @@ class SomaParams:
         0.1,
         exclusive_min=0.0,
         max=1.0,
-        doc="with right_of_way: factor on the penalty for coming within reach of a peer we yield to (below 1: "
-        "squeezed, give way to the peer rather than an obstacle)",
+        doc="with right_of_way: factor on the penalty for coming within reach of a peer we yield to while an "
+        "obstacle or wall boxes us in (below 1: squeezed, give way to the peer rather than the obstacle); "
+        "elsewhere that guard is full",
     )
     right_of_way: bool = spec(
         True,
@@ -178,7 +179,7 @@ class SomaPlanner(Planner):
         if is_peer.any():
             reserve, weights = np.zeros(len(ids)), np.ones(len(ids))
             reserve[is_peer], weights[is_peer] = self._peer_guards(
-                observation.robot_id, known, predicted, self._trap.held, outline
+                observation.robot_id, here, known, predicted, self._trap.held, outline
             )
             predicted = np.where(is_peer[:, None], positions, predicted)
         c = params.c * self._trap.gains(ids)
@@ -245,7 +246,7 @@ class SomaPlanner(Planner):
         return joined, np.concatenate([c, np.full(len(points), params.c * params.trap_gain)])
 
     def _peer_guards(
-        self, robot_id: str, known: Surroundings, predicted: np.ndarray, held: bool, shapes=None
+        self, robot_id: str, here: np.ndarray, known: Surroundings, predicted: np.ndarray, held: bool, shapes=None
     ) -> tuple[np.ndarray, np.ndarray]:
         """For each sensed peer: how far beyond its current body our waypoint keeps the margin, and the weight
         of that clearance's penalty.
@@ -256,9 +257,14 @@ class SomaPlanner(Planner):
         ``held_progress`` of a step per tick toward its target over the trap window: e.g. a knot of robots around
         one target) stops reserving the reach of peers with a greater id — they still reserve its reach, whatever
         it does — and guards only their current bodies, unless one is boxed in (an obstacle or wall, as we know
-        them, closer to it than two moving steps plus the margin) and could not yield. A robot's guard of the reach
-        of a peer with a smaller id is soft (``yield_weight``): squeezed between the two, it gives up room to the
-        peer, who keeps the margin to its current body, rather than to an obstacle, which keeps nothing.
+        them, closer to it than two moving steps plus the margin) and could not yield.
+
+        Our guard of the reach of a peer with a smaller id is soft (``yield_weight``) only while we are boxed in
+        ourselves: squeezed between an obstacle and the peer, we give up room to the peer rather than to the
+        obstacle, which keeps nothing, and the peer, seeing us boxed in by the same rule, keeps reserving our reach
+        even when held up. Anywhere else a held-up peer guards only our current body, so our guard of its reach is
+        all that keeps the two apart, and it is full: soft, a robot squeezed between peers gave that reach up to
+        keep clear of a third robot, and the held-up peer moved into it.
         """
         body, params = self.body, self.params
         peers = known.is_peer
@@ -268,13 +274,37 @@ class SomaPlanner(Planner):
         if not params.right_of_way:
             return reach, weights
         prefix = len("robot:")
-        yields = np.array([pid[prefix:] > robot_id for pid in np.asarray(known.ids, dtype=object)[peers]], dtype=bool)
-        weights[~yields] = params.yield_weight
+        greater = [pid[prefix:] > robot_id for pid in np.asarray(known.ids, dtype=object)[peers]]
+        yields = np.array(greater, dtype=bool)
+        if False in greater and self._boxed_in_here(here, known, predicted, shapes):
+            weights[~yields] = params.yield_weight
         if not (held and yields.any()):
             return reach, weights
-        where, size = known.positions[peers], known.radii[peers]
+        boxed = self._boxed_in(known.positions[peers], known.radii[peers], known, predicted, shapes)
+        return np.where(yields & ~boxed, 0.0, reach), weights
+
+    def _boxed_in_here(self, here: np.ndarray, known: Surroundings, predicted: np.ndarray, shapes=None) -> bool:
+        """:meth:`_boxed_in` for our own body, the bounds first and in scalars: asked on every plan among peers,
+        it decides there in an open arena without the dozen array calls of the general case."""
+        body = self.body
+        if body.bounds is not None:
+            xmin, ymin, xmax, ymax = body.bounds
+            x, y = float(here[0]), float(here[1])
+            walls = min(x - xmin, y - ymin, xmax - x, ymax - y) - body.radius
+            if not walls > 2 * body.moving_step + self.params.margin:
+                return True
+        if shapes is None and known.is_peer[0]:  # obstacles come before peers (Surroundings): none is known
+            return False
+        return bool(self._boxed_in(here[None, :], np.array([body.radius]), known, predicted, shapes)[0])
+
+    def _boxed_in(
+        self, where: np.ndarray, size: np.ndarray, known: Surroundings, predicted: np.ndarray, shapes=None
+    ) -> np.ndarray:
+        """Whether each robot (centres ``where``, radii ``size``) has an obstacle or wall, as we know them, within
+        two moving steps plus the margin of its surface: too little room to make way for a peer."""
+        body = self.body
         room = np.full(len(where), np.inf)
-        obstacles = ~peers
+        obstacles = ~known.is_peer
         if obstacles.any():
             offsets = where[:, None, :] - predicted[None, obstacles, :]
             gaps = np.hypot(offsets[..., 0], offsets[..., 1]) - size[:, None] - known.radii[obstacles][None, :]
@@ -289,8 +319,7 @@ class SomaPlanner(Planner):
                 - size
             )
             room = np.minimum(room, walls)
-        free = yields & (room > 2 * body.moving_step + params.margin)
-        return np.where(free, 0.0, reach), weights
+        return ~(room > 2 * body.moving_step + self.params.margin)
 
     def map_values(self, points: np.ndarray) -> np.ndarray | None:
         if self._map_inputs is None:
