@@ -140,6 +140,10 @@ class Surroundings:
         return self.peers_from is not None or bool(self.is_peer.any())
 
     @property
+    def has_obstacles(self) -> bool:
+        return self.peers_from > 0 if self.peers_from is not None else not bool(self.is_peer.all())
+
+    @property
     def peer_rows(self) -> slice | np.ndarray:
         """Index of the peers' rows: a slice when they are the last rows (a view, cheaper than the mask's copy)."""
         return self.is_peer if self.peers_from is None else slice(self.peers_from, None)
