@@ -141,20 +141,25 @@ def test_bad_process_flags_are_one_line(args, tmp_path):
     assert len(text.strip().splitlines()) == 1 and "Traceback" not in text, text
 
 
-def test_perf_tick_reports_throughput_latency_startup_and_memory():
+def _perf_tick(*extra: str) -> dict:
+    """``swarm perf tick`` of 3 robots for 20 ticks (with ``extra`` options): its JSON report."""
     import subprocess
 
     from tests.procs import SWARM
 
     result = subprocess.run(
-        SWARM + ["perf", "tick", "--robots", "3", "--ticks", "20", "--json"],
+        SWARM + ["perf", "tick", "--robots", "3", "--ticks", "20", "--json", *extra],
         capture_output=True,
         text=True,
         timeout=180,
         cwd=ROOT,
     )
     assert result.returncode == 0, result.stderr[-2000:]
-    data = json.loads(result.stdout)
+    return json.loads(result.stdout)
+
+
+def test_perf_tick_reports_throughput_latency_startup_and_memory():
+    data = _perf_tick()
     assert data["robots"] == 3 and data["ticks"] == 20 and data["missed_ticks"] == 0
     assert data["ticks_per_s"] > 0 and data["tick_ms"]["p99"] >= data["tick_ms"]["p50"] > 0
     assert 0 < data["startup_s"] < 60 and 10 < data["rss_mb_per_robot"] < 1000
@@ -162,19 +167,7 @@ def test_perf_tick_reports_throughput_latency_startup_and_memory():
 
 
 def test_perf_tick_runs_every_robot_on_the_planner_it_is_given():
-    import subprocess
-
-    from tests.procs import SWARM
-
-    result = subprocess.run(
-        SWARM + ["perf", "tick", "--robots", "3", "--ticks", "20", "--planner", "greedy", "--json"],
-        capture_output=True,
-        text=True,
-        timeout=180,
-        cwd=ROOT,
-    )
-    assert result.returncode == 0, result.stderr[-2000:]
-    data = json.loads(result.stdout)
+    data = _perf_tick("--planner", "greedy")
     assert data["planner"] == "greedy" and data["ticks"] == 20 and data["missed_ticks"] == 0
     assert data["floor"]["plan_ms"]["p50"] < 0.08  # a greedy step, not a SOMA plan (0.1-0.5 ms)
     assert data["breakdown_ms"]["agent_plan"]["p50"] < 0.08  # the agents' own reports: they ran greedy too
