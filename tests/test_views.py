@@ -144,7 +144,10 @@ def maze_map():
     return parse_scenario(f'map = "{MAZE}"\n{robot}').map
 
 
-def random_world(seed: int, *, with_map: bool = False, robots: int | None = None, size: float | None = None) -> World:
+def random_world(
+    seed: int, *, with_map: bool = False, robots: int | None = None, size: float | None = None, clusters: int = 0
+) -> World:
+    """``clusters``: the robots stand in that many tight groups (and a few alone) scattered over the world."""
     rng = np.random.default_rng(seed)
     n = int(robots or rng.integers(2, 40))
     size = 13.0 if with_map else size or float(rng.uniform(8, 40))
@@ -175,9 +178,12 @@ def random_world(seed: int, *, with_map: bool = False, robots: int | None = None
             else:
                 lines += ['shape = "polygon"', f"points = [[{x}, {y}], [{x + 1.2}, {y}], [{x + 0.4}, {y + 1}]]"]
     occupancy = maze_map() if with_map else None
+    centres = rng.uniform(0.7, size - 0.7, (max(clusters, 1), 2))
     for k in range(n):
         radius = rng.uniform(0.1, 0.5)
         x, y = rng.uniform(0.7, size - 0.7, 2)
+        if clusters and k % 5:
+            x, y = np.clip(centres[k % clusters] + rng.normal(0, 1.5, 2), 0.7, size - 0.7)
         while occupancy is not None and occupancy.distance_at(np.array([[x, y]]))[0] <= radius + 0.05:
             x, y = rng.uniform(0.7, size - 0.7, 2)
         lines += ["[[robots]]", f'id = "r{k}"', f"start = [{x}, {y}]", f"radius = {radius}"]
@@ -245,8 +251,10 @@ def test_every_robots_view_and_sense_bytes_equal_the_per_robot_dense_ones(seed):
 @pytest.mark.parametrize("seed", range(16))
 def test_clearances_and_contacts_between_robots_equal_the_dense_count(seed):
     """Crowded: robots overlap, touch during the tick, and some stand apart from everybody (their clearance is to
-    a far peer, beyond the grid's cells); sparse (every fourth): most do."""
-    w = random_world(500 + seed, robots=30, size=300.0 if seed % 4 == 3 else None)
+    a far peer, beyond the grid's cells, found in wider and wider grids); sparse (every fourth): most do; in groups
+    kilometres apart (every fourth but one): the loners' nearest peers are many grid widths away."""
+    layout = {3: {"size": 300.0}, 2: {"size": 5000.0, "clusters": 4}}.get(seed % 4, {})
+    w = random_world(500 + seed, robots=30, **layout)
     rng = np.random.default_rng(seed)
     n = len(w.robot_ids)
     min_robot = np.full(n, np.inf)
@@ -274,15 +282,21 @@ def test_clearances_and_contacts_between_robots_equal_the_dense_count(seed):
         assert [w.stats[r].collisions_robot for r in w.robot_ids] == contacts.tolist()
 
 
-def test_the_grid_finds_every_pair_within_reach_and_no_robot_with_itself():
+@pytest.mark.parametrize("only_some", [False, True])
+def test_the_grid_finds_every_pair_within_reach_and_no_robot_with_itself(only_some):
     rng = np.random.default_rng(7)
     for n in (1, 2, 5, 60, 300):
         points = rng.uniform(-30, 30, (n, 2))
         reach = float(rng.uniform(0.5, 12))
-        i, j = grid_pairs(points, reach)
-        distance = np.hypot(*(points[:, None] - points[None]).transpose(2, 0, 1))
-        np.fill_diagonal(distance, np.inf)
-        found = set(zip(i.tolist(), j.tolist()))
-        assert set(zip(*(a.tolist() for a in np.nonzero(distance <= reach)))) <= found
-        assert len(found) == len(i) and not any(a == b for a, b in found)
-        assert (np.lexsort((j, i)) == np.arange(len(i))).all()
+        of = np.sort(rng.choice(n, size=n // 3, replace=False)) if only_some else None
+        for r in (reach, np.inf):
+            i, j = grid_pairs(points, r, of)
+            distance = np.hypot(*(points[:, None] - points[None]).transpose(2, 0, 1))
+            np.fill_diagonal(distance, np.inf)
+            if of is not None:
+                distance[np.setdiff1d(np.arange(n), of)] = np.inf
+            found = set(zip(i.tolist(), j.tolist()))
+            assert set(zip(*(a.tolist() for a in np.nonzero(np.isfinite(distance) & (distance <= r))))) <= found
+            assert len(found) == len(i) and not any(a == b for a, b in found)
+            assert of is None or set(i.tolist()) <= set(of.tolist())
+            assert (np.lexsort((j, i)) == np.arange(len(i))).all()

@@ -544,17 +544,26 @@ class World:
         reach = max(float(self.sensor_ranges.max()) + biggest, 2 * biggest + 2 * step)
         cell = reach * (1 + 1e-6) + 1e-9
         i, j = grid_pairs(robots, cell)
-        centres = np.hypot(*(robots[i] - robots[j]).T)
-        nearest = np.full(n, np.inf)
-        np.minimum.at(nearest, i, centres)
-        # robot i's smallest gap, now or during the tick, is to a peer at most this far: beyond the cells, look at all
-        lonely = np.flatnonzero((nearest + (biggest - float(radii.min())) + 2 * step) * (1 + 1e-6) + 1e-9 > cell)
+        # robot i's smallest gap, now or during the tick, is to a peer whose centre is at most `slack` farther than
+        # its nearest peer's: a robot whose nearest peer is farther than that from the cell's edge ("lonely") is
+        # looked at again in grids of cells twice as wide, until its cells hold every peer that may be that one
+        slack = (biggest - float(radii.min())) + 2 * step
+        lonely = _lonely(robots, i, j, np.arange(n), slack, cell)
         if len(lonely):
             keep = ~np.isin(i, lonely)
-            others = np.arange(n - 1)[None, :]
-            every = (others + (others >= lonely[:, None])).ravel()
-            i = np.concatenate([i[keep], np.repeat(lonely, n - 1)])
-            j = np.concatenate([j[keep], every])
+            wide_i, wide_j = [i[keep]], [j[keep]]
+            extent = float(np.ptp(robots, axis=0).max())
+            wide = cell
+            while len(lonely):
+                wide *= 2.0
+                last = wide > 2.0 * extent  # cells wider than the swarm: every pair, and nobody left
+                li, lj = grid_pairs(robots, np.inf if last else wide, lonely)
+                still = lonely[:0] if last else _lonely(robots, li, lj, lonely, slack, wide)
+                done = ~np.isin(li, still)
+                wide_i.append(li[done])
+                wide_j.append(lj[done])
+                lonely = still
+            i, j = np.concatenate(wide_i), np.concatenate(wide_j)
             order = np.lexsort((j, i))
             i, j = i[order], j[order]
         gap = np.hypot(robots[i, 0] - robots[j, 0], robots[i, 1] - robots[j, 1]) - radii[i] - radii[j]
@@ -677,6 +686,17 @@ class World:
                     self.events.append(
                         Event(self.tick, EventKind.COLLISION, robot_id, "robot:" + self.robot_ids[k], depth)
                     )
+
+
+def _lonely(
+    robots: np.ndarray, i: np.ndarray, j: np.ndarray, rows: np.ndarray, slack: float, cell: float
+) -> np.ndarray:
+    """Those of ``rows`` whose pairs (i, j) from a grid of side ``cell`` may miss the peer of their smallest gap:
+    their nearest peer found, plus ``slack``, lies beyond ``cell`` (within ``cell`` of a robot, a grid misses
+    nobody)."""
+    nearest = np.full(len(robots), np.inf)
+    np.minimum.at(nearest, i, np.hypot(robots[i, 0] - robots[j, 0], robots[i, 1] - robots[j, 1]))
+    return rows[(nearest[rows] + slack) * (1 + 1e-6) + 1e-9 > cell]
 
 
 @dataclass

@@ -25,26 +25,28 @@ def ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
     return np.cumsum(steps)
 
 
-def grid_pairs(points: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+def grid_pairs(points: np.ndarray, reach: float, of: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Ordered pairs (i, j), i != j, sorted by i then j, that include every pair of points within ``reach`` of each
-    other (and some farther ones: all of those in neighbouring cells of side ``reach``). Non-finite points and a
-    non-finite or non-positive reach give every pair."""
+    other (and some farther ones: all of those in neighbouring cells of side ``reach``); with ``of`` (indices), only
+    the pairs whose i is one of those. Non-finite points and a non-finite or non-positive reach give every pair."""
     n = len(points)
-    if n < 2:
+    queries = np.arange(n, dtype=np.int64) if of is None else np.asarray(of, dtype=np.int64)
+    if n < 2 or not len(queries):
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     if not (np.isfinite(reach) and reach > 0 and np.isfinite(points).all()):
-        i, j = np.nonzero(~np.eye(n, dtype=bool))
-        return i.astype(np.int64), j.astype(np.int64)
+        others = np.arange(n - 1, dtype=np.int64)[None, :]
+        every = (others + (others >= np.sort(queries)[:, None])).ravel()
+        return np.repeat(np.sort(queries), n - 1), every
     low = points.min(axis=0)
     cells = np.floor((points - low) / reach).astype(np.int64)  # >= 0
     width = int(cells[:, 1].max()) + 3  # keys of a cell's neighbours never wrap into another column
     keys = (cells[:, 0] + 1) * width + (cells[:, 1] + 1)
     order = np.argsort(keys, kind="stable")
     sorted_keys = keys[order]
-    wanted = (keys[None, :] + (_OFFSETS[:, 0] * width + _OFFSETS[:, 1])[:, None]).ravel()  # (9 n,)
+    wanted = (keys[queries][None, :] + (_OFFSETS[:, 0] * width + _OFFSETS[:, 1])[:, None]).ravel()  # (9 q,)
     lo = np.searchsorted(sorted_keys, wanted, side="left")
     hi = np.searchsorted(sorted_keys, wanted, side="right")
-    first = np.tile(np.arange(n, dtype=np.int64), len(_OFFSETS))
+    first = np.tile(queries, len(_OFFSETS))
     i = np.repeat(first, hi - lo)
     j = order[ranges(lo, hi - lo)]
     keep = i != j
