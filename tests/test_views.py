@@ -4,15 +4,17 @@ densely), value for value and bit for bit; their ``sense`` bytes equal the messa
 clearances and contacts between robots, now counted over the grid's pairs, equal the dense count. On random worlds
 of discs, peers, boxes, walls, moving shapes, fields of view, lidars, steering robots and a map."""
 
+import dataclasses
 import functools
 
 import numpy as np
 import pytest
 
+import swarm.core.world as world_module
 from swarm.core.scenario import parse_scenario
 from swarm.core.world import World
 from swarm.geometry.outline import closest_points, signed_distances
-from swarm.geometry.pairs import grid_pairs
+from swarm.geometry.pairs import grid_pairs, nearest_pairs
 from swarm.geometry.sweep import swept_disc_gaps
 from swarm.planning.observation import NO_SHAPES, Observation, Sensed, SensedShapes
 from swarm.protocol.codec import encode
@@ -145,9 +147,16 @@ def maze_map():
 
 
 def random_world(
-    seed: int, *, with_map: bool = False, robots: int | None = None, size: float | None = None, clusters: int = 0
+    seed: int,
+    *,
+    with_map: bool = False,
+    robots: int | None = None,
+    size: float | None = None,
+    clusters: int = 0,
+    obstacles: int | None = None,
 ) -> World:
-    """``clusters``: the robots stand in that many tight groups (and a few alone) scattered over the world."""
+    """``clusters``: the robots stand in that many tight groups (and a few alone) scattered over the world;
+    ``obstacles``: that many discs (default: up to 5)."""
     rng = np.random.default_rng(seed)
     n = int(robots or rng.integers(2, 40))
     size = 13.0 if with_map else size or float(rng.uniform(8, 40))
@@ -158,7 +167,7 @@ def random_world(
     for k in range(targets):
         x, y = rng.uniform(0.5, size - 0.5, 2)
         lines += ["[[targets]]", f'id = "t{k}"', f"start = [{x}, {y}]"]
-    for k in range(int(rng.integers(0, 6))):
+    for k in range(int(rng.integers(0, 6)) if obstacles is None else obstacles):
         x, y = rng.uniform(0, size, 2)
         lines += ["[[obstacles]]", f'id = "o{k}"', f"start = [{x}, {y}]", f"radius = {rng.uniform(0.2, 1.5)}"]
         if rng.random() < 0.5:
@@ -282,6 +291,63 @@ def test_clearances_and_contacts_between_robots_equal_the_dense_count(seed):
         assert [w.stats[r].collisions_robot for r in w.robot_ids] == contacts.tolist()
 
 
+def crowded_discs_world(seed: int) -> World:
+    """Robots and discs of every size packed close (every robot senses as far, the discs are as large as 2.5 m and
+    half of them move fast), a few far from everybody: pairs on the edge of being seen, touched or nearest."""
+    rng = np.random.default_rng(seed)
+    size = 40.0
+    lines = ["max_ticks = 1000", f"bounds = [-500, -500, {size + 500}, {size + 500}]"]
+    for k in range(70):
+        x, y = rng.uniform(0, size, 2)
+        lines += ["[[obstacles]]", f'id = "o{k}"', f"start = [{x}, {y}]", f"radius = {rng.uniform(0.05, 2.5)}"]
+        if k % 2:
+            lines.append(
+                f'motion = {{ type = "expr", x = "{rng.uniform(-0.9, 0.9)}*t", y = "{rng.uniform(-2, 2)}*sin(t)" }}'
+            )
+    for k in range(40):
+        x, y = rng.uniform(0, size, 2) if k % 4 else rng.uniform(-450, size + 450, 2)
+        lines += ["[[robots]]", f'id = "r{k}"', f"start = [{x}, {y}]", f"radius = {rng.uniform(0.1, 0.6)}"]
+        lines += ["sensor_range = 3.0", f"moving_step = {rng.uniform(0.3, 1.5)}"]
+        if k % 4 == 0:  # alone: its nearest disc is small, a big one a little farther is nearer by their gaps
+            away = rng.uniform(5, 60)
+            for name, radius, distance in (("near", 0.05, away), ("big", 2.5, away + rng.uniform(0, 2.4))):
+                a = rng.uniform(0, 2 * np.pi)
+                centre = (x + distance * np.cos(a), y + distance * np.sin(a))
+                lines += ["[[obstacles]]", f'id = "{name}{k}"', f"start = [{centre[0]}, {centre[1]}]"]
+                lines.append(f"radius = {radius}")
+    return World(parse_scenario("\n".join(lines) + "\n"))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_grid_of_robot_obstacle_pairs_gives_what_the_dense_matrices_give(seed, monkeypatch):
+    """Beyond world.SPARSE_PAIRS robot-obstacle pairs only those that may matter are measured: every view, clearance,
+    smallest clearance, contact and event stays the same, bit for bit (forced on here; against the dense matrices)."""
+
+    def run(sparse_from: int) -> list:
+        monkeypatch.setattr(world_module, "SPARSE_PAIRS", sparse_from)
+        monkeypatch.setattr(world_module, "SPARSE_OBSTACLES", min(sparse_from, 10**6))
+        w = crowded_discs_world(seed)
+        rng = np.random.default_rng(seed)
+        records = []
+        for _ in range(25):
+            records.append(
+                (
+                    [w.observe(rid) for rid in w.robot_ids],
+                    w.clearance_now.tobytes(),
+                    [dataclasses.astuple(w.stats[rid]) for rid in w.robot_ids],
+                    list(w.events),
+                )
+            )
+            w.step(random_commands(w, rng))
+        return records
+
+    sparse, dense = run(1), run(10**12)
+    for (views_a, *rest_a), (views_b, *rest_b) in zip(sparse, dense, strict=True):
+        for a, b in zip(views_a, views_b, strict=True):
+            assert_same(a, b)
+        assert rest_a == rest_b
+
+
 @pytest.mark.parametrize("only_some", [False, True])
 def test_the_grid_finds_every_pair_within_reach_and_no_robot_with_itself(only_some):
     rng = np.random.default_rng(7)
@@ -300,3 +366,34 @@ def test_the_grid_finds_every_pair_within_reach_and_no_robot_with_itself(only_so
             assert len(found) == len(i) and not any(a == b for a, b in found)
             assert of is None or set(i.tolist()) <= set(of.tolist())
             assert (np.lexsort((j, i)) == np.arange(len(i))).all()
+
+
+@pytest.mark.parametrize("between", [False, True])
+def test_nearest_pairs_hold_every_pair_within_reach_and_each_points_nearest_plus_slack(between):
+    """Points in groups and alone over kilometres (each alone one found in wider and wider grids): whatever the
+    reach and slack, every pair within reach is there, and for every point each j at most ``slack`` farther than its
+    nearest."""
+    rng = np.random.default_rng(11)
+    for trial in range(40):
+        groups = rng.uniform(-3000, 3000, (3, 2))
+        n, m = int(rng.integers(1, 80)), int(rng.integers(1, 80))
+
+        def scatter(count, groups=groups):
+            near = groups[rng.integers(0, 3, count)] + rng.normal(0, 4, (count, 2))
+            return np.where(rng.random((count, 1)) < 0.3, rng.uniform(-3000, 3000, (count, 2)), near)
+
+        points = scatter(n)
+        others = scatter(m) if between else None
+        target = points if others is None else others
+        reach, slack = float(rng.uniform(0.5, 10)), float(rng.choice([0.0, rng.uniform(0, 30)]))
+        i, j = nearest_pairs(points, reach, slack, others)
+        distance = np.hypot(*(points[:, None] - target[None]).transpose(2, 0, 1))
+        if not between:
+            np.fill_diagonal(distance, np.inf)
+        nearest = distance.min(axis=1, keepdims=True)
+        wanted = (distance <= reach) | (distance <= nearest + slack)
+        wanted &= np.isfinite(distance)
+        found = set(zip(i.tolist(), j.tolist()))
+        assert set(zip(*(a.tolist() for a in np.nonzero(wanted)))) <= found, trial
+        assert len(found) == len(i) and (between or not any(a == b for a, b in found))
+        assert (np.lexsort((j, i)) == np.arange(len(i))).all()

@@ -21,7 +21,7 @@ from swarm.core.seeding import robot_rng
 from swarm.core.shapes import ShapeSet
 from swarm.core.views import Rows, Views
 from swarm.geometry.outline import Outline, closest_points, signed_distances
-from swarm.geometry.pairs import grid_pairs
+from swarm.geometry.pairs import nearest_pairs
 from swarm.geometry.raycast import apply_noise, beam_layout, cast_scans, segments_of
 from swarm.geometry.sweep import swept_disc_gaps, swept_pair_gaps, swept_shape_distances
 from swarm.planning.observation import Observation, Scan
@@ -504,14 +504,42 @@ class World:
             return obstacles, self._shape_chunk[self.tick - self._chunk_start]
         return obstacles, self._shape_starts
 
+    def _disc_gaps(
+        self, obstacles: np.ndarray, before: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """(robots, disc obstacles): the gaps now, and the smallest during the last tick given ``before`` (robots
+        and obstacles then). From SPARSE_PAIRS pairs and SPARSE_OBSTACLES obstacles on only those that may matter
+        are measured (a grid's neighbours, and each robot's pairs that may hold its smallest gap: nearest_pairs); the
+        others are +inf, as no detection, contact or smallest clearance can be decided by them."""
+        robots, radii, sizes = self.robot_positions, self.robot_radii, self.obstacle_radii
+        n, m = len(robots), len(obstacles)
+        if n * m < SPARSE_PAIRS or m < SPARSE_OBSTACLES:
+            gap = _gaps(robots, obstacles, radii, sizes)
+            swept = None if before is None else swept_disc_gaps(before[0], robots, radii, before[1], obstacles, sizes)
+            return gap, swept
+        robot_step = 0.0 if before is None else float(np.hypot(*(robots - before[0]).T).max())
+        obstacle_step = 0.0 if before is None else float(np.hypot(*(obstacles - before[1]).T).max())
+        biggest, largest = float(radii.max()), float(sizes.max())
+        # a pair beyond `reach` can be neither detected, nor touching, nor touch during the tick; a robot's smallest
+        # gap, now or during the tick, is to an obstacle whose centre is at most `slack` farther than its nearest's
+        reach = max(float(self.sensor_ranges.max()) + largest, biggest + largest + robot_step + obstacle_step)
+        slack = (largest - float(sizes.min())) + robot_step + obstacle_step
+        i, j = nearest_pairs(robots, reach * (1 + 1e-6) + 1e-9, slack, obstacles)
+        gap = np.full((n, m), np.inf)
+        gap[i, j] = np.hypot(robots[i, 0] - obstacles[j, 0], robots[i, 1] - obstacles[j, 1]) - radii[i] - sizes[j]
+        if before is None:
+            return gap, None
+        swept = np.full((n, m), np.inf)
+        swept[i, j] = swept_pair_gaps(before[0][i], robots[i], radii[i], before[1][j], obstacles[j], sizes[j])
+        return gap, swept
+
     def _swept_obstacle_gaps(
-        self, before: tuple[np.ndarray, np.ndarray, np.ndarray], obstacles: np.ndarray
+        self, before: tuple[np.ndarray, np.ndarray, np.ndarray], swept_obstacle: np.ndarray
     ) -> np.ndarray:
         """The smallest gaps (robots, bodies) during the last tick, every body moving straight from where it was to
-        where it is."""
-        robots_then, obstacles_then, anchors_then = before
+        where it is: the disc obstacles' ``swept_obstacle``, then the shapes' and the map's."""
+        robots_then, _, anchors_then = before
         robots, radii = self.robot_positions, self.robot_radii
-        swept_obstacle = swept_disc_gaps(robots_then, robots, radii, obstacles_then, obstacles, self.obstacle_radii)
         if self.shape_ids:
             outline, _ = self.shape_outline()
             anchors = self._bodies_now()[1]
@@ -543,29 +571,10 @@ class World:
         # a pair beyond `reach` can be neither detected, nor touching, nor touch during the tick
         reach = max(float(self.sensor_ranges.max()) + biggest, 2 * biggest + 2 * step)
         cell = reach * (1 + 1e-6) + 1e-9
-        i, j = grid_pairs(robots, cell)
-        # robot i's smallest gap, now or during the tick, is to a peer whose centre is at most `slack` farther than
-        # its nearest peer's: a robot whose nearest peer is farther than that from the cell's edge ("lonely") is
-        # looked at again in grids of cells twice as wide, until its cells hold every peer that may be that one
+        # robot i's smallest gap, now or during the tick, is to a peer whose centre is at most this farther than
+        # its nearest peer's
         slack = (biggest - float(radii.min())) + 2 * step
-        lonely = _lonely(robots, i, j, np.arange(n), slack, cell)
-        if len(lonely):
-            keep = ~np.isin(i, lonely)
-            wide_i, wide_j = [i[keep]], [j[keep]]
-            extent = float(np.ptp(robots, axis=0).max())
-            wide = cell
-            while len(lonely):
-                wide *= 2.0
-                last = wide > 2.0 * extent  # cells wider than the swarm: every pair, and nobody left
-                li, lj = grid_pairs(robots, np.inf if last else wide, lonely)
-                still = lonely[:0] if last else _lonely(robots, li, lj, lonely, slack, wide)
-                done = ~np.isin(li, still)
-                wide_i.append(li[done])
-                wide_j.append(lj[done])
-                lonely = still
-            i, j = np.concatenate(wide_i), np.concatenate(wide_j)
-            order = np.lexsort((j, i))
-            i, j = i[order], j[order]
+        i, j = nearest_pairs(robots, cell, slack)
         gap = np.hypot(robots[i, 0] - robots[j, 0], robots[i, 1] - robots[j, 1]) - radii[i] - radii[j]
         if robots_then is None:
             swept = gap
@@ -581,14 +590,14 @@ class World:
         obstacles, targets = self._sample(self.tick)
         robots = self.robot_positions
         n = len(self.robot_ids)
-        gap_obstacle = _gaps(robots, obstacles, self.robot_radii, self.obstacle_radii)  # (n, m)
+        gap_obstacle, swept_discs = self._disc_gaps(obstacles, None if before is None else before[:2])  # (n, m)
         if self.shape_ids:
             outline, _ = self.shape_outline()
             surface = signed_distances(robots[:, 0], robots[:, 1], outline).T  # (n, shapes), centre to surface
             gap_obstacle = np.hstack([gap_obstacle, surface - self.robot_radii[:, None]])
         if self.map is not None:
             gap_obstacle = np.hstack([gap_obstacle, (self.map.distance_at(robots) - self.robot_radii)[:, None]])
-        swept_obstacle = gap_obstacle if before is None else self._swept_obstacle_gaps(before, obstacles)
+        swept_obstacle = gap_obstacle if before is None else self._swept_obstacle_gaps(before, swept_discs)
         peers = self._peers = self._peer_pairs(None if before is None else before[0])
 
         # Per-robot clearance now (surface to surface, any body) and distance to its target, for recorders.
@@ -688,15 +697,11 @@ class World:
                     )
 
 
-def _lonely(
-    robots: np.ndarray, i: np.ndarray, j: np.ndarray, rows: np.ndarray, slack: float, cell: float
-) -> np.ndarray:
-    """Those of ``rows`` whose pairs (i, j) from a grid of side ``cell`` may miss the peer of their smallest gap:
-    their nearest peer found, plus ``slack``, lies beyond ``cell`` (within ``cell`` of a robot, a grid misses
-    nobody)."""
-    nearest = np.full(len(robots), np.inf)
-    np.minimum.at(nearest, i, np.hypot(robots[i, 0] - robots[j, 0], robots[i, 1] - robots[j, 1]))
-    return rows[(nearest[rows] + slack) * (1 + 1e-6) + 1e-9 > cell]
+# from this many robot-obstacle pairs, and obstacles, the grid's pairs beat the dense (robots, obstacles) matrices
+# (measured on robots on a ring, obstacles beside it, ms by the grid / dense: 100 x 200 1.6 / 2.6, 300 x 64
+# 1.8 / 2.1, 1000 x 100 4.4 / 10.8; but 100 x 100 1.3 / 1.2, 1000 x 10 4.9 / 1.2: most robots far from every
+# obstacle cost a wider grid or two each)
+SPARSE_PAIRS, SPARSE_OBSTACLES = 20_000, 50
 
 
 @dataclass

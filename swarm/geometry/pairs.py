@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["grid_pairs", "ranges"]
+__all__ = ["grid_pairs", "nearest_pairs", "ranges"]
 
 _OFFSETS = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)], dtype=np.int64)
 
@@ -25,31 +25,89 @@ def ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
     return np.cumsum(steps)
 
 
-def grid_pairs(points: np.ndarray, reach: float, of: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Ordered pairs (i, j), i != j, sorted by i then j, that include every pair of points within ``reach`` of each
-    other (and some farther ones: all of those in neighbouring cells of side ``reach``); with ``of`` (indices), only
-    the pairs whose i is one of those. Non-finite points and a non-finite or non-positive reach give every pair."""
-    n = len(points)
-    queries = np.arange(n, dtype=np.int64) if of is None else np.asarray(of, dtype=np.int64)
-    if n < 2 or not len(queries):
+def grid_pairs(
+    points: np.ndarray, reach: float, of: np.ndarray | None = None, others: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Ordered pairs (i, j), sorted by i then j, that include every pair of points within ``reach`` of each other
+    (and some farther ones: all of those in neighbouring cells of side ``reach``): i != j among ``points``, or, with
+    ``others``, i a point and j one of ``others``. With ``of`` (indices), only the pairs whose i is one of those.
+    Non-finite points and a non-finite or non-positive reach give every pair."""
+    among = others is None
+    others = points if among else others
+    n, m = len(points), len(others)
+    queries = np.arange(n, dtype=np.int64) if of is None else np.sort(np.asarray(of, dtype=np.int64))
+    if m < 2 - (not among) or not len(queries):
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    if not (np.isfinite(reach) and reach > 0 and np.isfinite(points).all()):
-        others = np.arange(n - 1, dtype=np.int64)[None, :]
-        every = (others + (others >= np.sort(queries)[:, None])).ravel()
-        return np.repeat(np.sort(queries), n - 1), every
-    low = points.min(axis=0)
-    cells = np.floor((points - low) / reach).astype(np.int64)  # >= 0
-    width = int(cells[:, 1].max()) + 3  # keys of a cell's neighbours never wrap into another column
+    if not (np.isfinite(reach) and reach > 0 and np.isfinite(points).all() and np.isfinite(others).all()):
+        if not among:
+            return np.repeat(queries, m), np.tile(np.arange(m, dtype=np.int64), len(queries))
+        rest = np.arange(n - 1, dtype=np.int64)[None, :]
+        return np.repeat(queries, n - 1), (rest + (rest >= queries[:, None])).ravel()
+    low = others.min(axis=0) if among else np.minimum(points.min(axis=0), others.min(axis=0))
+    cells = np.floor((others - low) / reach).astype(np.int64)  # >= 0
+    asked = cells[queries] if among else np.floor((points[queries] - low) / reach).astype(np.int64)
+    width = max(int(cells[:, 1].max()), int(asked[:, 1].max())) + 3  # a cell's neighbours never wrap a column
     keys = (cells[:, 0] + 1) * width + (cells[:, 1] + 1)
     order = np.argsort(keys, kind="stable")
     sorted_keys = keys[order]
-    wanted = (keys[queries][None, :] + (_OFFSETS[:, 0] * width + _OFFSETS[:, 1])[:, None]).ravel()  # (9 q,)
-    lo = np.searchsorted(sorted_keys, wanted, side="left")
-    hi = np.searchsorted(sorted_keys, wanted, side="right")
-    first = np.tile(queries, len(_OFFSETS))
-    i = np.repeat(first, hi - lo)
+    wanted = ((asked[:, 0] + 1) * width + (asked[:, 1] + 1))[None, :] + (_OFFSETS[:, 0] * width + _OFFSETS[:, 1])[
+        :, None
+    ]
+    lo = np.searchsorted(sorted_keys, wanted.ravel(), side="left")  # (9 q,)
+    hi = np.searchsorted(sorted_keys, wanted.ravel(), side="right")
+    i = np.repeat(np.tile(queries, len(_OFFSETS)), hi - lo)
     j = order[ranges(lo, hi - lo)]
-    keep = i != j
-    i, j = i[keep], j[keep]
+    if among:
+        keep = i != j
+        i, j = i[keep], j[keep]
     by = np.lexsort((j, i))
     return i[by], j[by]
+
+
+def nearest_pairs(
+    points: np.ndarray, reach: float, slack: float, others: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`grid_pairs` that also hold, for every point, each j at most ``slack`` farther from it than its nearest
+    j: so whatever distance differs from the centres' by less than ``slack`` (a gap between discs of different
+    radii, the closest approach during a move), each point's smallest is among them. A point whose nearest j found,
+    plus ``slack``, lies beyond its cells' edge (alone, far from everybody) is looked at again in wider grids, each
+    twice as wide as the last (four times while those left find nobody), until its cells hold every j that may be
+    that one; the cost grows with the points and the pairs,
+    not with the product of the counts."""
+    target = points if others is None else others
+    i, j = grid_pairs(points, reach, others=others)
+    lonely = _short_of(points, target, i, j, np.arange(len(points)), slack, reach)
+    if not len(lonely):
+        return i, j
+    keep = ~np.isin(i, lonely)
+    found_i, found_j = [i[keep]], [j[keep]]
+    both = target if others is None else np.vstack([points, others])
+    extent = float(np.ptp(both, axis=0).max())
+    wide = 2.0 * reach
+    while len(lonely):
+        last = wide > 2.0 * extent  # cells wider than all the points: every pair, and nobody left
+        li, lj = grid_pairs(points, np.inf if last else wide, lonely, others)
+        still = lonely[:0] if last else _short_of(points, target, li, lj, lonely, slack, wide)
+        done = ~np.isin(li, still)
+        found_i.append(li[done])
+        found_j.append(lj[done])
+        # four times as wide when none of those left found anybody in these cells (far from all: fewer levels)
+        wide *= 2.0 if np.isin(still, li).any() else 4.0
+        lonely = still
+    i, j = np.concatenate(found_i), np.concatenate(found_j)
+    order = np.lexsort((j, i))
+    return i[order], j[order]
+
+
+def _short_of(
+    points: np.ndarray, target: np.ndarray, i: np.ndarray, j: np.ndarray, rows: np.ndarray, slack: float, cell: float
+) -> np.ndarray:
+    """Those of ``rows`` whose pairs (i, j) from a grid of side ``cell`` may miss a j within ``slack`` of their
+    nearest: that nearest found, plus ``slack``, lies beyond ``cell`` (within ``cell`` of a point a grid misses
+    nobody)."""
+    nearest = np.full(len(points), np.inf)
+    if len(i):  # i is sorted: each point's pairs are one run (a reduction per run, not ufunc.at's per element)
+        heads = np.flatnonzero(np.concatenate([[True], i[1:] != i[:-1]]))
+        distance = np.hypot(points[i, 0] - target[j, 0], points[i, 1] - target[j, 1])
+        nearest[i[heads]] = np.minimum.reduceat(distance, heads)
+    return rows[(nearest[rows] + slack) * (1 + 1e-6) + 1e-9 > cell]
