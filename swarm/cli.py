@@ -268,7 +268,16 @@ def cmd_perf_world(args: argparse.Namespace) -> int:
     from swarm.analysis.world_bench import world_benchmark
 
     try:
-        result = world_benchmark(args.robots, args.ticks, step_timeout=args.step_timeout, scenario_file=args.scenario)
+        if args.scenario and (args.spacing is not None or args.obstacles):
+            raise UsageError("--spacing and --obstacles shape the circle swap: not with --scenario")
+        result = world_benchmark(
+            args.robots,
+            args.ticks,
+            step_timeout=args.step_timeout,
+            scenario_file=args.scenario,
+            spacing=args.spacing,
+            obstacles=args.obstacles,
+        )
     except RuntimeError as exc:
         raise UsageError(str(exc)) from None
     if args.json:
@@ -1019,6 +1028,20 @@ def build_parser() -> argparse.ArgumentParser:
         "from its first tick to its end).",
     )
     _add_load_arguments(world_perf, robots=100)
+    world_perf.add_argument(
+        "--spacing",
+        type=_positive_float,
+        metavar="METRES",
+        help="robots at least this far apart along the circle (default 2.5: within their neighbours' sensor "
+        "range; 6: each far from everybody)",
+    )
+    world_perf.add_argument(
+        "--obstacles",
+        type=_non_negative_int,
+        default=0,
+        metavar="N",
+        help="N disc obstacles (0.4 m) beside the circle (default 0)",
+    )
     world_perf.set_defaults(func=cmd_perf_world)
     flood = perf_verbs.add_parser(
         "flood",

@@ -7,7 +7,10 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
+import pytest
 
+from swarm.analysis.perf import circle_swap_toml
+from swarm.core.scenario import parse_scenario
 from swarm.protocol import Cmd, Keys, decode, encode
 from swarm.protocol.messages import JoinOk, RobotConfig, Sense
 from swarm.session.load import STEP_SHARE, SwarmLoad
@@ -26,10 +29,11 @@ def _perf_world_processes() -> list[int]:
     return found
 
 
-def test_a_small_perf_world_run_completes_and_reports():
+@pytest.mark.parametrize("layout", [[], ["--spacing", "7", "--obstacles", "60"]])
+def test_a_small_perf_world_run_completes_and_reports(layout):
     before = set(_perf_world_processes())
     result = subprocess.run(
-        [*swarm_command(), "perf", "world", "--robots", "20", "--ticks", "10", "--json"],
+        [*swarm_command(), "perf", "world", "--robots", "20", "--ticks", "10", "--json", *layout],
         capture_output=True,
         text=True,
         timeout=180,
@@ -41,7 +45,33 @@ def test_a_small_perf_world_run_completes_and_reports():
     assert report["missed_ticks"] == 0  # every sense was answered in time
     assert report["ticks_per_s"] > 0 and report["tick_ms"]["p50"] > 0
     assert report["world_cpu_us_per_robot_tick"] > 0
+    assert (report["spacing_m"], report["obstacles"]) == ((7.0, 60) if layout else (None, 0))
     assert set(_perf_world_processes()) <= before  # neither the world nor the load outlives the benchmark
+
+
+def test_the_circle_swaps_spacing_and_obstacles_are_as_asked():
+    for robots, spacing, obstacles in ((20, None, 0), (50, 6.0, 30), (300, 2.5, 500)):
+        scenario = parse_scenario(circle_swap_toml(robots, 100, spacing=spacing, obstacles=obstacles))
+        starts = np.array([r.start for r in scenario.robots])
+        apart = np.hypot(*(starts[:, None] - starts[None]).transpose(2, 0, 1)) + np.eye(robots) * 1e9
+        ring = float(np.hypot(*starts[0]))
+        assert len(scenario.robots) == robots and ring * 2 * np.pi / robots >= (spacing or 2.5) - 1e-9  # the arc
+        assert abs(apart.min() - 2 * ring * np.sin(np.pi / robots)) < 1e-6  # evenly: the chord of that arc
+        assert len(scenario.obstacles) == obstacles
+        for o in scenario.obstacles:
+            assert abs(abs(float(np.hypot(*o.motion.start)) - ring) - 4.0) < 1e-9 and o.radius == 0.4
+
+
+def test_spacing_and_obstacles_are_refused_with_a_scenario_file():
+    result = subprocess.run(
+        [*swarm_command(), "perf", "world", "--scenario", "scenarios/paper.toml", "--obstacles", "3"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ROOT,
+    )
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip().splitlines()[-1].endswith("not with --scenario")
 
 
 def test_the_load_answers_every_sense_with_a_waypoint_within_the_moving_step():

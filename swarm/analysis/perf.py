@@ -51,12 +51,28 @@ def planner_benchmark(obstacles: int = 10, repeat: int = 500, seed: int = 0, pla
     return {"planner": planner, "obstacles": obstacles, "repeat": repeat, "plan_ms": percentiles_ms(times)}
 
 
-def circle_swap_toml(robots: int, ticks: int, radius_m: float = 0.5, step: float = 0.3) -> str:
+def circle_swap_toml(
+    robots: int,
+    ticks: int,
+    radius_m: float = 0.5,
+    step: float = 0.3,
+    *,
+    spacing: float | None = None,
+    obstacles: int = 0,
+) -> str:
     """N robots on a circle, each with its own target at the antipode; the circle is wide enough that nobody
-    arrives within ``ticks``, so every robot plans on every tick (steady load)."""
-    pitch = 2 * radius_m + 1.5
+    arrives within ``ticks``, so every robot plans on every tick (steady load). ``spacing``: robots at least this
+    far apart along the circle (default 2·radius + 1.5 m: each within its neighbours' sensor range);
+    ``obstacles``: that many discs of 0.4 m, 4 m inside or outside the circle at seeded random angles."""
+    pitch = 2 * radius_m + 1.5 if spacing is None else spacing
     ring = max(8.0, robots * pitch / (2 * np.pi), step * ticks / 2 + 2.0)
-    return ring_swap_toml("perf-circle", robots, ring, ticks, radius_m=radius_m, step=step)
+    text = ring_swap_toml("perf-circle", robots, ring, ticks, radius_m=radius_m, step=step)
+    rng = np.random.default_rng(0)
+    for k in range(obstacles):
+        angle, off = rng.uniform(0, 2 * np.pi), ring + rng.choice([-4.0, 4.0])
+        x, y = float(off * np.cos(angle)), float(off * np.sin(angle))
+        text += f'[[obstacles]]\nid = "o{k}"\nstart = [{x!r}, {y!r}]\nradius = 0.4\n'
+    return text
 
 
 def ring_swap_toml(
