@@ -252,11 +252,14 @@ def cmd_perf_tick(args: argparse.Namespace) -> int:
         print(json.dumps(result))
     else:
         ms, floor, pss = result["tick_ms"] or {}, result["floor"], result["pss_mb_per_robot"] or {}
+        run_plan = result["breakdown_ms"]["agent_plan"] or {}
         print(
             f"{result['robots']} robots, {result['ticks']} ticks: {result['ticks_per_s']:.1f} ticks/s, "
             f"tick p50 {ms.get('p50', float('nan')):.1f} ms p99 {ms.get('p99', float('nan')):.1f} ms; "
             f"floor {floor['floor_ms']:.1f} ms ({result['robots']} x plan p50 {floor['plan_ms']['p50']:.2f} ms / "
             f"{floor['cores']} cores), tick p50 / floor {result['tick_over_floor'] or float('nan'):.2f}; "
+            f"the agents' plans in the run p50 {run_plan.get('p50', float('nan')):.2f} ms "
+            f"({result['run_plan_over_alone'] or float('nan'):.2f} x alone); "
             f"launch to first tick {result['startup_s']:.2f} s; PSS per agent median "
             f"{pss.get('median', float('nan')):.1f} MB, max {pss.get('max', float('nan')):.1f} MB "
             f"({result['rss_mb_per_robot']:.0f} MB RSS peak)"

@@ -164,6 +164,8 @@ def test_perf_tick_reports_throughput_latency_startup_and_memory():
     assert data["ticks_per_s"] > 0 and data["tick_ms"]["p99"] >= data["tick_ms"]["p50"] > 0
     assert 0 < data["startup_s"] < 60 and 10 < data["rss_mb_per_robot"] < 1000
     assert set(data["breakdown_ms"]) == {"world_publish", "wait_for_commands", "world_step", "agent_plan"}
+    plans = data["breakdown_ms"]["agent_plan"]["p50"] / data["floor"]["plan_ms"]["p50"]
+    assert data["run_plan_over_alone"] == pytest.approx(plans) and data["run_plan_over_alone"] > 0
 
 
 def test_perf_tick_runs_every_robot_on_the_planner_it_is_given():

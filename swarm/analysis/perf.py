@@ -272,6 +272,9 @@ def tick_benchmark(
         "tick_ms": tick_ms,
         "floor": floor,
         "tick_over_floor": tick_ms["p50"] / floor["floor_ms"] if tick_ms and floor["floor_ms"] else None,
+        # the agents' own plans in the run against the same plan alone: what sharing the cores and caches with 100
+        # processes costs the plan itself, before any message is counted
+        "run_plan_over_alone": _ratio(timing["agent_plan_ms"], floor["plan_ms"]),
         **_phases(data, launched),
         "rss_mb_per_robot": max(rss) if rss else None,
         "rss_mb_per_robot_mean": float(np.mean(rss)) if rss else None,
@@ -287,6 +290,12 @@ def tick_benchmark(
             "agent_plan": timing["agent_plan_ms"],
         },
     }
+
+
+def _ratio(run: dict[str, float] | None, alone: dict[str, float] | None) -> float | None:
+    if not run or not alone or not alone.get("p50"):
+        return None
+    return run["p50"] / alone["p50"]
 
 
 def _phases(report: dict[str, Any], launched: float) -> dict[str, float | None]:
