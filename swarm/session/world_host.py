@@ -169,6 +169,7 @@ class WorldHost:
         self._debug_frames: dict[str, bytes] = {}  # robot -> debug attachment of its accepted command
         self._senses = SenseEncoder(self.world.robot_ids, [r.target for r in scenario.robots], self.world.obstacle_ids)
         self._sense_keys = [self.keys.sense(rid) for rid in self.world.robot_ids]
+        self._command_robots = {self.keys.cmd(rid): rid for rid in self.world.robot_ids}
         self._status_pub = lambda payload: send(self.keys.status, payload, None, True)
 
     # -- inputs ----------------------------------------------------------------------------------------------------
@@ -276,10 +277,14 @@ class WorldHost:
                 self._log(f"{robot} lost (its agent's session ended) at tick {self.world.tick}")
             self._recount()
 
+    def command_robot(self, key: str) -> str:
+        """``keys.robot_of(key, "cmd")``, in one lookup for the run's own robots' keys (a thousand a tick)."""
+        return self._command_robots.get(key) or self.keys.robot_of(key, "cmd")
+
     def _on_command(self, event: CommandArrived) -> None:
         """Apply a command if it is valid. Its attachment (the agent's planning data, unread here) goes out with the
         next ``state`` only if the command itself was accepted."""
-        robot = self.keys.robot_of(event.key, "cmd")
+        robot = self.command_robot(event.key)
         try:
             if robot not in self.drivers:
                 raise ProtocolError(f"no robot {robot!r} in this run")

@@ -33,7 +33,7 @@ class WorldLoop:
         robots = set(host.drivers)
 
         def on_command(sample: Sample) -> None:
-            robot = keys.robot_of(sample.key, "cmd")
+            robot = host.command_robot(sample.key)
             if budget.admit(robot if robot in robots else UNKNOWN_ROBOT):
                 inbox.put(CommandArrived(sample.key, sample.payload, sample.attachment))
 
