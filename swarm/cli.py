@@ -269,10 +269,13 @@ def cmd_perf_tick(args: argparse.Namespace) -> int:
 
 def cmd_perf_world(args: argparse.Namespace) -> int:
     from swarm.analysis.world_bench import world_benchmark
+    from swarm.core.scenario import MAX_BODIES
 
     try:
         if args.scenario and (args.spacing is not None or args.obstacles):
             raise UsageError("--spacing and --obstacles shape the circle swap: not with --scenario")
+        if args.obstacles > MAX_BODIES:
+            raise UsageError(f"--obstacles: at most {MAX_BODIES} (a scenario's limit), got {args.obstacles}")
         result = world_benchmark(
             args.robots,
             args.ticks,

@@ -62,16 +62,19 @@ def test_the_circle_swaps_spacing_and_obstacles_are_as_asked():
             assert abs(abs(float(np.hypot(*o.motion.start)) - ring) - 4.0) < 1e-9 and o.radius == 0.4
 
 
-def test_spacing_and_obstacles_are_refused_with_a_scenario_file():
+@pytest.mark.parametrize(
+    ("options", "said"),
+    [
+        (["--scenario", "scenarios/paper.toml", "--obstacles", "3"], "not with --scenario"),
+        (["--obstacles", "20000"], "--obstacles: at most 10000 (a scenario's limit), got 20000"),
+    ],
+)
+def test_spacing_and_obstacles_are_refused_with_a_scenario_file_or_beyond_a_scenarios_limit(options, said):
     result = subprocess.run(
-        [*swarm_command(), "perf", "world", "--scenario", "scenarios/paper.toml", "--obstacles", "3"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        cwd=ROOT,
+        [*swarm_command(), "perf", "world", *options], capture_output=True, text=True, timeout=60, cwd=ROOT
     )
     assert result.returncode == 2 and "Traceback" not in result.stderr
-    assert result.stderr.strip().splitlines()[-1].endswith("not with --scenario")
+    assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.strip().endswith(said)
 
 
 def test_the_load_answers_every_sense_with_a_waypoint_within_the_moving_step():
