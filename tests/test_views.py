@@ -397,3 +397,12 @@ def test_nearest_pairs_hold_every_pair_within_reach_and_each_points_nearest_plus
         assert set(zip(*(a.tolist() for a in np.nonzero(wanted)))) <= found, trial
         assert len(found) == len(i) and (between or not any(a == b for a, b in found))
         assert (np.lexsort((j, i)) == np.arange(len(i))).all()
+
+
+def test_nearest_pairs_of_points_not_finite_or_all_at_one_place_are_every_pair():
+    apart = np.array([[0.0, 0.0], [np.nan, 1.0], [50.0, 0.0]])
+    assert [a.tolist() for a in nearest_pairs(apart, 1.0, 5.0)] == [[0, 0, 1, 1, 2, 2], [1, 2, 0, 2, 0, 1]]
+    others = np.array([[np.inf, 0.0], [3.0, 3.0]])
+    assert [a.tolist() for a in nearest_pairs(apart, 1.0, 5.0, others)] == [[0, 0, 1, 1, 2, 2], [0, 1, 0, 1, 0, 1]]
+    together = np.zeros((3, 2))
+    assert [a.tolist() for a in nearest_pairs(together, 1.0, 5.0)] == [[0, 0, 1, 1, 2, 2], [1, 2, 0, 2, 0, 1]]

@@ -36,7 +36,7 @@ def grid_pairs(
     others = points if among else others
     n, m = len(points), len(others)
     queries = np.arange(n, dtype=np.int64) if of is None else np.sort(np.asarray(of, dtype=np.int64))
-    if m < 2 - (not among) or not len(queries):
+    if m < (2 if among else 1) or not len(queries):
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     if not (np.isfinite(reach) and reach > 0 and np.isfinite(points).all() and np.isfinite(others).all()):
         if not among:
@@ -50,11 +50,10 @@ def grid_pairs(
     keys = (cells[:, 0] + 1) * width + (cells[:, 1] + 1)
     order = np.argsort(keys, kind="stable")
     sorted_keys = keys[order]
-    wanted = ((asked[:, 0] + 1) * width + (asked[:, 1] + 1))[None, :] + (_OFFSETS[:, 0] * width + _OFFSETS[:, 1])[
-        :, None
-    ]
-    lo = np.searchsorted(sorted_keys, wanted.ravel(), side="left")  # (9 q,)
-    hi = np.searchsorted(sorted_keys, wanted.ravel(), side="right")
+    asked_keys = (asked[:, 0] + 1) * width + (asked[:, 1] + 1)
+    wanted = (asked_keys[None, :] + (_OFFSETS[:, 0] * width + _OFFSETS[:, 1])[:, None]).ravel()  # (9 q,)
+    lo = np.searchsorted(sorted_keys, wanted, side="left")
+    hi = np.searchsorted(sorted_keys, wanted, side="right")
     i = np.repeat(np.tile(queries, len(_OFFSETS)), hi - lo)
     j = order[ranges(lo, hi - lo)]
     if among:
@@ -72,8 +71,7 @@ def nearest_pairs(
     radii, the closest approach during a move), each point's smallest is among them. A point whose nearest j found,
     plus ``slack``, lies beyond its cells' edge (alone, far from everybody) is looked at again in wider grids, each
     twice as wide as the last (four times while those left find nobody), until its cells hold every j that may be
-    that one; the cost grows with the points and the pairs,
-    not with the product of the counts."""
+    that one; the cost grows with the points and the pairs, not with the product of the counts."""
     target = points if others is None else others
     i, j = grid_pairs(points, reach, others=others)
     lonely = _short_of(points, target, i, j, np.arange(len(points)), slack, reach)
@@ -85,7 +83,7 @@ def nearest_pairs(
     extent = float(np.ptp(both, axis=0).max())
     wide = 2.0 * reach
     while len(lonely):
-        last = wide > 2.0 * extent  # cells wider than all the points: every pair, and nobody left
+        last = not wide <= 2.0 * extent  # cells wider than all the points (or a point not finite): every pair
         li, lj = grid_pairs(points, np.inf if last else wide, lonely, others)
         still = lonely[:0] if last else _short_of(points, target, li, lj, lonely, slack, wide)
         done = ~np.isin(li, still)
