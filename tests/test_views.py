@@ -406,3 +406,13 @@ def test_nearest_pairs_of_points_not_finite_or_all_at_one_place_are_every_pair()
     assert [a.tolist() for a in nearest_pairs(apart, 1.0, 5.0, others)] == [[0, 0, 1, 1, 2, 2], [0, 1, 0, 1, 0, 1]]
     together = np.zeros((3, 2))
     assert [a.tolist() for a in nearest_pairs(together, 1.0, 5.0)] == [[0, 0, 1, 1, 2, 2], [1, 2, 0, 2, 0, 1]]
+
+
+def test_the_grid_keeps_pairs_within_reach_far_from_the_origin():
+    """At 1e9 m a coordinate rounds by 1.2e-7 m: two points 0.00999999 m apart whose cells of 0.010000011 m, counted
+    from a point at -1e9, round 2 cells apart must still be paired (the cells are a few ulps wider than asked)."""
+    reach, low, a, b = 0.01 * (1 + 1e-6) + 1e-9, -1e9, 990000000.2675921, 990000000.2775921
+    assert b - a <= reach and np.floor((b - low) / reach) - np.floor((a - low) / reach) == 2
+    points = np.array([[low, 0.0], [a, 0.0], [b, 0.0]])
+    assert (1, 2) in set(zip(*(x.tolist() for x in grid_pairs(points, reach))))
+    assert (1, 1) in set(zip(*(x.tolist() for x in grid_pairs(points[:2], reach, others=points[[0, 2]]))))

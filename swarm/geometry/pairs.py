@@ -44,8 +44,12 @@ def grid_pairs(
         rest = np.arange(n - 1, dtype=np.int64)[None, :]
         return np.repeat(queries, n - 1), (rest + (rest >= queries[:, None])).ravel()
     low = others.min(axis=0) if among else np.minimum(points.min(axis=0), others.min(axis=0))
-    cells = np.floor((others - low) / reach).astype(np.int64)  # >= 0
-    asked = cells[queries] if among else np.floor((points[queries] - low) / reach).astype(np.int64)
+    # cells a little wider than the reach: far from the origin, p - low rounds by a few ulps of the coordinates,
+    # and two points within reach must still fall in neighbouring cells
+    scale = max(float(np.abs(others).max()), float(np.abs(points[queries]).max()))
+    side = reach + 64 * float(np.spacing(scale))
+    cells = np.floor((others - low) / side).astype(np.int64)  # >= 0
+    asked = cells[queries] if among else np.floor((points[queries] - low) / side).astype(np.int64)
     width = max(int(cells[:, 1].max()), int(asked[:, 1].max())) + 3  # a cell's neighbours never wrap a column
     keys = (cells[:, 0] + 1) * width + (cells[:, 1] + 1)
     order = np.argsort(keys, kind="stable")
