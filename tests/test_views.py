@@ -323,6 +323,14 @@ def test_the_grid_of_robot_obstacle_pairs_gives_what_the_dense_matrices_give(see
     """Beyond world.SPARSE_PAIRS robot-obstacle pairs only those that may matter are measured: every view, clearance,
     smallest clearance, contact and event stays the same, bit for bit (forced on here; against the dense matrices)."""
 
+    grids = []
+
+    def counted(*args):
+        grids.append(len(args) == 4)  # a grid of robot-obstacle pairs (others given), not of peers
+        return nearest_pairs(*args)
+
+    monkeypatch.setattr(world_module, "nearest_pairs", counted)
+
     def run(sparse_from: int) -> list:
         monkeypatch.setattr(world_module, "SPARSE_PAIRS", sparse_from)
         monkeypatch.setattr(world_module, "SPARSE_OBSTACLES", min(sparse_from, 10**6))
@@ -341,7 +349,9 @@ def test_the_grid_of_robot_obstacle_pairs_gives_what_the_dense_matrices_give(see
             w.step(random_commands(w, rng))
         return records
 
-    sparse, dense = run(1), run(10**12)
+    sparse = run(1)
+    assert sum(grids) == 26  # every evaluation (reset, 25 steps) took the grid's pairs
+    dense = run(10**12)
     for (views_a, *rest_a), (views_b, *rest_b) in zip(sparse, dense, strict=True):
         for a, b in zip(views_a, views_b, strict=True):
             assert_same(a, b)
@@ -416,3 +426,6 @@ def test_the_grid_keeps_pairs_within_reach_far_from_the_origin():
     points = np.array([[low, 0.0], [a, 0.0], [b, 0.0]])
     assert (1, 2) in set(zip(*(x.tolist() for x in grid_pairs(points, reach))))
     assert (1, 1) in set(zip(*(x.tolist() for x in grid_pairs(points[:2], reach, others=points[[0, 2]]))))
+    # the far point that sets the cells' origin need not be one of those asked about
+    queries, others = np.array([[-1.9e9, 0.0], [69.65209417585537, 0.0]]), np.array([[69.66309416385538, 0.0]])
+    assert grid_pairs(queries, 0.011, np.array([1]), others)[0].tolist() == [1]

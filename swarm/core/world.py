@@ -509,14 +509,13 @@ class World:
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """(robots, disc obstacles): the gaps now, and the smallest during the last tick given ``before`` (robots
         and obstacles then). From SPARSE_PAIRS pairs and SPARSE_OBSTACLES obstacles on only those that may matter
-        are measured (a grid's neighbours, and each robot's pairs that may hold its smallest gap: nearest_pairs); the
-        others are +inf, as no detection, contact or smallest clearance can be decided by them."""
+        are measured (a grid's neighbours, and each robot's pairs that may hold its smallest gap: nearest_pairs),
+        unless one huge disc, sensor or jump would have the grid pair nearly everybody; the others are +inf, as no
+        detection, contact or smallest clearance can be decided by them."""
         robots, radii, sizes = self.robot_positions, self.robot_radii, self.obstacle_radii
         n, m = len(robots), len(obstacles)
         if n * m < SPARSE_PAIRS or m < SPARSE_OBSTACLES:
-            gap = _gaps(robots, obstacles, radii, sizes)
-            swept = None if before is None else swept_disc_gaps(before[0], robots, radii, before[1], obstacles, sizes)
-            return gap, swept
+            return self._dense_disc_gaps(obstacles, before)
         robot_step = 0.0 if before is None else float(np.hypot(*(robots - before[0]).T).max())
         obstacle_step = 0.0 if before is None else float(np.hypot(*(obstacles - before[1]).T).max())
         biggest, largest = float(radii.max()), float(sizes.max())
@@ -524,6 +523,9 @@ class World:
         # gap, now or during the tick, is to an obstacle whose centre is at most `slack` farther than its nearest's
         reach = max(float(self.sensor_ranges.max()) + largest, biggest + largest + robot_step + obstacle_step)
         slack = (largest - float(sizes.min())) + robot_step + obstacle_step
+        extent = max(float(np.ptp(robots, axis=0).max()), float(np.ptp(obstacles, axis=0).max()))
+        if not reach + slack < extent / 4:  # one huge disc, sensor or jump: the grid would pair nearly everybody
+            return self._dense_disc_gaps(obstacles, before)
         i, j = nearest_pairs(robots, reach * (1 + 1e-6) + 1e-9, slack, obstacles)
         gap = np.full((n, m), np.inf)
         gap[i, j] = np.hypot(robots[i, 0] - obstacles[j, 0], robots[i, 1] - obstacles[j, 1]) - radii[i] - sizes[j]
@@ -531,6 +533,14 @@ class World:
             return gap, None
         swept = np.full((n, m), np.inf)
         swept[i, j] = swept_pair_gaps(before[0][i], robots[i], radii[i], before[1][j], obstacles[j], sizes[j])
+        return gap, swept
+
+    def _dense_disc_gaps(
+        self, obstacles: np.ndarray, before: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        robots, radii, sizes = self.robot_positions, self.robot_radii, self.obstacle_radii
+        gap = _gaps(robots, obstacles, radii, sizes)
+        swept = None if before is None else swept_disc_gaps(before[0], robots, radii, before[1], obstacles, sizes)
         return gap, swept
 
     def _swept_obstacle_gaps(

@@ -46,7 +46,7 @@ def grid_pairs(
     low = others.min(axis=0) if among else np.minimum(points.min(axis=0), others.min(axis=0))
     # cells a little wider than the reach: far from the origin, p - low rounds by a few ulps of the coordinates,
     # and two points within reach must still fall in neighbouring cells
-    scale = max(float(np.abs(others).max()), float(np.abs(points[queries]).max()))
+    scale = max(float(np.abs(others).max()), float(np.abs(points[queries]).max()), float(np.abs(low).max()))
     side = reach + 64 * float(np.spacing(scale))
     cells = np.floor((others - low) / side).astype(np.int64)  # >= 0
     asked = cells[queries] if among else np.floor((points[queries] - low) / side).astype(np.int64)
@@ -87,7 +87,7 @@ def nearest_pairs(
     extent = float(np.ptp(both, axis=0).max())
     wide = 2.0 * reach
     while len(lonely):
-        last = not wide <= 2.0 * extent  # cells wider than all the points (or a point not finite): every pair
+        last = not wide <= 2.0 * extent < np.inf  # cells wider than all the points (or one not finite): every pair
         li, lj = grid_pairs(points, np.inf if last else wide, lonely, others)
         still = lonely[:0] if last else _short_of(points, target, li, lj, lonely, slack, wide)
         done = ~np.isin(li, still)
