@@ -526,7 +526,7 @@ class World:
         extent = max(float(np.ptp(robots, axis=0).max()), float(np.ptp(obstacles, axis=0).max()))
         if not reach + slack < extent / 4:  # one huge disc, sensor or jump: the grid would pair nearly everybody
             return self._dense_disc_gaps(obstacles, before)
-        i, j = nearest_pairs(robots, reach * (1 + 1e-6) + 1e-9, slack, obstacles)
+        i, j = nearest_pairs(robots, reach, slack, obstacles)
         gap = np.full((n, m), np.inf)
         gap[i, j] = np.hypot(robots[i, 0] - obstacles[j, 0], robots[i, 1] - obstacles[j, 1]) - radii[i] - sizes[j]
         if before is None:
@@ -580,11 +580,10 @@ class World:
         step, biggest = float(moved.max()), float(radii.max())
         # a pair beyond `reach` can be neither detected, nor touching, nor touch during the tick
         reach = max(float(self.sensor_ranges.max()) + biggest, 2 * biggest + 2 * step)
-        cell = reach * (1 + 1e-6) + 1e-9
         # robot i's smallest gap, now or during the tick, is to a peer whose centre is at most this farther than
         # its nearest peer's
         slack = (biggest - float(radii.min())) + 2 * step
-        i, j = nearest_pairs(robots, cell, slack)
+        i, j = nearest_pairs(robots, reach, slack)
         gap = np.hypot(robots[i, 0] - robots[j, 0], robots[i, 1] - robots[j, 1]) - radii[i] - radii[j]
         if robots_then is None:
             swept = gap

@@ -46,7 +46,7 @@ def grid_pairs(
     low = others.min(axis=0) if among else np.minimum(points.min(axis=0), others.min(axis=0))
     # cells a little wider than the reach: far from the origin, p - low rounds by a few ulps of the coordinates,
     # and two points within reach must still fall in neighbouring cells
-    scale = max(float(np.abs(others).max()), float(np.abs(points[queries]).max()), float(np.abs(low).max()))
+    scale = max(float(np.abs(others).max()), float(np.abs(points).max()))  # the cells' origin is one of these
     side = reach + 64 * float(np.spacing(scale))
     cells = np.floor((others - low) / side).astype(np.int64)  # >= 0
     asked = cells[queries] if among else np.floor((points[queries] - low) / side).astype(np.int64)
@@ -75,8 +75,10 @@ def nearest_pairs(
     radii, the closest approach during a move), each point's smallest is among them. A point whose nearest j found,
     plus ``slack``, lies beyond its cells' edge (alone, far from everybody) is looked at again in wider grids, each
     twice as wide as the last (four times while those left find nobody), until its cells hold every j that may be
-    that one; the cost grows with the points and the pairs, not with the product of the counts."""
+    that one; the cost grows with the points and the pairs, not with the product of the counts. ``reach`` and the
+    nearest plus ``slack`` are bounds computed in floating point: each gets 1e-6 of itself (and 1e-9) of room."""
     target = points if others is None else others
+    reach = reach * (1 + 1e-6) + 1e-9  # a bound computed in floating point: a little room for its rounding
     i, j = grid_pairs(points, reach, others=others)
     lonely = _short_of(points, target, i, j, np.arange(len(points)), slack, reach)
     if not len(lonely):
