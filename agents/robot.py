@@ -14,7 +14,6 @@ from swarm.planning.planners import Planner
 from swarm.process.credentials import Credentials
 from swarm.process.preload import preload, wait_for
 from swarm.process.signals import stop_signals
-from swarm.process.zenoh_transport import ZenohTransport, agent_config, use_one_runtime_thread
 from swarm.protocol import JoinOk
 from swarm.session.agent import AgentCore, AgentSettings, run_agent
 from swarm.session.transport import ThreadInbox
@@ -42,6 +41,9 @@ def run_agent_process(
 ) -> int:
     """Drive one robot until the run ends; the exit code. ``driver`` builds what answers each observation from the
     join reply (default: the scenario's planner; the ROS 2 bridge passes its own); ``log`` writes one line."""
+    # Zenoh only here: the agent template imports this module before it forks, and must never load Zenoh
+    from swarm.process.zenoh_transport import ZenohTransport, agent_config, use_one_runtime_thread
+
     inbox = ThreadInbox()
     stopping: list[int] = []
 

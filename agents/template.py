@@ -12,6 +12,11 @@ a subprocess would be: the launcher waits for it and reads its exit code. Once a
 SIGTERM when the launcher dies (``PR_SET_PDEATHSIG``) and exits at once if the launcher is already gone, so no agent
 outlives it, whatever kills it.
 
+Start-up: the agents of one batch of requests hold still until the template has forked them all (a gate: a pipe
+whose write end only the template keeps, closed after the batch). Measured at 100 agents on 2 cores: without it the
+agents already forked, each runnable and starting up, starved the template, whose forks then took 20-60 ms each
+instead of 4 (100 forks 2.1 s, the agents started one at a time).
+
 Requests and answers are JSON lines on a socket the launcher passes as a file descriptor:
 ``{"argv": ["agent", ...]}`` → ``{"pid": 1234}`` (or ``{"error": "..."}``).
 """
@@ -35,6 +40,7 @@ __all__ = ["prepare", "serve"]
 
 IDLE_TIMEOUT = 600.0  # a template nobody asks anything of for this long leaves
 ADOPTION_TIMEOUT = 5.0  # seconds an agent waits for its intermediate to exit (it exits at once)
+GATE_TIMEOUT = 30.0  # seconds an agent waits for the rest of its batch to be forked (a fork takes milliseconds)
 
 
 def prepare() -> list[str]:
@@ -48,6 +54,8 @@ def prepare() -> list[str]:
         "swarm.protocol.convert",
         "swarm.planning.planners",
         "swarm.session.agent",
+        "swarm.agents.robot",
+        "swarm.process.endpoints",
         "swarm.session.transport",
         "swarm.process.credentials",
         "swarm.process.signals",
@@ -69,11 +77,11 @@ def _warm_up() -> None:
     the on-disk cache)."""
     import numpy as np
 
+    from swarm.config import build
     from swarm.core.seeding import robot_rng
     from swarm.planning.observation import Observation, Sensed
-    from swarm.planning.planners import make_planner
+    from swarm.planning.planners import make_planner, planner_class, planner_names
     from swarm.planning.planners.base import RobotBody
-    from swarm.planning.planners.soma import SomaParams
     from swarm.protocol import Error, JoinOk, ProtocolError, Sense, Status, decode
 
     for kind in (JoinOk, Error, Sense, Status):
@@ -81,8 +89,10 @@ def _warm_up() -> None:
             decode(b"{}", kind)
         except ProtocolError:
             pass
+    # an agent builds its planner's parameters from the join reply: each planner's field types resolved once here
+    params = {name: build(planner_class(name).params_type, {}, "planner") for name in planner_names()}
     body = RobotBody("warm-up", radius=0.5, moving_step=0.3, dt=1.0, bounds=(-50.0, -50.0, 50.0, 50.0))
-    planner = make_planner(body, "soma", SomaParams(), robot_rng(0, "warm-up"))
+    planner = make_planner(body, "soma", params["soma"], robot_rng(0, "warm-up"))
     sensed = Sensed(("o0", "o1"), np.array([[1.5, 0.0], [0.0, 2.0]]), np.array([0.5, 0.4]))
     for tick in range(3):
         planner.plan(Observation(tick, float(tick), "warm-up", np.zeros(2), np.array([10.0, 10.0]), sensed))
@@ -117,13 +127,18 @@ def serve(control_fd: int, run: Callable[[list[str]], int]) -> int:
             if lines is None or os.getppid() != launcher:
                 return 0
             forks, pending = [], []
-            for line in lines:
-                try:
-                    argv = [str(a) for a in json.loads(line)["argv"]]
-                    forks.append(_fork_agent(argv, run, launcher, sock, pending))
-                    pending.append(forks[-1][1])
-                except Exception as exc:  # answered, not raised: the launcher decides what to do
-                    forks.append(exc)
+            gate = os.pipe()  # (read, write): the batch's agents start once the write end is closed (module doc)
+            try:
+                for line in lines:
+                    try:
+                        argv = [str(a) for a in json.loads(line)["argv"]]
+                        forks.append(_fork_agent(argv, run, launcher, sock, pending, gate))
+                        pending.append(forks[-1][1])
+                    except Exception as exc:  # answered, not raised: the launcher decides what to do
+                        forks.append(exc)
+            finally:
+                for fd in gate:
+                    os.close(fd)
             answers = []
             for fork in forks:
                 try:
@@ -138,10 +153,16 @@ def serve(control_fd: int, run: Callable[[list[str]], int]) -> int:
 
 
 def _fork_agent(
-    argv: list[str], run: Callable[[list[str]], int], launcher: int, sock: socket.socket, pending: list[int]
+    argv: list[str],
+    run: Callable[[list[str]], int],
+    launcher: int,
+    sock: socket.socket,
+    pending: list[int],
+    gate: tuple[int, int],
 ):
     """Fork the intermediate that forks the agent; (its pid, the pipe on which it says the agent's pid). ``pending``:
-    the pipes of the forks not answered yet (not the business of this one: closed in it)."""
+    the pipes of the forks not answered yet (not the business of this one: closed in it); ``gate``: the batch's
+    (read, write) pipe, whose end of file lets the agent start."""
     read_end, write_end = os.pipe()
     sys.stdout.flush()
     sys.stderr.flush()
@@ -149,13 +170,13 @@ def _fork_agent(
     if middle == 0:  # the intermediate: fork the agent, say its pid, leave (so the launcher adopts it)
         code = 0
         try:
-            for fd in (read_end, *pending):
+            for fd in (read_end, gate[1], *pending):
                 os.close(fd)
             me = os.getpid()  # read here: in the agent, getppid() may already be the launcher's
             agent = os.fork()
             if agent == 0:
                 os.close(write_end)
-                _become_agent(argv, run, launcher, me, sock)  # never returns
+                _become_agent(argv, run, launcher, me, sock, gate[0])  # never returns
             os.write(write_end, str(agent).encode())
         except BaseException:
             code = 1
@@ -202,13 +223,18 @@ def _name_process(argv: list[str]) -> None:
         pass
 
 
-def _become_agent(argv: list[str], run: Callable[[list[str]], int], launcher: int, middle: int, sock) -> None:
-    """In the forked agent: wait to be adopted by the launcher, die with it, run ``swarm agent``; never returns."""
+def _become_agent(
+    argv: list[str], run: Callable[[list[str]], int], launcher: int, middle: int, sock, gate: int
+) -> None:
+    """In the forked agent: wait to be adopted by the launcher and for the rest of the batch to be forked, die with
+    the launcher, run ``swarm agent``; never returns."""
     import time
 
     code = 1
     try:
         sock.close()
+        select.select([gate], [], [], GATE_TIMEOUT)  # readable at end of file: the template has forked the batch
+        os.close(gate)
         os.setsid()  # its own session, as the launcher's subprocesses: a Ctrl-C reaches the launcher, which decides
         for signum in (signal.SIGTERM, signal.SIGINT):
             signal.signal(signum, signal.SIG_DFL)

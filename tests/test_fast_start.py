@@ -176,6 +176,58 @@ def test_an_agent_that_crashes_in_the_template_prints_its_traceback_and_exits_1(
     assert all(f"agent {a} starts" in text for a in ("crash", "0", "7"))
 
 
+SLOW_FORKING_TEMPLATE = textwrap.dedent(
+    """
+    import os, sys, time
+    from swarm.agents import template
+
+    log = sys.argv[sys.argv.index("--log") + 1]
+    fork = template.os.fork
+
+    def slow_fork():  # each fork of the template takes 0.15 s: agents started at once would start before the last
+        pid = fork()
+        if pid and os.getpid() == TEMPLATE:
+            time.sleep(0.15)
+            with open(log, "a") as out:
+                out.write(f"forked {time.monotonic()!r}\\n")
+        return pid
+
+    def run(argv):
+        with open(log, "a") as out:
+            out.write(f"agent {argv[-1]} {time.monotonic()!r}\\n")
+        return 0
+
+    TEMPLATE = os.getpid()
+    template.prepare()
+    template.os.fork = slow_fork
+    sys.exit(template.serve(int(sys.argv[sys.argv.index("--control-fd") + 1]), run))
+    """
+)
+
+
+def test_the_agents_of_a_batch_start_once_the_template_has_forked_them_all(tmp_path):
+    """Agents forked while the template is still forking their batch would take its CPU (measured: 100 agents on 2
+    cores made its forks 5 x slower, one agent at a time): a batch's agents hold until the last one is forked."""
+    from swarm.process.launch import AgentTemplate, stop_all
+
+    script, log = tmp_path / "template.py", tmp_path / "log"
+    script.write_text(SLOW_FORKING_TEMPLATE)
+    template = AgentTemplate([sys.executable, str(script), "--log", str(log)])
+    try:
+        agents = template.spawn([["agent", str(k)] for k in range(4)])
+    finally:
+        template.close()
+    try:
+        assert [a.wait(timeout=30) for a in agents] == [0, 0, 0, 0]
+    finally:
+        stop_all(agents, grace=1.0)
+    lines = [line.split() for line in log.read_text().splitlines()]
+    forks = [float(line[1]) for line in lines if line[0] == "forked"]
+    starts = {line[1]: float(line[2]) for line in lines if line[0] == "agent"}
+    assert len(forks) == 4 and sorted(starts) == ["0", "1", "2", "3"], lines
+    assert min(starts.values()) >= max(forks) - 0.15, (forks, starts)  # the last fork's return, minus its sleep
+
+
 def test_the_template_refuses_to_start_once_zenoh_is_imported():
     result = subprocess.run(
         [sys.executable, "-c", "import zenoh; from swarm.agents.template import prepare; prepare()"],
