@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import swarm.core.world as world_module
+import swarm.geometry.pairs as pairs_module
 from swarm.core.scenario import parse_scenario
 from swarm.core.world import World
 from swarm.geometry.outline import closest_points, signed_distances
@@ -236,8 +237,16 @@ def assert_same(a: Observation, b: Observation) -> None:
         assert a.scan.ranges.tobytes() == b.scan.ranges.tobytes()
 
 
+def pairs_by(seed: int, monkeypatch) -> None:
+    """Seeds 4-7, 12-15, ...: robot pairs from the grids even among few robots (below DENSE_PAIRS a distance matrix
+    finds them), so that both ways are checked on every layout."""
+    if (seed // 4) % 2:
+        monkeypatch.setattr(pairs_module, "DENSE_PAIRS", 0)
+
+
 @pytest.mark.parametrize("seed", range(24))
-def test_every_robots_view_and_sense_bytes_equal_the_per_robot_dense_ones(seed):
+def test_every_robots_view_and_sense_bytes_equal_the_per_robot_dense_ones(seed, monkeypatch):
+    pairs_by(seed, monkeypatch)
     w = random_world(seed, with_map=seed % 4 == 3)
     rng = np.random.default_rng(1000 + seed)
     encoder = SenseEncoder(w.robot_ids, [r.target for r in w.scenario.robots], w.obstacle_ids)
@@ -258,10 +267,11 @@ def test_every_robots_view_and_sense_bytes_equal_the_per_robot_dense_ones(seed):
 
 
 @pytest.mark.parametrize("seed", range(16))
-def test_clearances_and_contacts_between_robots_equal_the_dense_count(seed):
+def test_clearances_and_contacts_between_robots_equal_the_dense_count(seed, monkeypatch):
     """Crowded: robots overlap, touch during the tick, and some stand apart from everybody (their clearance is to
     a far peer, beyond the grid's cells, found in wider and wider grids); sparse (every fourth): most do; in groups
     kilometres apart (every fourth but one): the loners' nearest peers are many grid widths away."""
+    pairs_by(seed, monkeypatch)
     layout = {3: {"size": 300.0}, 2: {"size": 5000.0, "clusters": 4}}.get(seed % 4, {})
     w = random_world(500 + seed, robots=30, **layout)
     rng = np.random.default_rng(seed)
@@ -379,10 +389,12 @@ def test_the_grid_finds_every_pair_within_reach_and_no_robot_with_itself(only_so
 
 
 @pytest.mark.parametrize("between", [False, True])
-def test_nearest_pairs_hold_every_pair_within_reach_and_each_points_nearest_plus_slack(between):
-    """Points in groups and alone over kilometres (each alone one found in wider and wider grids): whatever the
-    reach and slack, every pair within reach is there, and for every point each j at most ``slack`` farther than its
-    nearest."""
+@pytest.mark.parametrize("dense", [False, True])
+def test_nearest_pairs_hold_every_pair_within_reach_and_each_points_nearest_plus_slack(between, dense, monkeypatch):
+    """Points in groups and alone over kilometres (each alone one found in wider and wider grids, or all in one
+    distance matrix): whatever the reach and slack, every pair within reach is there, and for every point each j at
+    most ``slack`` farther than its nearest."""
+    monkeypatch.setattr(pairs_module, "DENSE_PAIRS", 10**9 if dense else 0)
     rng = np.random.default_rng(11)
     for trial in range(40):
         groups = rng.uniform(-3000, 3000, (3, 2))

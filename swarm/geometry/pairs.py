@@ -8,6 +8,10 @@ import numpy as np
 
 __all__ = ["grid_pairs", "nearest_pairs", "ranges"]
 
+# up to this many (point, other) pairs a distance matrix finds nearest_pairs' pairs faster than the grids (measured,
+# robots on a ring 3.9 m apart: 30 robots 32 against 571 us, 100 robots 174 against 517; 200 robots 1090 against 222)
+DENSE_PAIRS = 10_000
+
 _OFFSETS = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)], dtype=np.int64)
 
 
@@ -76,9 +80,14 @@ def nearest_pairs(
     plus ``slack``, lies beyond its cells' edge (alone, far from everybody) is looked at again in wider grids, each
     twice as wide as the last (four times while those left find nobody), until its cells hold every j that may be
     that one; the cost grows with the points and the pairs, not with the product of the counts. ``reach`` and the
-    nearest plus ``slack`` are bounds computed in floating point: each gets 1e-6 of itself (and 1e-9) of room."""
+    nearest plus ``slack`` are bounds computed in floating point: each gets 1e-6 of itself (and 1e-9) of room.
+    Up to ``DENSE_PAIRS`` (point, j) pairs, all finite, they come from the matrix of every distance instead: exactly
+    the pairs asked for, no farther ones."""
     target = points if others is None else others
     reach = reach * (1 + 1e-6) + 1e-9  # a bound computed in floating point: a little room for its rounding
+    few = len(points) * len(target) <= DENSE_PAIRS and np.isfinite(reach) and reach > 0
+    if few and np.isfinite(points).all() and np.isfinite(target).all():  # else the grid's rules: every pair
+        return _dense_nearest(points, target, reach, slack, among=others is None)
     i, j = grid_pairs(points, reach, others=others)
     lonely = _short_of(points, target, i, j, np.arange(len(points)), slack, reach)
     if not len(lonely):
@@ -101,6 +110,24 @@ def nearest_pairs(
     i, j = np.concatenate(found_i), np.concatenate(found_j)
     order = np.lexsort((j, i))
     return i[order], j[order]
+
+
+def _dense_nearest(
+    points: np.ndarray, target: np.ndarray, reach: float, slack: float, among: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`nearest_pairs` from the matrix of every distance (few points, all finite; ``reach`` with its room):
+    exactly the pairs within reach and those within ``slack`` of each point's nearest, sorted by i then j."""
+    if len(target) < (2 if among else 1) or not len(points):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    distance = np.hypot(points[:, 0:1] - target[None, :, 0], points[:, 1:2] - target[None, :, 1])
+    if among:
+        np.fill_diagonal(distance, np.inf)
+    nearest = distance.min(axis=1, keepdims=True)
+    keep = (distance <= reach) | (distance <= (nearest + slack) * (1 + 1e-6) + 1e-9)
+    if among:
+        np.fill_diagonal(keep, False)
+    i, j = np.nonzero(keep)
+    return i.astype(np.int64, copy=False), j.astype(np.int64, copy=False)
 
 
 def _short_of(
