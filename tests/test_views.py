@@ -368,6 +368,65 @@ def test_the_grid_of_robot_obstacle_pairs_gives_what_the_dense_matrices_give(see
         assert rest_a == rest_b
 
 
+def crowded_shapes_world(seed: int) -> World:
+    """Robots among walls (thin and thick, of one to three segments) and polygons, packed close; a third of the
+    robots fast enough to cross a thin wall within one tick (a contact neither end of the tick shows), a few far
+    from every shape (their smallest distance is to a shape kilometres away)."""
+    rng = np.random.default_rng(seed)
+    size = 30.0
+    lines = ["max_ticks = 1000", f"bounds = [-3000, -3000, {size + 3000}, {size + 3000}]"]
+    for k in range(45):
+        x, y = rng.uniform(0, size, 2)
+        lines += ["[[obstacles]]", f'id = "s{k}"']
+        if k % 3 == 2:
+            m = int(rng.integers(3, 6))
+            angles = rng.uniform(0, 2 * np.pi) + 2 * np.pi * (np.arange(m) + rng.uniform(0, 0.5, m)) / m
+            reach = rng.uniform(0.3, 2.5, m)  # around (x, y) in order: a simple polygon
+            points = np.c_[x + reach * np.cos(angles), y + reach * np.sin(angles)]
+            lines += ['shape = "polygon"', f"points = {points.tolist()}"]
+        else:
+            steps = int(rng.integers(2, 5))  # forward in x at every vertex: never crosses itself
+            points = np.array([x, y]) + np.cumsum(np.c_[rng.uniform(0.3, 2, steps), rng.normal(0, 1.5, steps)], axis=0)
+            lines += ['shape = "wall"', f"points = {points.tolist()}", f"thickness = {rng.choice([0.01, 0.1, 0.6])}"]
+    for k in range(40):
+        x, y = rng.uniform(0, size, 2) if k % 8 else rng.uniform(-2500, size + 2500, 2)
+        lines += ["[[robots]]", f'id = "r{k}"', f"start = [{x}, {y}]", f"radius = {rng.uniform(0.05, 0.5)}"]
+        lines += ["sensor_range = 3.0", f"moving_step = {3.0 if k % 3 == 0 else rng.uniform(0.2, 1.0)}"]
+    return World(parse_scenario("\n".join(lines) + "\n"))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_swept_distances_to_shapes_from_the_pairs_that_matter_give_what_the_matrices_give(seed, monkeypatch):
+    """Beyond world.SPARSE_SHAPE_PAIRS robot-shape pairs, the distances along each robot's move are measured only for
+    the pairs that may hold a contact or the robot's smallest value: every clearance, smallest clearance, contact
+    (with its depth) and event stays the same, bit for bit (forced on here; against the matrices)."""
+    import swarm.geometry.sweep as sweep
+
+    measured = []
+
+    def counted(p0, p1, outline, point, shape):
+        measured.append((len(point), len(p0) * len(outline)))
+        return sweep.swept_shape_pair_distances(p0, p1, outline, point, shape)
+
+    monkeypatch.setattr(world_module, "swept_shape_pair_distances", counted)
+
+    def run(sparse_from: int) -> list:
+        monkeypatch.setattr(world_module, "SPARSE_SHAPE_PAIRS", sparse_from)
+        w = crowded_shapes_world(seed)
+        rng = np.random.default_rng(seed)
+        records = []
+        for _ in range(20):
+            w.step({rid: w.robot_positions[i] + rng.normal(0, 2.0, 2) for i, rid in enumerate(w.robot_ids)})
+            records.append(
+                (w.clearance_now.tobytes(), [dataclasses.astuple(w.stats[rid]) for rid in w.robot_ids], list(w.events))
+            )
+        return records, sum(s.collisions_obstacle for s in w.stats.values())
+
+    sparse, contacts = run(0)
+    assert len(measured) == 20 and all(pairs < every / 3 for pairs, every in measured), measured
+    assert run(10**12) == (sparse, contacts) and contacts > 20
+
+
 @pytest.mark.parametrize("only_some", [False, True])
 def test_the_grid_finds_every_pair_within_reach_and_no_robot_with_itself(only_some):
     rng = np.random.default_rng(7)

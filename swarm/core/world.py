@@ -23,7 +23,7 @@ from swarm.core.views import Rows, Views
 from swarm.geometry.outline import Outline, closest_points, signed_distances
 from swarm.geometry.pairs import nearest_pairs
 from swarm.geometry.raycast import apply_noise, beam_layout, cast_scans, segments_of
-from swarm.geometry.sweep import swept_disc_gaps, swept_pair_gaps, swept_shape_distances
+from swarm.geometry.sweep import swept_disc_gaps, swept_pair_gaps, swept_shape_distances, swept_shape_pair_distances
 from swarm.planning.observation import Observation, Scan
 
 __all__ = ["MAP_BODY", "Event", "RobotStats", "VelocityCommand", "World"]
@@ -544,10 +544,11 @@ class World:
         return gap, swept
 
     def _swept_obstacle_gaps(
-        self, before: tuple[np.ndarray, np.ndarray, np.ndarray], swept_obstacle: np.ndarray
+        self, before: tuple[np.ndarray, np.ndarray, np.ndarray], swept_obstacle: np.ndarray, surface: np.ndarray
     ) -> np.ndarray:
         """The smallest gaps (robots, bodies) during the last tick, every body moving straight from where it was to
-        where it is: the disc obstacles' ``swept_obstacle``, then the shapes' and the map's."""
+        where it is: the disc obstacles' ``swept_obstacle``, then the shapes' and the map's (``surface``: each
+        robot's signed distance to each shape now, (robots, shapes))."""
         robots_then, _, anchors_then = before
         robots, radii = self.robot_positions, self.robot_radii
         if self.shape_ids:
@@ -562,12 +563,30 @@ class World:
                     ]
                 )
             else:
-                surface = swept_shape_distances(robots_then, robots, outline)
+                surface = self._swept_still_shapes(robots_then, outline, surface)
             swept_obstacle = np.hstack([swept_obstacle, surface.T - radii[:, None]])
         if self.map is not None:
             along = self.map.swept_distance(robots_then, robots) - radii
             swept_obstacle = np.hstack([swept_obstacle, along[:, None]])
         return swept_obstacle
+
+    def _swept_still_shapes(self, robots_then: np.ndarray, outline: Outline, surface: np.ndarray) -> np.ndarray:
+        """(shapes, robots): each robot's smallest signed distance to each shape that does not move, during the last
+        tick. From SPARSE_SHAPE_PAIRS pairs on, only the pairs that may hold a contact or the robot's smallest value
+        are measured: along a path no longer than the robot's move, the distance is at most that much less than
+        now's (signed distances change no faster than the point moves); the others are +inf, deciding nothing."""
+        robots, radii = self.robot_positions, self.robot_radii
+        n, shapes = surface.shape
+        # a closed shape with a thickness has a signed distance that jumps at its edges: no bound from now's
+        if n * shapes < SPARSE_SHAPE_PAIRS or (outline.closed & (outline.half_thickness > 0)).any():
+            return swept_shape_distances(robots_then, robots, outline)
+        step = np.hypot(robots[:, 0] - robots_then[:, 0], robots[:, 1] - robots_then[:, 1])[:, None]
+        bound = np.maximum(surface.min(axis=1), radii)[:, None]  # a contact is below the radius
+        room = 1e-6 * (np.abs(surface) + step + np.abs(bound)) + 1e-9  # bounds computed in floating point
+        i, j = np.nonzero(surface - step - room <= bound)
+        swept = np.full((shapes, n), np.inf)
+        swept[j, i] = swept_shape_pair_distances(robots_then, robots, outline, i, j)
+        return swept
 
     def _peer_pairs(self, robots_then: np.ndarray | None) -> _PeerPairs:
         """The pairs of robots that may matter now (a grid's neighbours: the gaps to anybody farther cannot
@@ -600,13 +619,14 @@ class World:
         robots = self.robot_positions
         n = len(self.robot_ids)
         gap_obstacle, swept_discs = self._disc_gaps(obstacles, None if before is None else before[:2])  # (n, m)
+        surface = np.zeros((n, 0))
         if self.shape_ids:
             outline, _ = self.shape_outline()
             surface = signed_distances(robots[:, 0], robots[:, 1], outline).T  # (n, shapes), centre to surface
             gap_obstacle = np.hstack([gap_obstacle, surface - self.robot_radii[:, None]])
         if self.map is not None:
             gap_obstacle = np.hstack([gap_obstacle, (self.map.distance_at(robots) - self.robot_radii)[:, None]])
-        swept_obstacle = gap_obstacle if before is None else self._swept_obstacle_gaps(before, swept_discs)
+        swept_obstacle = gap_obstacle if before is None else self._swept_obstacle_gaps(before, swept_discs, surface)
         peers = self._peers = self._peer_pairs(None if before is None else before[0])
 
         # Per-robot clearance now (surface to surface, any body) and distance to its target, for recorders.
@@ -711,6 +731,10 @@ class World:
 # 1.8 / 2.1, 1000 x 100 4.4 / 10.8; but 100 x 100 1.3 / 1.2, 1000 x 10 4.9 / 1.2: most robots far from every
 # obstacle cost a wider grid or two each)
 SPARSE_PAIRS, SPARSE_OBSTACLES = 20_000, 50
+# from this many robot-shape pairs, the swept distances to shapes that do not move are measured only for the pairs
+# that may decide something (one world step, robots on a ring among walls and triangles, ms sparse / matrices:
+# 1000 x 100 16.6 / 58.8, 400 x 60 7.4 / 18.4, 100 x 20 1.6 / 2.2, 50 x 10 1.30 / 1.39; 20 x 5 1.8 / 1.6)
+SPARSE_SHAPE_PAIRS = 1000
 
 
 @dataclass

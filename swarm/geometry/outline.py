@@ -21,12 +21,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarm.geometry.pairs import ranges
+
 __all__ = [
     "Outline",
     "closest_points",
     "cut_edges",
     "edge_distances",
+    "edges_of",
     "equivalent_radius",
+    "pair_signed_distances",
     "pieces",
     "polygon_area",
     "segments_cross",
@@ -133,17 +137,45 @@ class Outline:
         )
 
 
-def _projection(x: np.ndarray, y: np.ndarray, outline: Outline) -> tuple[np.ndarray, np.ndarray]:
-    """(E, N) offsets from each edge's closest point to each point (x, y of shape (N,))."""
-    ax, ay = outline.origins[:, 0:1], outline.origins[:, 1:2]
-    ex, ey = outline.edges[:, 0:1], outline.edges[:, 1:2]
-    dx = x[None, :] - ax
-    dy = y[None, :] - ay
-    t = (dx * ex + dy * ey) * outline.inverse_length2[:, None]
+def _offsets(px, py, ax, ay, ex, ey, inverse_length2) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets from the closest point of each edge (a to a + e) to each point p: any shapes that broadcast (a
+    matrix of edges by points, or pairs element by element: the same bits either way)."""
+    dx = px - ax
+    dy = py - ay
+    t = (dx * ex + dy * ey) * inverse_length2
     np.clip(t, 0.0, 1.0, out=t)
     dx -= t * ex
     dy -= t * ey
     return dx, dy
+
+
+def _crossings(px, py, ax, ay, ex, ey) -> np.ndarray:
+    """Whether the ray from p toward +x crosses each edge (the crossing number's terms; shapes as _offsets)."""
+    below_a = ay <= py
+    below_b = (ay + ey) <= py
+    straddles = below_a != below_b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        crossing_x = ax + (py - ay) * (ex / np.where(ey == 0, 1, ey))
+    return straddles & (px < crossing_x)
+
+
+def _signed(px, py, ax, ay, ex, ey, inverse_length2, heads, half_thickness, closed) -> np.ndarray:
+    """Each shape's signed distance from its edges' terms (axis 0: edges, grouped by ``heads``)."""
+    distance = np.hypot(*_offsets(px, py, ax, ay, ex, ey, inverse_length2))
+    if len(heads) < len(distance):  # some shape has several edges
+        distance = np.minimum.reduceat(distance, heads, axis=0)
+    distance -= half_thickness
+    if closed.any():
+        counts = np.add.reduceat(_crossings(px, py, ax, ay, ex, ey).astype(np.int32), heads, axis=0)
+        np.negative(distance, out=distance, where=(counts % 2 == 1) & closed)
+    return distance
+
+
+def _projection(x: np.ndarray, y: np.ndarray, outline: Outline) -> tuple[np.ndarray, np.ndarray]:
+    """(E, N) offsets from each edge's closest point to each point (x, y of shape (N,))."""
+    ax, ay = outline.origins[:, 0:1], outline.origins[:, 1:2]
+    ex, ey = outline.edges[:, 0:1], outline.edges[:, 1:2]
+    return _offsets(x[None, :], y[None, :], ax, ay, ex, ey, outline.inverse_length2[:, None])
 
 
 def edge_distances(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarray:
@@ -152,31 +184,37 @@ def edge_distances(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarray
     return np.hypot(dx, dy)
 
 
-def _inside(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarray:
-    """(J, N) bool: the point is inside the closed shape (crossing number; open shapes: never)."""
-    ax, ay = outline.origins[:, 0:1], outline.origins[:, 1:2]
-    ex, ey = outline.edges[:, 0:1], outline.edges[:, 1:2]
-    below_a = ay <= y[None, :]
-    below_b = (ay + ey) <= y[None, :]
-    straddles = below_a != below_b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        crossing_x = ax + (y[None, :] - ay) * (ex / np.where(ey == 0, 1, ey))
-    crosses = straddles & (x[None, :] < crossing_x)
-    counts = np.add.reduceat(crosses.astype(np.int32), outline.first_edge, axis=0)
-    return (counts % 2 == 1) & outline.closed[:, None]
-
-
 def signed_distances(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarray:
     """(J, N) signed distance from each point to each shape's surface: negative inside."""
     if not len(outline):
         return np.zeros((0, len(x)), dtype=np.result_type(x, outline.origins))
-    distance = edge_distances(x, y, outline)
-    if len(outline) < len(outline.origins):  # some shape has several edges
-        distance = np.minimum.reduceat(distance, outline.first_edge, axis=0)
-    distance -= outline.half_thickness[:, None]
-    if outline.closed.any():
-        np.negative(distance, out=distance, where=_inside(x, y, outline))
-    return distance
+    o, e = outline.origins, outline.edges
+    return _signed(
+        x[None, :], y[None, :], o[:, 0:1], o[:, 1:2], e[:, 0:1], e[:, 1:2], outline.inverse_length2[:, None],
+        outline.first_edge, outline.half_thickness[:, None], outline.closed[:, None],
+    )  # fmt: skip
+
+
+def edges_of(outline: Outline, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For pairs whose k-th is with shape ``shape[k]``: every such pair's edges in a row (their indices), the pair
+    each belongs to, and where each pair's edges start in that row."""
+    ends = np.append(outline.first_edge[1:], len(outline.origins))
+    counts = (ends - outline.first_edge)[shape]
+    heads = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    return ranges(outline.first_edge[shape], counts), np.repeat(np.arange(len(shape)), counts), heads
+
+
+def pair_signed_distances(x: np.ndarray, y: np.ndarray, outline: Outline, shape: np.ndarray) -> np.ndarray:
+    """(P,) the signed distance from point (x[k], y[k]) to shape ``shape[k]``: the same bits as that entry of
+    :func:`signed_distances`' matrix, for a few pairs of a large one."""
+    if not len(shape):
+        return np.zeros(0, dtype=np.result_type(x, outline.origins))
+    edge, owner, heads = edges_of(outline, shape)
+    o, e = outline.origins[edge], outline.edges[edge]
+    return _signed(
+        x[owner], y[owner], o[:, 0], o[:, 1], e[:, 0], e[:, 1], outline.inverse_length2[edge], heads,
+        outline.half_thickness[shape], outline.closed[shape],
+    )  # fmt: skip
 
 
 def closest_points(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarray:

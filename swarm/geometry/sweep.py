@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm.geometry.outline import Outline, signed_distances
+from swarm.geometry.outline import Outline, edges_of, pair_signed_distances, signed_distances
 
-__all__ = ["swept_disc_gaps", "swept_pair_gaps", "swept_shape_distances"]
+__all__ = ["swept_disc_gaps", "swept_pair_gaps", "swept_shape_distances", "swept_shape_pair_distances"]
 
 
 def swept_disc_gaps(
@@ -44,15 +44,8 @@ def _cross(ux, uy, vx, vy):
     return ux * vy - uy * vx
 
 
-def swept_shape_distances(p0: np.ndarray, p1: np.ndarray, outline: Outline) -> np.ndarray:
-    """(J, n) smallest signed distance from the path p0[i] → p1[i] of each point to each shape's surface."""
-    if not len(outline) or not len(p0):
-        return np.zeros((len(outline), len(p0)))
-    # edges (E, 1) against paths (1, n)
-    ax, ay = outline.origins[:, 0:1], outline.origins[:, 1:2]
-    ex, ey = outline.edges[:, 0:1], outline.edges[:, 1:2]
-    sx, sy = p0[None, :, 0], p0[None, :, 1]
-    dx, dy = (p1 - p0)[None, :, 0], (p1 - p0)[None, :, 1]
+def _swept_edges(sx, sy, dx, dy, ax, ay, ex, ey) -> np.ndarray:
+    """The smallest distance between each path s to s + d and each edge a to a + e (any shapes that broadcast)."""
     distance = np.minimum.reduce(
         [
             _point_segment(sx, sy, ax, ay, ex, ey),
@@ -68,9 +61,42 @@ def swept_shape_distances(p0: np.ndarray, p1: np.ndarray, outline: Outline) -> n
         v = _cross(ax - sx, ay - sy, dx, dy) / denominator  # along the edge
     crosses = (denominator != 0) & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
     distance[crosses] = 0.0
+    return distance
+
+
+def swept_shape_distances(p0: np.ndarray, p1: np.ndarray, outline: Outline) -> np.ndarray:
+    """(J, n) smallest signed distance from the path p0[i] → p1[i] of each point to each shape's surface."""
+    if not len(outline) or not len(p0):
+        return np.zeros((len(outline), len(p0)))
+    # edges (E, 1) against paths (1, n)
+    o, e, change = outline.origins, outline.edges, p1 - p0
+    distance = _swept_edges(
+        p0[None, :, 0], p0[None, :, 1], change[None, :, 0], change[None, :, 1], o[:, 0:1], o[:, 1:2], e[:, 0:1],
+        e[:, 1:2],
+    )  # fmt: skip
     if len(outline) < len(outline.origins):
         distance = np.minimum.reduceat(distance, outline.first_edge, axis=0)
     distance = distance - outline.half_thickness[:, None]
     # inside a closed shape at either end: the signed distance there is the depth
     ends = np.minimum(signed_distances(p0[:, 0], p0[:, 1], outline), signed_distances(p1[:, 0], p1[:, 1], outline))
+    return np.minimum(distance, ends)
+
+
+def swept_shape_pair_distances(
+    p0: np.ndarray, p1: np.ndarray, outline: Outline, point: np.ndarray, shape: np.ndarray
+) -> np.ndarray:
+    """(P,) the same for pairs: the path of point ``point[k]`` to shape ``shape[k]`` (the same bits as that entry
+    of :func:`swept_shape_distances`' matrix, for a few pairs of a large one)."""
+    if not len(point):
+        return np.zeros(0)
+    edge, owner, heads = edges_of(outline, shape)
+    o, e, change, path = outline.origins[edge], outline.edges[edge], p1 - p0, point[owner]
+    distance = _swept_edges(
+        p0[path, 0], p0[path, 1], change[path, 0], change[path, 1], o[:, 0], o[:, 1], e[:, 0], e[:, 1]
+    )
+    distance = np.minimum.reduceat(distance, heads) - outline.half_thickness[shape]
+    a, b = p0[point], p1[point]
+    ends = np.minimum(
+        pair_signed_distances(a[:, 0], a[:, 1], outline, shape), pair_signed_distances(b[:, 0], b[:, 1], outline, shape)
+    )
     return np.minimum(distance, ends)
