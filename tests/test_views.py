@@ -397,20 +397,26 @@ def crowded_shapes_world(seed: int) -> World:
 
 @pytest.mark.parametrize("seed", range(6))
 def test_swept_distances_to_shapes_from_the_pairs_that_matter_give_what_the_matrices_give(seed, monkeypatch):
-    """Beyond world.SPARSE_SHAPE_PAIRS robot-shape pairs, the distances along each robot's move are measured only for
-    the pairs that may hold a contact or the robot's smallest value: every clearance, smallest clearance, contact
-    (with its depth) and event stays the same, bit for bit (forced on here; against the matrices)."""
+    """Beyond world.SPARSE_SHAPE_PAIRS robot-shape pairs, the distances now and along each robot's move are measured
+    only for the pairs that may decide a detection, an overlap, a contact or a robot's nearest or smallest value:
+    every view, clearance, smallest clearance, contact (with its depth) and event stays the same, bit for bit
+    (forced on here; against the matrices)."""
+    import swarm.geometry.outline as outline_module
     import swarm.geometry.sweep as sweep
 
     measured = []
 
-    def counted(p0, p1, outline, point, shape):
-        measured.append((len(point), len(p0) * len(outline)))
-        return sweep.swept_shape_pair_distances(p0, p1, outline, point, shape)
+    def counted(measure):
+        def count(*args):
+            measured.append(len(args[-1]))  # the pairs' shapes
+            return measure(*args)
 
-    monkeypatch.setattr(world_module, "swept_shape_pair_distances", counted)
+        return count
 
-    def run(sparse_from: int) -> list:
+    monkeypatch.setattr(world_module, "swept_shape_pair_distances", counted(sweep.swept_shape_pair_distances))
+    monkeypatch.setattr(world_module, "pair_signed_distances", counted(outline_module.pair_signed_distances))
+
+    def run(sparse_from: int) -> tuple[list, int]:
         monkeypatch.setattr(world_module, "SPARSE_SHAPE_PAIRS", sparse_from)
         w = crowded_shapes_world(seed)
         rng = np.random.default_rng(seed)
@@ -418,13 +424,26 @@ def test_swept_distances_to_shapes_from_the_pairs_that_matter_give_what_the_matr
         for _ in range(20):
             w.step({rid: w.robot_positions[i] + rng.normal(0, 2.0, 2) for i, rid in enumerate(w.robot_ids)})
             records.append(
-                (w.clearance_now.tobytes(), [dataclasses.astuple(w.stats[rid]) for rid in w.robot_ids], list(w.events))
+                (
+                    [w.observe(rid) for rid in w.robot_ids],
+                    w.clearance_now.tobytes(),
+                    [dataclasses.astuple(w.stats[rid]) for rid in w.robot_ids],
+                    list(w.events),
+                )
             )
         return records, sum(s.collisions_obstacle for s in w.stats.values())
 
     sparse, contacts = run(0)
-    assert len(measured) == 20 and all(pairs < every / 3 for pairs, every in measured), measured
-    assert run(10**12) == (sparse, contacts) and contacts > 20
+    every = 40 * 45  # robots x shapes
+    assert len(measured) == 41 and all(pairs < every / 3 for pairs in measured), (
+        measured
+    )  # now (reset, 20 steps), swept
+    dense, dense_contacts = run(10**12)
+    assert len(measured) == 41 and contacts == dense_contacts and contacts > 20
+    for (views_a, *rest_a), (views_b, *rest_b) in zip(sparse, dense, strict=True):
+        for a, b in zip(views_a, views_b, strict=True):
+            assert_same(a, b)
+        assert rest_a == rest_b
 
 
 @pytest.mark.parametrize("only_some", [False, True])

@@ -20,7 +20,7 @@ from swarm.core.scenario import Scenario
 from swarm.core.seeding import robot_rng
 from swarm.core.shapes import ShapeSet
 from swarm.core.views import Rows, Views
-from swarm.geometry.outline import Outline, closest_points, signed_distances
+from swarm.geometry.outline import Outline, closest_points, pair_signed_distances, signed_distances
 from swarm.geometry.pairs import nearest_pairs
 from swarm.geometry.raycast import apply_noise, beam_layout, cast_scans, segments_of
 from swarm.geometry.sweep import swept_disc_gaps, swept_pair_gaps, swept_shape_distances, swept_shape_pair_distances
@@ -570,6 +570,32 @@ class World:
             swept_obstacle = np.hstack([swept_obstacle, along[:, None]])
         return swept_obstacle
 
+    def _shape_surface(self, outline: Outline, robots_then: np.ndarray | None) -> np.ndarray:
+        """(robots, shapes): each robot centre's signed distance to each shape now. From SPARSE_SHAPE_PAIRS pairs
+        on, only for the pairs that may decide a detection, an overlap, a robot's nearest body or (moved from
+        ``robots_then``) a contact or smallest value during the tick: a shape's box (widened by its half-thickness)
+        is no farther than its surface, its first vertex (less the half-thickness) no nearer; the others are +inf."""
+        robots, radii = self.robot_positions, self.robot_radii
+        n, shapes = len(robots), len(outline)
+        if n * shapes < SPARSE_SHAPE_PAIRS:
+            return signed_distances(robots[:, 0], robots[:, 1], outline).T
+        low, high = outline.boxes()
+        low, high = low - outline.half_thickness[:, None], high + outline.half_thickness[:, None]
+        x, y = robots[:, 0:1], robots[:, 1:2]
+        below = np.hypot(
+            np.maximum(np.maximum(low[:, 0] - x, x - high[:, 0]), 0.0),
+            np.maximum(np.maximum(low[:, 1] - y, y - high[:, 1]), 0.0),
+        )  # (n, shapes): no more than the distance to the surface outside the box; 0 inside it
+        first = outline.origins[outline.first_edge]
+        nearest = (np.hypot(x - first[:, 0], y - first[:, 1]) - outline.half_thickness).min(axis=1)  # no less
+        step = 0.0 if robots_then is None else np.hypot(*(robots - robots_then).T)[:, None]
+        reach = np.maximum(np.maximum(nearest, self.sensor_ranges), radii)[:, None]
+        room = 1e-6 * (below + step + np.abs(reach)) + 1e-9  # bounds computed in floating point
+        i, j = np.nonzero(below - step - room <= reach)
+        surface = np.full((n, shapes), np.inf)
+        surface[i, j] = pair_signed_distances(robots[i, 0], robots[i, 1], outline, j)
+        return surface
+
     def _swept_still_shapes(self, robots_then: np.ndarray, outline: Outline, surface: np.ndarray) -> np.ndarray:
         """(shapes, robots): each robot's smallest signed distance to each shape that does not move, during the last
         tick. From SPARSE_SHAPE_PAIRS pairs on, only the pairs that may hold a contact or the robot's smallest value
@@ -583,7 +609,8 @@ class World:
         step = np.hypot(robots[:, 0] - robots_then[:, 0], robots[:, 1] - robots_then[:, 1])[:, None]
         bound = np.maximum(surface.min(axis=1), radii)[:, None]  # a contact is below the radius
         room = 1e-6 * (np.abs(surface) + step + np.abs(bound)) + 1e-9  # bounds computed in floating point
-        i, j = np.nonzero(surface - step - room <= bound)
+        with np.errstate(invalid="ignore"):  # a pair not measured now (+inf) is not during the tick either
+            i, j = np.nonzero(surface - step - room <= bound)
         swept = np.full((shapes, n), np.inf)
         swept[j, i] = swept_shape_pair_distances(robots_then, robots, outline, i, j)
         return swept
@@ -622,7 +649,7 @@ class World:
         surface = np.zeros((n, 0))
         if self.shape_ids:
             outline, _ = self.shape_outline()
-            surface = signed_distances(robots[:, 0], robots[:, 1], outline).T  # (n, shapes), centre to surface
+            surface = self._shape_surface(outline, None if before is None else before[0])  # centre to surface
             gap_obstacle = np.hstack([gap_obstacle, surface - self.robot_radii[:, None]])
         if self.map is not None:
             gap_obstacle = np.hstack([gap_obstacle, (self.map.distance_at(robots) - self.robot_radii)[:, None]])
@@ -731,9 +758,10 @@ class World:
 # 1.8 / 2.1, 1000 x 100 4.4 / 10.8; but 100 x 100 1.3 / 1.2, 1000 x 10 4.9 / 1.2: most robots far from every
 # obstacle cost a wider grid or two each)
 SPARSE_PAIRS, SPARSE_OBSTACLES = 20_000, 50
-# from this many robot-shape pairs, the swept distances to shapes that do not move are measured only for the pairs
-# that may decide something (one world step, robots on a ring among walls and triangles, ms sparse / matrices:
-# 1000 x 100 16.6 / 58.8, 400 x 60 7.4 / 18.4, 100 x 20 1.6 / 2.2, 50 x 10 1.30 / 1.39; 20 x 5 1.8 / 1.6)
+# from this many robot-shape pairs, the distances to shapes (now, and during the tick to shapes that do not move) are
+# measured only for the pairs that may decide something (one world step, robots on a ring among walls and
+# triangles, ms, these pairs / every pair: 1000 x 100 12.0 / 63.7, 400 x 60 5.7 / 18.8, 100 x 20 1.8 / 2.4,
+# 50 x 10 1.45 / 1.40; 20 x 5, the swept distances alone: 1.8 / 1.6)
 SPARSE_SHAPE_PAIRS = 1000
 
 

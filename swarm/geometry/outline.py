@@ -108,6 +108,12 @@ class Outline:
     def __len__(self) -> int:
         return len(self.first_edge)
 
+    def boxes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each shape's bounding box of its edges: the lowest and the highest corners, (J, 2) each."""
+        tails = self.origins + self.edges
+        low = np.minimum.reduceat(np.minimum(self.origins, tails), self.first_edge, axis=0)
+        return low, np.maximum.reduceat(np.maximum(self.origins, tails), self.first_edge, axis=0)
+
     def shifted(self, offset: Sequence[float], dtype: type | None = None) -> Outline:
         """The same shapes with ``offset`` subtracted from every point (e.g. relative to a robot)."""
         dtype = dtype or self.origins.dtype
