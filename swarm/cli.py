@@ -272,10 +272,13 @@ def cmd_perf_world(args: argparse.Namespace) -> int:
     from swarm.core.scenario import MAX_BODIES
 
     try:
-        if args.scenario and (args.spacing is not None or args.obstacles):
-            raise UsageError("--spacing and --obstacles shape the circle swap: not with --scenario")
-        if args.obstacles > MAX_BODIES:
-            raise UsageError(f"--obstacles: at most {MAX_BODIES} (a scenario's limit), got {args.obstacles}")
+        if args.scenario and (args.spacing is not None or args.obstacles or args.walls):
+            raise UsageError("--spacing, --obstacles and --walls shape the circle swap: not with --scenario")
+        if args.obstacles + args.walls > MAX_BODIES:
+            raise UsageError(
+                f"--obstacles and --walls: at most {MAX_BODIES} together (a scenario's limit), "
+                f"got {args.obstacles + args.walls}"
+            )
         result = world_benchmark(
             args.robots,
             args.ticks,
@@ -283,6 +286,7 @@ def cmd_perf_world(args: argparse.Namespace) -> int:
             scenario_file=args.scenario,
             spacing=args.spacing,
             obstacles=args.obstacles,
+            walls=args.walls,
         )
     except RuntimeError as exc:
         raise UsageError(str(exc)) from None
@@ -1047,6 +1051,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=0,
         metavar="N",
         help="N disc obstacles (0.4 m) beside the circle (default 0)",
+    )
+    world_perf.add_argument(
+        "--walls",
+        type=_non_negative_int,
+        default=0,
+        metavar="N",
+        help="N walls (1.5 m long, 0.1 m thick) beside the circle (default 0)",
     )
     world_perf.set_defaults(func=cmd_perf_world)
     flood = perf_verbs.add_parser(

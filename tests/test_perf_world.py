@@ -29,7 +29,7 @@ def _perf_world_processes() -> list[int]:
     return found
 
 
-@pytest.mark.parametrize("layout", [[], ["--spacing", "7", "--obstacles", "60"]])
+@pytest.mark.parametrize("layout", [[], ["--spacing", "7", "--obstacles", "60", "--walls", "40"]])
 def test_a_small_perf_world_run_completes_and_reports(layout):
     before = set(_perf_world_processes())
     result = subprocess.run(
@@ -45,28 +45,34 @@ def test_a_small_perf_world_run_completes_and_reports(layout):
     assert report["missed_ticks"] == 0  # every sense was answered in time
     assert report["ticks_per_s"] > 0 and report["tick_ms"]["p50"] > 0
     assert report["world_cpu_us_per_robot_tick"] > 0
-    assert (report["spacing_m"], report["obstacles"]) == ((7.0, 60) if layout else (None, 0))
+    assert (report["spacing_m"], report["obstacles"], report["walls"]) == ((7.0, 60, 40) if layout else (None, 0, 0))
     assert set(_perf_world_processes()) <= before  # neither the world nor the load outlives the benchmark
 
 
 def test_the_circle_swaps_spacing_and_obstacles_are_as_asked():
-    for robots, spacing, obstacles in ((20, None, 0), (50, 6.0, 30), (300, 2.5, 500)):
-        scenario = parse_scenario(circle_swap_toml(robots, 100, spacing=spacing, obstacles=obstacles))
+    for robots, spacing, obstacles, walls in ((20, None, 0, 0), (50, 6.0, 30, 20), (300, 2.5, 500, 100)):
+        text = circle_swap_toml(robots, 100, spacing=spacing, obstacles=obstacles, walls=walls)
+        scenario = parse_scenario(text)
         starts = np.array([r.start for r in scenario.robots])
         apart = np.hypot(*(starts[:, None] - starts[None]).transpose(2, 0, 1)) + np.eye(robots) * 1e9
         ring = float(np.hypot(*starts[0]))
         assert len(scenario.robots) == robots and ring * 2 * np.pi / robots >= (spacing or 2.5) - 1e-9  # the arc
         assert abs(apart.min() - 2 * ring * np.sin(np.pi / robots)) < 1e-6  # evenly: the chord of that arc
-        assert len(scenario.obstacles) == obstacles
+        assert len(scenario.obstacles) == obstacles and len(scenario.shapes) == walls
         for o in scenario.obstacles:
             assert abs(abs(float(np.hypot(*o.motion.start)) - ring) - 4.0) < 1e-9 and o.radius == 0.4
+        for wall in scenario.shapes:  # across the circle's radius, its middle 4 m off the circle
+            middle = float(np.hypot(*(np.array(wall.motion.start) + np.mean(wall.local, axis=0))))
+            assert wall.kind == "wall" and abs(abs(middle - ring) - 4.0) < 1e-9 and wall.thickness == 0.1
 
 
 @pytest.mark.parametrize(
     ("options", "said"),
     [
         (["--scenario", "scenarios/paper.toml", "--obstacles", "3"], "not with --scenario"),
-        (["--obstacles", "20000"], "--obstacles: at most 10000 (a scenario's limit), got 20000"),
+        (["--obstacles", "20000"], "--obstacles and --walls: at most 10000 together (a scenario's limit), got 20000"),
+        (["--obstacles", "6000", "--walls", "5000"], "at most 10000 together (a scenario's limit), got 11000"),
+        (["--scenario", "scenarios/paper.toml", "--walls", "3"], "not with --scenario"),
     ],
 )
 def test_spacing_and_obstacles_are_refused_with_a_scenario_file_or_beyond_a_scenarios_limit(options, said):

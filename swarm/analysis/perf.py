@@ -59,11 +59,13 @@ def circle_swap_toml(
     *,
     spacing: float | None = None,
     obstacles: int = 0,
+    walls: int = 0,
 ) -> str:
     """N robots on a circle, each with its own target at the antipode; the circle is wide enough that nobody
     arrives within ``ticks``, so every robot plans on every tick (steady load). ``spacing``: robots at least this
     far apart along the circle (default 2·radius + 1.5 m: each within its neighbours' sensor range);
-    ``obstacles``: that many discs of 0.4 m, 4 m inside or outside the circle at seeded random angles."""
+    ``obstacles``: that many discs of 0.4 m, 4 m inside or outside the circle at seeded random angles; ``walls``:
+    that many walls (1.5 m long, 0.1 m thick, across the circle's radius) as far inside or outside it."""
     pitch = 2 * radius_m + 1.5 if spacing is None else spacing
     ring = max(8.0, robots * pitch / (2 * np.pi), step * ticks / 2 + 2.0)
     text = ring_swap_toml("perf-circle", robots, ring, ticks, radius_m=radius_m, step=step)
@@ -72,6 +74,10 @@ def circle_swap_toml(
         angle, off = rng.uniform(0, 2 * np.pi), ring + rng.choice([-4.0, 4.0])
         x, y = float(off * np.cos(angle)), float(off * np.sin(angle))
         text += f'[[obstacles]]\nid = "o{k}"\nstart = [{x!r}, {y!r}]\nradius = 0.4\n'
+    for k in range(walls):
+        angle, off = rng.uniform(0, 2 * np.pi), ring + rng.choice([-4.0, 4.0])
+        ends = [[float(r * np.cos(angle)), float(r * np.sin(angle))] for r in (off - 0.75, off + 0.75)]
+        text += f'[[obstacles]]\nid = "w{k}"\nshape = "wall"\npoints = {ends!r}\nthickness = 0.1\n'
     return text
 
 

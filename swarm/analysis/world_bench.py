@@ -28,16 +28,17 @@ def world_benchmark(
     timeout: float = 600.0,
     spacing: float | None = None,
     obstacles: int = 0,
+    walls: int = 0,
 ) -> dict[str, Any]:
     """One lockstep run of ``robots`` robots for ``ticks`` ticks (the circle swap, its robots ``spacing`` apart
-    with ``obstacles`` discs beside it, or ``scenario_file`` scaled to ``robots``); RuntimeError when it does not
-    end within ``timeout`` seconds or writes no report."""
+    with ``obstacles`` discs and ``walls`` walls beside it, or ``scenario_file`` scaled to ``robots``);
+    RuntimeError when it does not end within ``timeout`` seconds or writes no report."""
     from swarm.process.launch import free_port, spawn_child, stop_all
 
     with tempfile.TemporaryDirectory(prefix="swarm-perf-world-") as tmp:
         if scenario_file is None:
             scenario = Path(tmp) / "circle.toml"
-            scenario.write_text(circle_swap_toml(robots, ticks, spacing=spacing, obstacles=obstacles))
+            scenario.write_text(circle_swap_toml(robots, ticks, spacing=spacing, obstacles=obstacles, walls=walls))
             load = []
         else:
             scenario, load = Path(scenario_file), ["--robots", str(robots), "--max-ticks", str(ticks)]
@@ -73,6 +74,7 @@ def world_benchmark(
         "scenario": "circle swap" if scenario_file is None else str(scenario_file),
         "spacing_m": spacing,
         "obstacles": obstacles if scenario_file is None else None,
+        "walls": walls if scenario_file is None else None,
         "robots": robots,
         "ticks": done,
         "outcome": data["outcome"],
