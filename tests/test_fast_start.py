@@ -267,6 +267,39 @@ def test_a_fault_while_planning_where_the_sense_arrives_fails_the_agent_as_befor
         _loop(core, inbox, None, 1.0, logs.append)
 
 
+def test_stopping_the_answers_waits_for_the_one_being_planned():
+    """The loop stops answering before the transport closes; a sense being answered on the transport's thread at
+    that moment is put first (Zenoh cannot undeclare a publisher another thread is putting on: "Already
+    borrowed"), and nothing is answered after."""
+    import threading
+
+    from swarm.session.agent import _Answer
+    from swarm.session.memory import MemoryInbox, MemoryNetwork
+
+    planning, release, puts = threading.Event(), threading.Event(), []
+
+    class Core:
+        def on_sense(self, payload):
+            planning.set()
+            release.wait(10)
+            return payload, None
+
+    answer = _Answer(Core(), lambda *a: puts.append(a[0]), MemoryInbox(MemoryNetwork()), print)
+    thread = threading.Thread(target=answer, args=(b"tick 7",))
+    thread.start()
+    assert planning.wait(10)
+    stopper = threading.Thread(target=answer.stop)
+    stopper.start()
+    stopper.join(0.2)
+    assert stopper.is_alive() and puts == []  # stop waits while the plan runs
+    release.set()
+    stopper.join(10)
+    thread.join(10)
+    assert not stopper.is_alive() and puts == [b"tick 7"]
+    answer(b"tick 8")
+    assert puts == [b"tick 7"]
+
+
 def test_a_refused_fork_in_a_batch_leaves_no_agent_untracked():
     """The template answers every request of a batch in order; one refusal (or an unreadable line) in the middle
     must not hide the agents forked after it, or the launcher would start a second agent for their robots."""

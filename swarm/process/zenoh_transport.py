@@ -214,7 +214,7 @@ class ZenohTransport:
         for entity in reversed(self._entities):
             try:
                 entity.undeclare()
-            except zenoh.ZError:
+            except (zenoh.ZError, RuntimeError):  # RuntimeError: in use on another thread; the session's close ends it
                 pass
         self._entities.clear()
         self.session.close()

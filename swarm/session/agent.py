@@ -5,6 +5,7 @@ and answer every ``sense`` with a ``cmd`` (and, with ``debug``, the planning dat
 from __future__ import annotations
 
 import os
+import threading
 import time
 import zlib
 from collections import deque
@@ -202,7 +203,7 @@ def run_agent(
             return _loop(core, inbox, put_command, world_grace, log)
         finally:
             if answer is not None:
-                answer.stopped = True
+                answer.stop()  # before the transport closes: a publisher in use cannot be undeclared
     except _Stop as stop:
         if stop.code != Exit.OK:
             log(stop.message)
@@ -213,23 +214,35 @@ class _Answer:
     """Plans for each sense on the transport's thread that delivers it and puts the command. A fault other than an
     unreadable message goes to the loop, which raises it (the agent fails as if it had planned there itself)."""
 
+    STOP_WAIT = 5.0  # seconds :meth:`stop` waits for an answer being planned (a plan takes milliseconds)
+
     def __init__(self, core: AgentCore, put_command, inbox: Inbox, log: Callable[[str], None]):
         self.core, self.put_command, self.inbox, self.log = core, put_command, inbox, log
         self.stopped = False  # the loop has ended: the session is closing, nothing more is answered
+        self._busy = threading.Lock()  # held while an answer is planned and put
 
     def __call__(self, payload: bytes | int) -> None:
-        if self.stopped:
-            return
-        try:
-            answer = self.core.on_sense(payload)
-            if answer is not None and not self.stopped:
-                self.put_command(*answer)
-        except ProtocolError as exc:
-            self.log(f"ignored an unreadable sense message: {exc}")
-        except BaseException as exc:  # handed to the loop, which raises it
-            if not self.stopped:
+        with self._busy:
+            if self.stopped:
+                return
+            try:
+                answer = self.core.on_sense(payload)
+                if answer is not None:
+                    self.put_command(*answer)
+            except ProtocolError as exc:
+                self.log(f"ignored an unreadable sense message: {exc}")
+            except BaseException as exc:  # handed to the loop, which raises it
                 self.stopped = True
                 self.inbox.put(("fault", exc))
+
+    def stop(self) -> None:
+        """Answer nothing more, once the answer being planned (if one is) has been put: the session closes next,
+        and Zenoh refuses to undeclare a publisher another thread is putting on ("Already borrowed", seen when a
+        run ended while the last sense was being answered)."""
+        waited = self._busy.acquire(timeout=self.STOP_WAIT)
+        self.stopped = True
+        if waited:
+            self._busy.release()
 
 
 def _join(core: AgentCore, transport: Transport, inbox: Inbox, keys: Keys, timeout: float) -> JoinOk:
