@@ -506,6 +506,9 @@ def test_nearest_pairs_of_points_not_finite_or_all_at_one_place_are_every_pair()
     assert [a.tolist() for a in nearest_pairs(apart, 1.0, 5.0, others)] == [[0, 0, 1, 1, 2, 2], [0, 1, 0, 1, 0, 1]]
     together = np.zeros((3, 2))
     assert [a.tolist() for a in nearest_pairs(together, 1.0, 5.0)] == [[0, 0, 1, 1, 2, 2], [1, 2, 0, 2, 0, 1]]
+    finite = np.array([[0.0, 0.0], [1.0, 0.0], [50.0, 0.0]])
+    for reach in (-1.0, -np.inf, np.nan):  # (a negative reach once made the wider-grid search go on forever)
+        assert [a.tolist() for a in nearest_pairs(finite, reach, 0.0)] == [[0, 0, 1, 1, 2, 2], [1, 2, 0, 2, 0, 1]]
 
 
 def test_the_grid_keeps_pairs_within_reach_far_from_the_origin():

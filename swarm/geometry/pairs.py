@@ -84,8 +84,10 @@ def nearest_pairs(
     Up to ``DENSE_PAIRS`` (point, j) pairs, all finite, they come from the matrix of every distance instead: exactly
     the pairs asked for, no farther ones."""
     target = points if others is None else others
+    if not reach >= 0:  # negative or nan: every pair, as grid_pairs gives them (and no loner to look for)
+        return grid_pairs(points, reach, others=others)
     reach = reach * (1 + 1e-6) + 1e-9  # a bound computed in floating point: a little room for its rounding
-    few = len(points) * len(target) <= DENSE_PAIRS and np.isfinite(reach) and reach > 0
+    few = len(points) * len(target) <= DENSE_PAIRS and np.isfinite(reach)
     if few and np.isfinite(points).all() and np.isfinite(target).all():  # else the grid's rules: every pair
         return _dense_nearest(points, target, reach, slack, among=others is None)
     i, j = grid_pairs(points, reach, others=others)
