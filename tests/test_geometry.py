@@ -180,3 +180,17 @@ def test_swept_shape_distances_match_shapely_on_random_paths():
                 assert got[j, n] == pytest.approx(expected, abs=1e-9)
             else:
                 assert got[j, n] == pytest.approx(shape.distance(path) - 0.1, abs=1e-9)
+
+
+def test_a_point_level_with_a_vertex_of_an_edge_of_tiny_rise_is_outside():
+    """A triangle edge rising 1e-308 over 10 m: the crossing test once computed 0 * inf there, and the point 10 m
+    left of the triangle, level with that vertex, counted as inside (signed distance -10)."""
+    from swarm.geometry.outline import Outline, pair_signed_distances, signed_distances
+
+    outline = Outline.of([np.array([[0.0, 0.0], [10.0, 1e-308], [5.0, 5.0]])], [True], [0.0])
+    x, y = np.array([-10.0, 5.0]), np.array([0.0, 1.0])
+    assert signed_distances(x, y, outline)[0].tolist()[0] == 10.0
+    assert signed_distances(x, y, outline)[0].tolist()[1] < 0  # inside, as it is
+    assert (
+        pair_signed_distances(x, y, outline, np.array([0, 0])).tolist() == signed_distances(x, y, outline)[0].tolist()
+    )

@@ -160,8 +160,11 @@ def _crossings(px, py, ax, ay, ex, ey) -> np.ndarray:
     below_a = ay <= py
     below_b = (ay + ey) <= py
     straddles = below_a != below_b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        crossing_x = ax + (py - ay) * (ex / np.where(ey == 0, 1, ey))
+    # how far up the edge p's height is, then that far along it: (py - ay) / ey is in [0, 1] where the edge
+    # straddles p, so no term overflows (ex / ey first did, for a rise of 1e-308: 0 * inf, and a point outside
+    # counted as inside)
+    with np.errstate(over="ignore", invalid="ignore"):  # only where the edge does not straddle p (unused there)
+        crossing_x = ax + (py - ay) / np.where(ey == 0, 1, ey) * ex
     return straddles & (px < crossing_x)
 
 
