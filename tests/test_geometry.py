@@ -194,3 +194,24 @@ def test_a_point_level_with_a_vertex_of_an_edge_of_tiny_rise_is_outside():
     assert (
         pair_signed_distances(x, y, outline, np.array([0, 0])).tolist() == signed_distances(x, y, outline)[0].tolist()
     )
+
+
+def test_a_path_along_a_walls_own_line_beyond_its_end_never_crosses_it():
+    """Moving straight on along a wall's line, starting past its end: the closest approach is the start's distance
+    to that end. The crossing test once divided rounding noise by rounding noise there and found a crossing
+    (distance 0: a contact with a wall never approached) in about 4 % of such paths."""
+    from swarm.geometry.outline import Outline
+    from swarm.geometry.sweep import swept_shape_distances
+
+    rng = np.random.default_rng(0)
+    for _ in range(400):
+        a = rng.uniform(-10, 10, 2).round(int(rng.integers(1, 4)))
+        e = rng.uniform(-5, 5, 2).round(int(rng.integers(1, 4)))
+        if not np.hypot(*e) > 0.01:
+            continue
+        alpha = rng.choice([1.25, 1.5, 2.0, 3.0], 12)[:, None]
+        p0 = a + alpha * e
+        p1 = p0 + rng.choice([0.5, 1.0, 2.0], 12)[:, None] * e
+        wall = Outline.of([np.array([a, a + e])], [False], [0.0])
+        expected = (alpha[:, 0] - 1) * np.hypot(*e)
+        assert np.allclose(swept_shape_distances(p0, p1, wall)[0], expected, rtol=1e-9, atol=1e-12), (a, e)

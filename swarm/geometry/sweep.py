@@ -54,12 +54,16 @@ def _swept_edges(sx, sy, dx, dy, ax, ay, ex, ey) -> np.ndarray:
             _point_segment(ax + ex, ay + ey, sx, sy, dx, dy),
         ]
     )
-    # a proper crossing of the path and the edge: distance 0
+    # a proper crossing of the path and the edge: distance 0. Nearly parallel ones (the sine of their angle below
+    # 1e-12) are parallel: for a path along the edge's own line the denominator is rounding noise, and u and v
+    # noise over noise once made a path that never came within a metre of a wall cross it; the ends' distances
+    # above are then the answer (off by at most 1e-12 of the lengths for a real crossing that flat)
     denominator = _cross(dx, dy, ex, ey)
+    flat = denominator * denominator <= 1e-24 * (dx * dx + dy * dy) * (ex * ex + ey * ey)
     with np.errstate(divide="ignore", invalid="ignore"):
         u = _cross(ax - sx, ay - sy, ex, ey) / denominator  # along the path
         v = _cross(ax - sx, ay - sy, dx, dy) / denominator  # along the edge
-    crosses = (denominator != 0) & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
+    crosses = ~flat & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
     distance[crosses] = 0.0
     return distance
 
