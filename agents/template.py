@@ -12,10 +12,12 @@ a subprocess would be: the launcher waits for it and reads its exit code. Once a
 SIGTERM when the launcher dies (``PR_SET_PDEATHSIG``) and exits at once if the launcher is already gone, so no agent
 outlives it, whatever kills it.
 
-Start-up: the agents of one batch of requests hold still until the template has forked them all (a gate: a pipe
-whose write end only the template keeps, closed after the batch). Measured at 100 agents on 2 cores: without it the
-agents already forked, each runnable and starting up, starved the template, whose forks then took 20-60 ms each
-instead of 4 (100 forks 2.1 s, the agents started one at a time).
+Start-up: the agents of one batch of requests hold still until the template has forked them all and told the
+launcher their pids (a gate: a pipe whose write end only the template keeps; it then writes one byte for each agent
+answered). Measured at 100 agents on 2 cores: without it the agents already forked, each runnable and starting up,
+starved the template, whose forks then took 20-60 ms each instead of 4 (100 forks 2.1 s, the agents started one at
+a time). An agent that gets no byte (the template went away before answering for it) exits instead of running
+beside the one the launcher then starts on its own for the same robot.
 
 Requests and answers are JSON lines on a socket the launcher passes as a file descriptor:
 ``{"argv": ["agent", ...]}`` → ``{"pid": 1234}`` (or ``{"error": "..."}``).
@@ -40,7 +42,9 @@ __all__ = ["prepare", "serve"]
 
 IDLE_TIMEOUT = 600.0  # a template nobody asks anything of for this long leaves
 ADOPTION_TIMEOUT = 5.0  # seconds an agent waits for its intermediate to exit (it exits at once)
-GATE_TIMEOUT = 30.0  # seconds an agent waits for the rest of its batch to be forked (a fork takes milliseconds)
+# seconds an agent waits for its batch to be forked and answered (milliseconds; longer than the launcher waits for
+# the answers, so that an agent never gives up on a batch the launcher still expects)
+GATE_TIMEOUT = 90.0
 
 
 def prepare() -> list[str]:
@@ -126,9 +130,13 @@ def serve(control_fd: int, run: Callable[[list[str]], int]) -> int:
             lines = _read_lines(sock, buffer, IDLE_TIMEOUT)
             if lines is None or os.getppid() != launcher:
                 return 0
-            forks, pending = [], []
-            gate = os.pipe()  # (read, write): the batch's agents start once the write end is closed (module doc)
             try:
+                gate = os.pipe()  # (read, write): the batch's agents start with a byte each from it (module doc)
+            except OSError as exc:  # out of file descriptors: each request refused, as a failed fork is
+                sock.sendall(b"".join(_answer({"error": f"{type(exc).__name__}: {exc}"}) for _ in lines))
+                continue
+            try:
+                forks, pending = [], []
                 for line in lines:
                     try:
                         argv = [str(a) for a in json.loads(line)["argv"]]
@@ -136,20 +144,32 @@ def serve(control_fd: int, run: Callable[[list[str]], int]) -> int:
                         pending.append(forks[-1][1])
                     except Exception as exc:  # answered, not raised: the launcher decides what to do
                         forks.append(exc)
+                answers = []
+                for fork in forks:
+                    try:
+                        if isinstance(fork, Exception):
+                            raise fork
+                        answers.append({"pid": _agent_pid(*fork)})
+                    except Exception as exc:
+                        answers.append({"error": f"{type(exc).__name__}: {exc}"})
+                sock.sendall(b"".join(_answer(answer) for answer in answers))
+                _release(gate[1], sum(1 for answer in answers if "pid" in answer))
             finally:
                 for fd in gate:
                     os.close(fd)
-            answers = []
-            for fork in forks:
-                try:
-                    if isinstance(fork, Exception):
-                        raise fork
-                    answers.append({"pid": _agent_pid(*fork)})
-                except Exception as exc:
-                    answers.append({"error": f"{type(exc).__name__}: {exc}"})
-            sock.sendall(b"".join(json.dumps(answer).encode() + b"\n" for answer in answers))
     finally:
         sock.close()
+
+
+def _answer(answer: dict) -> bytes:
+    return json.dumps(answer).encode() + b"\n"
+
+
+def _release(gate: int, agents: int) -> None:
+    """Let ``agents`` agents of the batch start: a byte each."""
+    left = b"\0" * agents
+    while left:
+        left = left[os.write(gate, left) :]
 
 
 def _fork_agent(
@@ -211,10 +231,14 @@ def _reap(pid: int) -> None:
     os.waitpid(pid, 0)
 
 
+def _robot_of(argv: list[str]) -> str:
+    return argv[argv.index("--robot") + 1] if "--robot" in argv[:-1] else "?"
+
+
 def _name_process(argv: list[str]) -> None:
     """``ps -o comm`` and ``top`` show ``agent <robot>`` (the command line stays the template's: only its own
     process may set that, at exec)."""
-    robot = argv[argv.index("--robot") + 1] if "--robot" in argv[:-1] else "?"
+    robot = _robot_of(argv)
     try:
         import ctypes
 
@@ -226,18 +250,22 @@ def _name_process(argv: list[str]) -> None:
 def _become_agent(
     argv: list[str], run: Callable[[list[str]], int], launcher: int, middle: int, sock, gate: int
 ) -> None:
-    """In the forked agent: wait to be adopted by the launcher and for the rest of the batch to be forked, die with
-    the launcher, run ``swarm agent``; never returns."""
+    """In the forked agent: wait for the template to release it (its batch forked and answered), and to be adopted
+    by the launcher, die with the launcher, run ``swarm agent``; never returns."""
     import time
 
     code = 1
     try:
         sock.close()
-        select.select([gate], [], [], GATE_TIMEOUT)  # readable at end of file: the template has forked the batch
-        os.close(gate)
         os.setsid()  # its own session, as the launcher's subprocesses: a Ctrl-C reaches the launcher, which decides
         for signum in (signal.SIGTERM, signal.SIGINT):
             signal.signal(signum, signal.SIG_DFL)
+        ready, _, _ = select.select([gate], [], [], GATE_TIMEOUT)
+        released = bool(ready) and os.read(gate, 1) == b"\0"
+        os.close(gate)
+        if not released:  # the template went away before answering for us: the launcher starts our robot's agent
+            sys.stderr.write(f"[template] an agent forked for {_robot_of(argv)} was never answered for: it exits\n")
+            return
         deadline = time.monotonic() + ADOPTION_TIMEOUT
         while os.getppid() == middle and time.monotonic() < deadline:
             time.sleep(0.0005)

@@ -134,7 +134,7 @@ CRASHING_TEMPLATE = textwrap.dedent(
     from swarm.agents.template import prepare, serve
 
     def run(argv):
-        print("agent", argv[-1], "starts", file=sys.stderr, flush=True)
+        sys.stderr.write(f"agent {argv[-1]} starts\\n")  # one write: the agents start at once, on one file
         if argv[-1] == "crash":
             raise ZeroDivisionError("a bug in the agent")
         return int(argv[-1])
@@ -173,7 +173,7 @@ def test_an_agent_that_crashes_in_the_template_prints_its_traceback_and_exits_1(
     assert template.process.wait(timeout=10) == 0
     text = err.read_text()
     assert "Traceback (most recent call last)" in text and "ZeroDivisionError: a bug in the agent" in text, text
-    assert all(f"agent {a} starts" in text for a in ("crash", "0", "7"))
+    assert all(f"agent {a} starts" in text for a in ("crash", "0", "7")), text
 
 
 SLOW_FORKING_TEMPLATE = textwrap.dedent(
@@ -226,6 +226,47 @@ def test_the_agents_of_a_batch_start_once_the_template_has_forked_them_all(tmp_p
     starts = {line[1]: float(line[2]) for line in lines if line[0] == "agent"}
     assert len(forks) == 4 and sorted(starts) == ["0", "1", "2", "3"], lines
     assert min(starts.values()) >= max(forks) - 0.15, (forks, starts)  # the last fork's return, minus its sleep
+
+
+def test_agents_of_a_batch_the_template_never_answered_for_exit_without_running(tmp_path, capfd):
+    """The template dies while it forks a batch: the launcher learns no pid of that batch and starts those robots'
+    agents on its own, so the agents already forked must not run beside them: each says so and exits, none runs."""
+    import threading
+
+    from swarm.process.launch import AgentTemplate
+
+    script, log = tmp_path / "template.py", tmp_path / "log"
+    script.write_text(SLOW_FORKING_TEMPLATE)
+    template = AgentTemplate([sys.executable, str(script), "--log", str(log)])
+
+    def kill_after_two_forks():
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and (not log.exists() or log.read_text().count("forked") < 2):
+            time.sleep(0.01)
+        template.process.kill()
+
+    killer = threading.Thread(target=kill_after_two_forks)
+    killer.start()
+    try:
+        with pytest.raises(OSError, match="template exited"):
+            template.spawn([["agent", "--robot", f"r{k}"] for k in range(6)])
+    finally:
+        killer.join(30)
+        template.close()
+    codes, deadline = [], time.monotonic() + 15
+    while time.monotonic() < deadline:  # the forked agents (and intermediates) are ours now: a child subreaper
+        try:
+            pid, status = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            break  # none left
+        if pid:
+            codes.append(os.waitstatus_to_exitcode(status))
+        else:
+            time.sleep(0.01)
+    forked = log.read_text().count("forked")
+    said = capfd.readouterr().err.count("was never answered for: it exits")
+    assert forked >= 2 and said >= forked and 1 in codes and codes.count(1) <= said, (forked, said, codes)
+    assert "agent r" not in log.read_text(), log.read_text()  # none ran
 
 
 def test_the_template_refuses_to_start_once_zenoh_is_imported():
