@@ -21,7 +21,7 @@ from swarm.core.seeding import robot_rng
 from swarm.core.shapes import ShapeSet
 from swarm.core.views import Rows, Views
 from swarm.geometry.outline import Outline, closest_points, pair_signed_distances, signed_distances
-from swarm.geometry.pairs import nearest_pairs
+from swarm.geometry.pairs import loosened, nearest_pairs
 from swarm.geometry.raycast import apply_noise, beam_layout, cast_scans, segments_of
 from swarm.geometry.sweep import swept_disc_gaps, swept_pair_gaps, swept_shape_distances, swept_shape_pair_distances
 from swarm.planning.observation import Observation, Scan
@@ -544,10 +544,10 @@ class World:
         return gap, swept
 
     def _swept_obstacle_gaps(
-        self, before: tuple[np.ndarray, np.ndarray, np.ndarray], swept_obstacle: np.ndarray, surface: np.ndarray
+        self, before: tuple[np.ndarray, np.ndarray, np.ndarray], swept_obstacle: np.ndarray, surface_now: np.ndarray
     ) -> np.ndarray:
         """The smallest gaps (robots, bodies) during the last tick, every body moving straight from where it was to
-        where it is: the disc obstacles' ``swept_obstacle``, then the shapes' and the map's (``surface``: each
+        where it is: the disc obstacles' ``swept_obstacle``, then the shapes' and the map's (``surface_now``: each
         robot's signed distance to each shape now, (robots, shapes))."""
         robots_then, _, anchors_then = before
         robots, radii = self.robot_positions, self.robot_radii
@@ -556,15 +556,15 @@ class World:
             anchors = self._bodies_now()[1]
             if self.shapes.moving:
                 # each path in the shape's own frame (its turning within the tick is neglected)
-                surface = np.vstack(
+                swept_shapes = np.vstack(
                     [
                         swept_shape_distances(robots_then + (anchors[j] - anchors_then[j]), robots, outline.select([j]))
                         for j in range(len(self.shape_ids))
                     ]
                 )
             else:
-                surface = self._swept_still_shapes(robots_then, outline, surface)
-            swept_obstacle = np.hstack([swept_obstacle, surface.T - radii[:, None]])
+                swept_shapes = self._swept_still_shapes(robots_then, outline, surface_now)
+            swept_obstacle = np.hstack([swept_obstacle, swept_shapes.T - radii[:, None]])
         if self.map is not None:
             along = self.map.swept_distance(robots_then, robots) - radii
             swept_obstacle = np.hstack([swept_obstacle, along[:, None]])
@@ -590,8 +590,7 @@ class World:
         nearest = (np.hypot(x - first[:, 0], y - first[:, 1]) - outline.half_thickness).min(axis=1)  # no less
         step = 0.0 if robots_then is None else np.hypot(*(robots - robots_then).T)[:, None]
         reach = np.maximum(np.maximum(nearest, self.sensor_ranges), radii)[:, None]
-        room = 1e-6 * (below + step + np.abs(reach)) + 1e-9  # bounds computed in floating point
-        i, j = np.nonzero(below - step - room <= reach)
+        i, j = np.nonzero(below - step <= loosened(reach) + 1e-6 * (below + step))
         surface = np.full((n, shapes), np.inf)
         surface[i, j] = pair_signed_distances(robots[i, 0], robots[i, 1], outline, j)
         return surface
@@ -603,14 +602,14 @@ class World:
         now's (signed distances change no faster than the point moves); the others are +inf, deciding nothing."""
         robots, radii = self.robot_positions, self.robot_radii
         n, shapes = surface.shape
-        # a closed shape with a thickness has a signed distance that jumps at its edges: no bound from now's
+        # a closed shape with a thickness has a signed distance that jumps at its edges: no bound from now's (a guard:
+        # the scenario format gives polygons and boxes no thickness)
         if n * shapes < SPARSE_SHAPE_PAIRS or (outline.closed & (outline.half_thickness > 0)).any():
             return swept_shape_distances(robots_then, robots, outline)
         step = np.hypot(robots[:, 0] - robots_then[:, 0], robots[:, 1] - robots_then[:, 1])[:, None]
         bound = np.maximum(surface.min(axis=1), radii)[:, None]  # a contact is below the radius
-        room = 1e-6 * (np.abs(surface) + step + np.abs(bound)) + 1e-9  # bounds computed in floating point
-        with np.errstate(invalid="ignore"):  # a pair not measured now (+inf) is not during the tick either
-            i, j = np.nonzero(surface - step - room <= bound)
+        near = surface - step <= loosened(bound) + 1e-6 * (np.abs(surface) + step)
+        i, j = np.nonzero(near & np.isfinite(surface))  # a pair not measured now (+inf) is not during the tick either
         swept = np.full((shapes, n), np.inf)
         swept[j, i] = swept_shape_pair_distances(robots_then, robots, outline, i, j)
         return swept

@@ -28,7 +28,7 @@ __all__ = [
     "closest_points",
     "cut_edges",
     "edge_distances",
-    "edges_of",
+    "edges_of_pairs",
     "equivalent_radius",
     "pair_signed_distances",
     "pieces",
@@ -204,7 +204,7 @@ def signed_distances(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarr
     )  # fmt: skip
 
 
-def edges_of(outline: Outline, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def edges_of_pairs(outline: Outline, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For pairs whose k-th is with shape ``shape[k]``: every such pair's edges in a row (their indices), the pair
     each belongs to, and where each pair's edges start in that row."""
     ends = np.append(outline.first_edge[1:], len(outline.origins))
@@ -218,7 +218,7 @@ def pair_signed_distances(x: np.ndarray, y: np.ndarray, outline: Outline, shape:
     :func:`signed_distances`' matrix, for a few pairs of a large one."""
     if not len(shape):
         return np.zeros(0, dtype=np.result_type(x, outline.origins))
-    edge, owner, heads = edges_of(outline, shape)
+    edge, owner, heads = edges_of_pairs(outline, shape)
     o, e = outline.origins[edge], outline.edges[edge]
     return _signed(
         x[owner], y[owner], o[:, 0], o[:, 1], e[:, 0], e[:, 1], outline.inverse_length2[edge], heads,

@@ -1,16 +1,23 @@
 """Who is near whom among many points, without looking at every pair: a uniform grid of square cells, the points
 sorted by cell, each cell's neighbours found by binary search. Pure numpy; the cost grows with the points and the
-pairs found, not with the square of the points."""
+pairs found, not with the square of the points (below DENSE_PAIRS pairs, where one matrix of every distance is
+faster, :func:`nearest_pairs` uses that)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["grid_pairs", "nearest_pairs", "ranges"]
+__all__ = ["grid_pairs", "loosened", "nearest_pairs", "ranges"]
 
 # up to this many (point, other) pairs a distance matrix finds nearest_pairs' pairs faster than the grids (measured,
 # robots on a ring 3.9 m apart: 30 robots 32 against 571 us, 100 robots 174 against 517; 200 robots 1090 against 222)
 DENSE_PAIRS = 10_000
+
+
+def loosened(bound):
+    """A bound computed in floating point with a little room for its rounding: 1e-6 of itself, and 1e-9."""
+    return bound * (1 + 1e-6) + 1e-9
+
 
 _OFFSETS = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)], dtype=np.int64)
 
@@ -86,7 +93,7 @@ def nearest_pairs(
     target = points if others is None else others
     if not reach >= 0:  # negative or nan: every pair, as grid_pairs gives them (and no loner to look for)
         return grid_pairs(points, reach, others=others)
-    reach = reach * (1 + 1e-6) + 1e-9  # a bound computed in floating point: a little room for its rounding
+    reach = loosened(reach)
     few = len(points) * len(target) <= DENSE_PAIRS and np.isfinite(reach)
     if few and np.isfinite(points).all() and np.isfinite(target).all():  # else the grid's rules: every pair
         return _dense_nearest(points, target, reach, slack, among=others is None)
@@ -125,7 +132,7 @@ def _dense_nearest(
     if among:
         np.fill_diagonal(distance, np.inf)
     nearest = distance.min(axis=1, keepdims=True)
-    keep = (distance <= reach) | (distance <= (nearest + slack) * (1 + 1e-6) + 1e-9)
+    keep = (distance <= reach) | (distance <= loosened(nearest + slack))
     if among:
         np.fill_diagonal(keep, False)
     i, j = np.nonzero(keep)
@@ -143,4 +150,4 @@ def _short_of(
         heads = np.flatnonzero(np.concatenate([[True], i[1:] != i[:-1]]))
         distance = np.hypot(points[i, 0] - target[j, 0], points[i, 1] - target[j, 1])
         nearest[i[heads]] = np.minimum.reduceat(distance, heads)
-    return rows[(nearest[rows] + slack) * (1 + 1e-6) + 1e-9 > cell]
+    return rows[loosened(nearest[rows] + slack) > cell]

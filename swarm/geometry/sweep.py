@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm.geometry.outline import Outline, edges_of, pair_signed_distances, signed_distances
+from swarm.geometry.outline import Outline, edges_of_pairs, pair_signed_distances, signed_distances
 
 __all__ = ["swept_disc_gaps", "swept_pair_gaps", "swept_shape_distances", "swept_shape_pair_distances"]
 
@@ -93,7 +93,7 @@ def swept_shape_pair_distances(
     of :func:`swept_shape_distances`' matrix, for a few pairs of a large one)."""
     if not len(point):
         return np.zeros(0)
-    edge, owner, heads = edges_of(outline, shape)
+    edge, owner, heads = edges_of_pairs(outline, shape)
     o, e, change, path = outline.origins[edge], outline.edges[edge], p1 - p0, point[owner]
     distance = _swept_edges(
         p0[path, 0], p0[path, 1], change[path, 0], change[path, 1], o[:, 0], o[:, 1], e[:, 0], e[:, 1]
