@@ -166,7 +166,9 @@ def _answer(answer: dict) -> bytes:
 
 
 def _release(gate: int, agents: int) -> None:
-    """Let ``agents`` agents of the batch start: a byte each."""
+    """Let ``agents`` agents of the batch start: a byte each. The batch's agents take them in no set order: were a
+    fork's agent alive although its pid never came (a fork refused after the fact), it could take the byte of an
+    answered one, which would exit, and the launcher would see that agent fail."""
     left = b"\0" * agents
     while left:
         left = left[os.write(gate, left) :]
@@ -182,7 +184,7 @@ def _fork_agent(
 ):
     """Fork the intermediate that forks the agent; (its pid, the pipe on which it says the agent's pid). ``pending``:
     the pipes of the forks not answered yet (not the business of this one: closed in it); ``gate``: the batch's
-    (read, write) pipe, whose end of file lets the agent start."""
+    (read, write) pipe, on which the template releases each agent with a byte."""
     read_end, write_end = os.pipe()
     sys.stdout.flush()
     sys.stderr.flush()
