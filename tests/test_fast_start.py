@@ -269,6 +269,25 @@ def test_agents_of_a_batch_the_template_never_answered_for_exit_without_running(
     assert "agent r" not in log.read_text(), log.read_text()  # none ran
 
 
+def test_a_template_too_slow_to_answer_is_stopped_and_its_unanswered_agents_never_run(tmp_path):
+    """The launcher gives up waiting for a batch's answers and starts those robots' agents on its own: the template,
+    still forking, must not release its agents later (found by a review: they ran beside the launcher's, untracked)."""
+    from swarm.process.launch import AgentTemplate
+
+    script, log = tmp_path / "template.py", tmp_path / "log"
+    script.write_text(SLOW_FORKING_TEMPLATE)
+    template = AgentTemplate([sys.executable, str(script), "--log", str(log)])
+    try:
+        template.spawn([["agent", "--robot", "warm-up"]], timeout=60)  # the template's imports done
+        with pytest.raises(OSError, match=r"did not answer within 0\.5 s"):
+            template.spawn([["agent", "--robot", f"r{k}"] for k in range(6)], timeout=0.5)  # 6 forks of 0.15 s
+        assert template.process.poll() is not None  # stopped
+    finally:
+        template.close()
+    time.sleep(1.0)  # time enough for a released agent to run
+    assert [line for line in log.read_text().splitlines() if line.startswith("agent r")] == [], log.read_text()
+
+
 def test_the_template_refuses_to_start_once_zenoh_is_imported():
     result = subprocess.run(
         [sys.executable, "-c", "import zenoh; from swarm.agents.template import prepare; prepare()"],

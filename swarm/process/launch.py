@@ -209,7 +209,8 @@ class AgentTemplate:
         forks while its first children start). ``timeout``: how long the template may take to answer them all (its
         first answer waits for its imports). One entry per argv: the agent, or None where the template could not
         fork it (its reason in ``self.refusals``). Every answer is read, so no forked agent goes untracked. Raises
-        OSError when the template stops answering (the agents answered so far are in ``self.forked``)."""
+        OSError when the template stops answering (the agents answered so far are in ``self.forked``; one that did
+        not answer in time is killed first, so that the agents it forked and never answered for do not start)."""
         self.forked: list[ForkedChild | None] = []
         self.refusals: list[str] = []
         self._socket.sendall(b"".join(json.dumps({"argv": argv}).encode() + b"\n" for argv in argvs))
@@ -219,6 +220,9 @@ class AgentTemplate:
                 left = deadline - time.monotonic()
                 ready = select.select([self._socket], [], [], left)[0] if left > 0 else []
                 if not ready:
+                    # the launcher starts the rest itself: the agents forked but not answered for must never run
+                    # beside those (the template's death withholds their release)
+                    self._kill()
                     raise OSError(f"the agent template did not answer within {timeout:g} s")
                 chunk = self._socket.recv(65536)
                 if not chunk:
@@ -234,6 +238,11 @@ class AgentTemplate:
                 self.refusals.append(f"the agent template could not fork an agent: {reason or line[:200]!r}")
                 self.forked.append(None)
         return self.forked
+
+    def _kill(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait(timeout=10)
 
     def close(self) -> None:
         """No more agents: the template leaves (the agents it forked are ours and go on)."""
