@@ -215,3 +215,27 @@ def test_a_path_along_a_walls_own_line_beyond_its_end_never_crosses_it():
         wall = Outline.of([np.array([a, a + e])], [False], [0.0])
         expected = (alpha[:, 0] - 1) * np.hypot(*e)
         assert np.allclose(swept_shape_distances(p0, p1, wall)[0], expected, rtol=1e-9, atol=1e-12), (a, e)
+
+
+def test_points_level_with_a_vertex_are_inside_or_outside_as_shapely_says():
+    """The crossing number must see each vertex at one height: origin + edge rounds (-5 + (0.2 - -5) is
+    0.20000000000000018), and a point level with such a vertex once got the wrong parity (10 m outside a triangle,
+    'inside' at depth 10; found by a review)."""
+    triangle = Outline.of([np.array([[0.0, -5.0], [10.0, 0.2], [0.0, 5.0]])], [True], [0.0])
+    assert signed_distances(np.array([-10.0, 3.0]), np.array([0.2, 0.2]), triangle)[0].tolist() == [10.0, -3.0]
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        count = int(rng.integers(3, 8))
+        angles = rng.uniform(0, 2 * np.pi) + 2 * np.pi * (np.arange(count) + rng.uniform(0, 0.5, count)) / count
+        vertices = np.c_[rng.uniform(0.5, 9, count) * np.cos(angles), rng.uniform(0.5, 9, count) * np.sin(angles)]
+        vertices = vertices.round(1)  # round numbers, as in scenario files
+        polygon, outline = Polygon(vertices), Outline.of([vertices], [True], [0.0])
+        if not polygon.is_valid:
+            continue
+        y = np.repeat(vertices[:, 1], 9)
+        x = np.tile(np.linspace(-12, 12, 9), count)
+        signed = signed_distances(x, y, outline)[0]
+        for px, py, d in zip(x, y, signed):
+            point = Point(px, py)
+            if polygon.boundary.distance(point) > 1e-9:
+                assert (d < 0) == polygon.contains(point), (vertices.tolist(), px, py, d)

@@ -15,6 +15,7 @@ the functions keep the dtype of their inputs.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -108,6 +109,20 @@ class Outline:
     def __len__(self) -> int:
         return len(self.first_edge)
 
+    @functools.cached_property
+    def end_heights(self) -> np.ndarray:
+        """(E,) the y of each edge's end as the next edge of its shape starts (a closed shape's last: its first
+        vertex): origins + edges rounds, and the crossing number must see each vertex at one height."""
+        ends = self.origins[:, 1] + self.edges[:, 1]
+        last = np.append(self.first_edge[1:], len(self.origins)) - 1
+        inner = np.ones(len(self.origins), dtype=bool)
+        inner[last] = False
+        inner_edges = np.flatnonzero(inner)
+        ends[inner_edges] = self.origins[inner_edges + 1, 1]
+        closed = last[self.closed]
+        ends[closed] = self.origins[self.first_edge[self.closed], 1]
+        return ends
+
     def boxes(self) -> tuple[np.ndarray, np.ndarray]:
         """Each shape's bounding box of its edges: the lowest and the highest corners, (J, 2) each."""
         tails = self.origins + self.edges
@@ -155,27 +170,28 @@ def _offsets(px, py, ax, ay, ex, ey, inverse_length2) -> tuple[np.ndarray, np.nd
     return dx, dy
 
 
-def _crossings(px, py, ax, ay, ex, ey) -> np.ndarray:
-    """Whether the ray from p toward +x crosses each edge (the crossing number's terms; shapes as _offsets)."""
+def _crossings(px, py, ax, ay, ex, ey, by) -> np.ndarray:
+    """Whether the ray from p toward +x crosses each edge (the crossing number's terms; shapes as _offsets; ``by``:
+    the edge's end's height, Outline.end_heights)."""
     below_a = ay <= py
-    below_b = (ay + ey) <= py
+    below_b = by <= py
     straddles = below_a != below_b
-    # how far up the edge p's height is, then that far along it: (py - ay) / ey is in [0, 1] where the edge
-    # straddles p, so no term overflows (ex / ey first did, for a rise of 1e-308: 0 * inf, and a point outside
-    # counted as inside)
+    # how far up the edge p's height is, then that far along it: (py - ay) / ey is in [0, 1] (up to rounding) where
+    # the edge straddles p, so no term overflows (ex / ey first did, for a rise of 1e-308: 0 * inf, and a point
+    # outside counted as inside)
     with np.errstate(over="ignore", invalid="ignore"):  # only where the edge does not straddle p (unused there)
         crossing_x = ax + (py - ay) / np.where(ey == 0, 1, ey) * ex
     return straddles & (px < crossing_x)
 
 
-def _signed(px, py, ax, ay, ex, ey, inverse_length2, heads, half_thickness, closed) -> np.ndarray:
+def _signed(px, py, ax, ay, ex, ey, by, inverse_length2, heads, half_thickness, closed) -> np.ndarray:
     """Each shape's signed distance from its edges' terms (axis 0: edges, grouped by ``heads``)."""
     distance = np.hypot(*_offsets(px, py, ax, ay, ex, ey, inverse_length2))
     if len(heads) < len(distance):  # some shape has several edges
         distance = np.minimum.reduceat(distance, heads, axis=0)
     distance -= half_thickness
     if closed.any():
-        counts = np.add.reduceat(_crossings(px, py, ax, ay, ex, ey).astype(np.int32), heads, axis=0)
+        counts = np.add.reduceat(_crossings(px, py, ax, ay, ex, ey, by).astype(np.int32), heads, axis=0)
         np.negative(distance, out=distance, where=(counts % 2 == 1) & closed)
     return distance
 
@@ -199,8 +215,8 @@ def signed_distances(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarr
         return np.zeros((0, len(x)), dtype=np.result_type(x, outline.origins))
     o, e = outline.origins, outline.edges
     return _signed(
-        x[None, :], y[None, :], o[:, 0:1], o[:, 1:2], e[:, 0:1], e[:, 1:2], outline.inverse_length2[:, None],
-        outline.first_edge, outline.half_thickness[:, None], outline.closed[:, None],
+        x[None, :], y[None, :], o[:, 0:1], o[:, 1:2], e[:, 0:1], e[:, 1:2], outline.end_heights[:, None],
+        outline.inverse_length2[:, None], outline.first_edge, outline.half_thickness[:, None], outline.closed[:, None],
     )  # fmt: skip
 
 
@@ -220,8 +236,9 @@ def pair_signed_distances(x: np.ndarray, y: np.ndarray, outline: Outline, shape:
         return np.zeros(0, dtype=np.result_type(x, outline.origins))
     edge, owner, heads = edges_of_pairs(outline, shape)
     o, e = outline.origins[edge], outline.edges[edge]
+    heights, inverse = outline.end_heights[edge], outline.inverse_length2[edge]
     return _signed(
-        x[owner], y[owner], o[:, 0], o[:, 1], e[:, 0], e[:, 1], outline.inverse_length2[edge], heads,
+        x[owner], y[owner], o[:, 0], o[:, 1], e[:, 0], e[:, 1], heights, inverse, heads,
         outline.half_thickness[shape], outline.closed[shape],
     )  # fmt: skip
 
