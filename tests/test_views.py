@@ -446,6 +446,33 @@ def test_swept_distances_to_shapes_from_the_pairs_that_matter_give_what_the_matr
         assert rest_a == rest_b
 
 
+def test_a_robots_nearest_wall_far_from_the_origin_is_measured(monkeypatch):
+    """At 5e8 m a wall's widened box corner rounds by 3e-8 m, more than 1e-6 of a gap of 0.5 mm: the sparse bounds
+    have room for the coordinates' rounding too (a review found the robot's nearest wall left unmeasured)."""
+    x, thickness, short = 5e8, 0.0009509590593626759, 0.0009493827938486421
+    text = f"""max_ticks = 10
+bounds = [{x - 10.0!r}, -10.0, {x + 10.0!r}, 10.0]
+[[obstacles]]
+id = "wall"
+shape = "wall"
+points = [[{x!r}, 0.0], [{x + 1.0!r}, 0.0]]
+thickness = {thickness!r}
+[[robots]]
+id = "r0"
+start = [{x - short!r}, 0.0]
+radius = 0.0001
+sensor_range = 0.0
+moving_step = 0.1
+"""
+    results = []
+    for sparse_from in (0, 10**12):
+        monkeypatch.setattr(world_module, "SPARSE_SHAPE_PAIRS", sparse_from)
+        w = World(parse_scenario(text))
+        w.step({})
+        results.append((w.clearance_now.tobytes(), dataclasses.astuple(w.stats["r0"])))
+    assert results[0] == results[1] and np.isfinite(np.frombuffer(results[0][0])).all()
+
+
 @pytest.mark.parametrize("only_some", [False, True])
 def test_the_grid_finds_every_pair_within_reach_and_no_robot_with_itself(only_some):
     rng = np.random.default_rng(7)

@@ -590,7 +590,8 @@ class World:
         nearest = (np.hypot(x - first[:, 0], y - first[:, 1]) - outline.half_thickness).min(axis=1)  # no less
         step = 0.0 if robots_then is None else np.hypot(*(robots - robots_then).T)[:, None]
         reach = np.maximum(np.maximum(nearest, self.sensor_ranges), radii)[:, None]
-        i, j = np.nonzero(below - step <= loosened(reach) + 1e-6 * (below + step))
+        room = 1e-6 * (below + step) + _far_room(robots, outline.origins, outline.edges)
+        i, j = np.nonzero(below - step <= loosened(reach) + room)
         surface = np.full((n, shapes), np.inf)
         surface[i, j] = pair_signed_distances(robots[i, 0], robots[i, 1], outline, j)
         return surface
@@ -608,7 +609,8 @@ class World:
             return swept_shape_distances(robots_then, robots, outline)
         step = np.hypot(robots[:, 0] - robots_then[:, 0], robots[:, 1] - robots_then[:, 1])[:, None]
         bound = np.maximum(surface.min(axis=1), radii)[:, None]  # a contact is below the radius
-        near = surface - step <= loosened(bound) + 1e-6 * (np.abs(surface) + step)
+        room = 1e-6 * (np.abs(surface) + step) + _far_room(robots, robots_then, outline.origins, outline.edges)
+        near = surface - step <= loosened(bound) + room
         i, j = np.nonzero(near & np.isfinite(surface))  # a pair not measured now (+inf) is not during the tick either
         swept = np.full((shapes, n), np.inf)
         swept[j, i] = swept_shape_pair_distances(robots_then, robots, outline, i, j)
@@ -750,6 +752,13 @@ class World:
                     self.events.append(
                         Event(self.tick, EventKind.COLLISION, robot_id, "robot:" + self.robot_ids[k], depth)
                     )
+
+
+def _far_room(*coordinates: np.ndarray) -> float:
+    """What rounding may take from a distance computed among these coordinates: a few ulps of the largest (at 5e8 m
+    a box corner rounds by 3e-8 m, more than 1e-6 of a sub-millimetre gap: a review found a robot's nearest wall
+    dropped there)."""
+    return 64 * float(np.spacing(max(float(np.abs(c).max(initial=0.0)) for c in coordinates)))
 
 
 # from this many robot-obstacle pairs, and obstacles, the grid's pairs beat the dense (robots, obstacles) matrices
