@@ -104,12 +104,15 @@ def _warm_up() -> None:
 
 def _read_lines(sock: socket.socket, buffer: bytearray, timeout: float) -> list[bytes] | None:
     """Every complete line the launcher has sent by now (waiting up to ``timeout`` s for the first), or None at end
-    of file or when nothing came in time."""
+    of file (or a reset: the launcher closed with answers unread), or when nothing came in time."""
     while b"\n" not in buffer:
         ready, _, _ = select.select([sock], [], [], timeout)
         if not ready:
             return None
-        chunk = sock.recv(1 << 20)
+        try:
+            chunk = sock.recv(1 << 20)
+        except ConnectionResetError:
+            return None
         if not chunk:
             return None
         buffer += chunk
@@ -188,7 +191,12 @@ def _fork_agent(
     read_end, write_end = os.pipe()
     sys.stdout.flush()
     sys.stderr.flush()
-    middle = os.fork()
+    try:
+        middle = os.fork()
+    except OSError:
+        os.close(read_end)
+        os.close(write_end)
+        raise
     if middle == 0:  # the intermediate: fork the agent, say its pid, leave (so the launcher adopts it)
         code = 0
         try:
@@ -266,7 +274,7 @@ def _become_agent(
         released = bool(ready) and os.read(gate, 1) == b"\0"
         os.close(gate)
         if not released:  # the template went away before answering for us: the launcher starts our robot's agent
-            sys.stderr.write(f"[template] an agent forked for {_robot_of(argv)} was never answered for: it exits\n")
+            sys.stderr.write(f"[template] an agent forked for {_robot_of(argv)} was not released: it exits\n")
             return
         deadline = time.monotonic() + ADOPTION_TIMEOUT
         while os.getppid() == middle and time.monotonic() < deadline:

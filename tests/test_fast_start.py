@@ -264,7 +264,7 @@ def test_agents_of_a_batch_the_template_never_answered_for_exit_without_running(
         else:
             time.sleep(0.01)
     forked = log.read_text().count("forked")
-    said = capfd.readouterr().err.count("was never answered for: it exits")
+    said = capfd.readouterr().err.count("was not released: it exits")
     assert forked >= 2 and said >= forked and 1 in codes and codes.count(1) <= said, (forked, said, codes)
     assert "agent r" not in log.read_text(), log.read_text()  # none ran
 

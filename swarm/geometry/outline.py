@@ -176,11 +176,12 @@ def _crossings(px, py, ax, ay, ex, ey, by) -> np.ndarray:
     below_a = ay <= py
     below_b = by <= py
     straddles = below_a != below_b
-    # how far up the edge p's height is, then that far along it: (py - ay) / ey is in [0, 1] (up to rounding) where
-    # the edge straddles p, so no term overflows (ex / ey first did, for a rise of 1e-308: 0 * inf, and a point
-    # outside counted as inside)
+    # how far up the edge p's height is, then that far along it: where the edge straddles p, (py - ay) / ey is in
+    # [0, 1] but for rounding (ey is the end's height less ay, rounded: up to 1.4 for a rise of an ulp, found by a
+    # review), so no term overflows (ex / ey first did, for a rise of 1e-308: 0 * inf, and a point outside counted
+    # as inside) and the crossing stays on the edge
     with np.errstate(over="ignore", invalid="ignore"):  # only where the edge does not straddle p (unused there)
-        crossing_x = ax + (py - ay) / np.where(ey == 0, 1, ey) * ex
+        crossing_x = ax + np.clip((py - ay) / np.where(ey == 0, 1, ey), 0.0, 1.0) * ex
     return straddles & (px < crossing_x)
 
 
