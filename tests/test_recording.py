@@ -426,9 +426,9 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
             "kill",
             "--wait-for-recorder",
             "--moving-step",
-            "0.02",
+            "0.004",  # ~5 000 ticks to the targets: b is still on its way when it is killed (3 robots tick ~600/s)
             "--max-ticks",
-            "20000",
+            "50000",
             "--rejoin-timeout",
             "1",
         ],
