@@ -426,7 +426,7 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
             "kill",
             "--wait-for-recorder",
             "--moving-step",
-            "0.004",  # ~5 000 ticks to the targets: b is still on its way when it is killed (3 robots tick ~600/s)
+            "0.004",  # ~5 000 ticks to the targets: b is still on its way when it is killed (3 robots: ~500 ticks/s)
             "--max-ticks",
             "50000",
             "--rejoin-timeout",
