@@ -265,7 +265,9 @@ def test_agents_of_a_batch_the_template_never_answered_for_exit_without_running(
             time.sleep(0.01)
     forked = log.read_text().count("forked")
     said = capfd.readouterr().err.count("was not released: it exits")
-    assert forked >= 2 and said >= forked and 1 in codes and codes.count(1) <= said, (forked, said, codes)
+    # (exit codes: the agents' are 1, but an intermediate whose pipe's reader died exits 1 too, and agents orphaned
+    # after the subreaper setting is given back go to init: only what they said and did is checked)
+    assert forked >= 2 and said >= forked, (forked, said, codes)
     assert "agent r" not in log.read_text(), log.read_text()  # none ran
 
 
