@@ -505,18 +505,18 @@ class World:
         return obstacles, self._shape_starts
 
     def _disc_gaps(
-        self, obstacles: np.ndarray, before: tuple[np.ndarray, np.ndarray] | None
+        self, obstacles: np.ndarray, before: tuple[np.ndarray, np.ndarray] | None, moved: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """(robots, disc obstacles): the gaps now, and the smallest during the last tick given ``before`` (robots
-        and obstacles then). From SPARSE_PAIRS pairs and SPARSE_OBSTACLES obstacles on only those that may matter
-        are measured (a grid's neighbours, and each robot's pairs that may hold its smallest gap: nearest_pairs),
-        unless one huge disc, sensor or jump would have the grid pair nearly everybody; the others are +inf, as no
-        detection, contact or smallest clearance can be decided by them."""
+        and obstacles then; ``moved``: how far each robot moved). From SPARSE_PAIRS pairs and SPARSE_OBSTACLES
+        obstacles on only those that may matter are measured (a grid's neighbours, and each robot's pairs that may
+        hold its smallest gap: nearest_pairs), unless one huge disc, sensor or jump would have the grid pair nearly
+        everybody; the others are +inf, as no detection, contact or smallest clearance can be decided by them."""
         robots, radii, sizes = self.robot_positions, self.robot_radii, self.obstacle_radii
         n, m = len(robots), len(obstacles)
         if n * m < SPARSE_PAIRS or m < SPARSE_OBSTACLES:
             return self._dense_disc_gaps(obstacles, before)
-        robot_step = 0.0 if before is None else float(np.hypot(*(robots - before[0]).T).max())
+        robot_step = float(moved.max())
         obstacle_step = 0.0 if before is None else float(np.hypot(*(obstacles - before[1]).T).max())
         biggest, largest = float(radii.max()), float(sizes.max())
         # a pair beyond `reach` can be neither detected, nor touching, nor touch during the tick; a robot's smallest
@@ -544,7 +544,11 @@ class World:
         return gap, swept
 
     def _swept_obstacle_gaps(
-        self, before: tuple[np.ndarray, np.ndarray, np.ndarray], swept_obstacle: np.ndarray, surface_now: np.ndarray
+        self,
+        before: tuple[np.ndarray, np.ndarray, np.ndarray],
+        swept_obstacle: np.ndarray,
+        surface_now: np.ndarray,
+        moved: np.ndarray,
     ) -> np.ndarray:
         """The smallest gaps (robots, bodies) during the last tick, every body moving straight from where it was to
         where it is: the disc obstacles' ``swept_obstacle``, then the shapes' and the map's (``surface_now``: each
@@ -563,23 +567,23 @@ class World:
                     ]
                 )
             else:
-                swept_shapes = self._swept_still_shapes(robots_then, outline, surface_now)
+                swept_shapes = self._swept_still_shapes(robots_then, outline, surface_now, moved)
             swept_obstacle = np.hstack([swept_obstacle, swept_shapes.T - radii[:, None]])
         if self.map is not None:
             along = self.map.swept_distance(robots_then, robots) - radii
             swept_obstacle = np.hstack([swept_obstacle, along[:, None]])
         return swept_obstacle
 
-    def _shape_surface(self, outline: Outline, robots_then: np.ndarray | None) -> np.ndarray:
+    def _shape_surface(self, outline: Outline, moved: np.ndarray) -> np.ndarray:
         """(robots, shapes): each robot centre's signed distance to each shape now. From SPARSE_SHAPE_PAIRS pairs
-        on, only for the pairs that may decide a detection, an overlap, a robot's nearest body or (moved from
-        ``robots_then``) a contact or smallest value during the tick: a shape's box (widened by its half-thickness)
+        on, only for the pairs that may decide a detection, an overlap, a robot's nearest body or (each having
+        ``moved`` that far) a contact or smallest value during the tick: a shape's box (widened by its half-thickness)
         is no farther than its surface, its first vertex (less the half-thickness) no nearer; the others are +inf."""
         robots, radii = self.robot_positions, self.robot_radii
         n, shapes = len(robots), len(outline)
         if n * shapes < SPARSE_SHAPE_PAIRS:
             return signed_distances(robots[:, 0], robots[:, 1], outline).T
-        low, high = outline.boxes()
+        low, high = outline.boxes
         low, high = low - outline.half_thickness[:, None], high + outline.half_thickness[:, None]
         x, y = robots[:, 0:1], robots[:, 1:2]
         below = np.hypot(
@@ -588,7 +592,7 @@ class World:
         )  # (n, shapes): no more than the distance to the surface outside the box; 0 inside it
         first = outline.origins[outline.first_edge]
         nearest = (np.hypot(x - first[:, 0], y - first[:, 1]) - outline.half_thickness).min(axis=1)  # no less
-        step = 0.0 if robots_then is None else np.hypot(*(robots - robots_then).T)[:, None]
+        step = moved[:, None]
         reach = np.maximum(np.maximum(nearest, self.sensor_ranges), radii)[:, None]
         room = 1e-6 * (below + step) + _far_room(robots, outline.origins, outline.edges)
         i, j = np.nonzero(below - step <= loosened(reach) + room)
@@ -596,7 +600,9 @@ class World:
         surface[i, j] = pair_signed_distances(robots[i, 0], robots[i, 1], outline, j)
         return surface
 
-    def _swept_still_shapes(self, robots_then: np.ndarray, outline: Outline, surface: np.ndarray) -> np.ndarray:
+    def _swept_still_shapes(
+        self, robots_then: np.ndarray, outline: Outline, surface: np.ndarray, moved: np.ndarray
+    ) -> np.ndarray:
         """(shapes, robots): each robot's smallest signed distance to each shape that does not move, during the last
         tick. From SPARSE_SHAPE_PAIRS pairs on, only the pairs that may hold a contact or the robot's smallest value
         are measured: along a path no longer than the robot's move, the distance is at most that much less than
@@ -607,7 +613,7 @@ class World:
         # the scenario format gives polygons and boxes no thickness)
         if n * shapes < SPARSE_SHAPE_PAIRS or (outline.closed & (outline.half_thickness > 0)).any():
             return swept_shape_distances(robots_then, robots, outline)
-        step = np.hypot(robots[:, 0] - robots_then[:, 0], robots[:, 1] - robots_then[:, 1])[:, None]
+        step = moved[:, None]
         bound = np.maximum(surface.min(axis=1), radii)[:, None]  # a contact is below the radius
         room = 1e-6 * (np.abs(surface) + step) + _far_room(robots, robots_then, outline.origins, outline.edges)
         near = surface - step <= loosened(bound) + room
@@ -616,14 +622,14 @@ class World:
         swept[j, i] = swept_shape_pair_distances(robots_then, robots, outline, i, j)
         return swept
 
-    def _peer_pairs(self, robots_then: np.ndarray | None) -> _PeerPairs:
+    def _peer_pairs(self, robots_then: np.ndarray | None, moved: np.ndarray) -> _PeerPairs:
         """The pairs of robots that may matter now (a grid's neighbours: the gaps to anybody farther cannot
-        decide a detection, a contact or a smallest clearance), with their gaps now and during the last tick."""
+        decide a detection, a contact or a smallest clearance), with their gaps now and during the last tick
+        (``moved``: how far each robot moved from ``robots_then``)."""
         robots, radii = self.robot_positions, self.robot_radii
         n = len(robots)
         if n < 2:
             return _PeerPairs.none()
-        moved = np.zeros(n) if robots_then is None else np.hypot(*(robots - robots_then).T)
         step, biggest = float(moved.max()), float(radii.max())
         # a pair beyond `reach` can be neither detected, nor touching, nor touch during the tick
         reach = max(float(self.sensor_ranges.max()) + biggest, 2 * biggest + 2 * step)
@@ -646,16 +652,19 @@ class World:
         obstacles, targets = self._sample(self.tick)
         robots = self.robot_positions
         n = len(self.robot_ids)
-        gap_obstacle, swept_discs = self._disc_gaps(obstacles, None if before is None else before[:2])  # (n, m)
+        moved = np.zeros(n) if before is None else np.hypot(*(robots - before[0]).T)  # each robot's move this tick
+        gap_obstacle, swept_discs = self._disc_gaps(obstacles, None if before is None else before[:2], moved)
         surface = np.zeros((n, 0))
         if self.shape_ids:
             outline, _ = self.shape_outline()
-            surface = self._shape_surface(outline, None if before is None else before[0])  # centre to surface
+            surface = self._shape_surface(outline, moved)  # (n, shapes), centre to surface
             gap_obstacle = np.hstack([gap_obstacle, surface - self.robot_radii[:, None]])
         if self.map is not None:
             gap_obstacle = np.hstack([gap_obstacle, (self.map.distance_at(robots) - self.robot_radii)[:, None]])
-        swept_obstacle = gap_obstacle if before is None else self._swept_obstacle_gaps(before, swept_discs, surface)
-        peers = self._peers = self._peer_pairs(None if before is None else before[0])
+        swept_obstacle = (
+            gap_obstacle if before is None else self._swept_obstacle_gaps(before, swept_discs, surface, moved)
+        )
+        peers = self._peers = self._peer_pairs(None if before is None else before[0], moved)
 
         # Per-robot clearance now (surface to surface, any body) and distance to its target, for recorders.
         nearest = np.full(n, np.inf)

@@ -110,11 +110,16 @@ class Outline:
         return len(self.first_edge)
 
     @functools.cached_property
+    def shape_ends(self) -> np.ndarray:
+        """(J,) one past each shape's last edge."""
+        return np.append(self.first_edge[1:], len(self.origins)) if len(self.first_edge) else self.first_edge.copy()
+
+    @functools.cached_property
     def end_heights(self) -> np.ndarray:
         """(E,) the y of each edge's end as the next edge of its shape starts (a closed shape's last: its first
         vertex): origins + edges rounds, and the crossing number must see each vertex at one height."""
         ends = self.origins[:, 1] + self.edges[:, 1]
-        last = np.append(self.first_edge[1:], len(self.origins)) - 1
+        last = self.shape_ends - 1
         inner = np.ones(len(self.origins), dtype=bool)
         inner[last] = False
         inner_edges = np.flatnonzero(inner)
@@ -123,6 +128,7 @@ class Outline:
         ends[closed] = self.origins[self.first_edge[self.closed], 1]
         return ends
 
+    @functools.cached_property
     def boxes(self) -> tuple[np.ndarray, np.ndarray]:
         """Each shape's bounding box of its edges: the lowest and the highest corners, (J, 2) each."""
         tails = self.origins + self.edges
@@ -143,7 +149,7 @@ class Outline:
 
     def select(self, shapes: Sequence[int]) -> Outline:
         """The shapes of the given indices, in that order."""
-        ends = np.append(self.first_edge[1:], len(self.origins))
+        ends = self.shape_ends
         pieces = [np.arange(self.first_edge[j], ends[j]) for j in shapes]
         rows = np.concatenate(pieces) if pieces else np.zeros(0, int)
         sizes = [len(p) for p in pieces]
@@ -224,8 +230,7 @@ def signed_distances(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarr
 def edges_of_pairs(outline: Outline, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For pairs whose k-th is with shape ``shape[k]``: every such pair's edges in a row (their indices), the pair
     each belongs to, and where each pair's edges start in that row."""
-    ends = np.append(outline.first_edge[1:], len(outline.origins))
-    counts = (ends - outline.first_edge)[shape]
+    counts = (outline.shape_ends - outline.first_edge)[shape]
     heads = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
     return ranges(outline.first_edge[shape], counts), np.repeat(np.arange(len(shape)), counts), heads
 
@@ -248,7 +253,7 @@ def closest_points(x: np.ndarray, y: np.ndarray, outline: Outline) -> np.ndarray
     """(J, N, 2) the point of each shape's surface closest to each point (for a point inside, the boundary's)."""
     dx, dy = _projection(x, y, outline)
     distance = np.hypot(dx, dy)
-    ends = np.append(outline.first_edge[1:], len(outline.origins))
+    ends = outline.shape_ends
     out = np.empty((len(outline), len(x), 2), dtype=distance.dtype)
     columns = np.arange(len(x))
     for j, (start, end) in enumerate(zip(outline.first_edge, ends)):
