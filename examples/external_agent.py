@@ -87,6 +87,8 @@ def join(session: zenoh.Session, prefix: str, robot: str, patience: float) -> di
             "robot": robot,
             "pid": os.getpid(),
             "agent": "examples/external_agent.py",
+            # the same in every attempt: a retry after a late reply gets the grant that reply carried
+            "nonce": os.urandom(8).hex(),
         }
     )
     deadline = time.monotonic() + patience

@@ -11,6 +11,7 @@ from swarm.core.scenario import load_scenario
 from swarm.protocol import Cmd, Join, JoinOk, Keys, Mode, State, Status, decode, encode, unpack_debug_frames
 from swarm.protocol.convert import command
 from swarm.protocol.messages import Error
+from swarm.session.agent import AgentCore, AgentSettings
 from swarm.session.world_host import WorldSettings
 from tests.golden_trajectories import GOLDEN, digest, load
 from tests.memory_run import MemoryRun
@@ -153,6 +154,41 @@ def test_a_pending_join_holds_the_robot_for_its_grace_then_a_new_join_takes_it()
     ask()  # after the grace, the first grant is void
     run.run_until(lambda: len(replies) == 3)
     assert decode(replies[2], JoinOk).token != decode(replies[0], JoinOk).token
+
+
+def test_a_join_repeated_with_its_nonce_while_pending_gets_the_same_grant_and_no_other_does():
+    # seen at 200 robots: the world answered a burst of joins after the agents' 1 s gets had given up, and each
+    # agent's retry was refused as a pending join, so the robot lost its agent
+    run = MemoryRun(THREE, settings())
+    replies = []
+    ask = lambda **join: run.network.query("swarm/mem/join/a", encode(Join(robot="a", **join)), replies.append)  # noqa: E731
+    ask(pid=7, nonce="n1")
+    run.run_until(lambda: len(replies) == 1)
+    granted = decode(replies[0], JoinOk)
+    for count, other in enumerate(({"pid": 7}, {"pid": 7, "nonce": "n2"}, {}), start=2):  # none, another's, bare
+        ask(**other)
+        run.run_until(lambda count=count: len(replies) == count)
+        assert "has a pending join" in decode(replies[-1], Error).reason
+    ask(pid=7, nonce="n1")
+    run.run_until(lambda: len(replies) == 5)
+    again = decode(replies[-1], JoinOk)
+    assert again.token == granted.token and again.robot == granted.robot
+    assert run.host.drivers["a"].joins == 1
+    run.inbox.max_wait = 0.5
+    run.run_until(lambda: run.inbox.clock() >= 5.5)
+    ask(pid=8, nonce="n3")  # after the grace the first grant is void, its nonce with it
+    run.run_until(lambda: len(replies) == 6)
+    assert decode(replies[-1], JoinOk).token != granted.token
+    ask(pid=7, nonce="n1")
+    run.run_until(lambda: len(replies) == 7)
+    assert "has a pending join" in decode(replies[-1], Error).reason
+
+
+def test_an_agent_sends_the_same_join_every_attempt_with_a_nonce_of_its_own():
+    first, second = (AgentCore(AgentSettings(run_id="mem", robot="a")) for _ in range(2))
+    assert first.join_request() == first.join_request()
+    nonces = {decode(core.join_request(), Join).nonce for core in (first, second)}
+    assert len(nonces) == 2 and all(len(n) == 16 for n in nonces)
 
 
 def test_a_flood_of_bad_commands_is_answered_in_bounded_numbers_and_the_run_goes_on():

@@ -171,6 +171,14 @@ class Join(Message, tag="join"):
     robot: Annotated[Id, Meta(description="the robot to drive: equal to the key's last chunk")]
     pid: Annotated[Count | None, Meta(description="the agent's process id, for the report")] | UnsetType = UNSET
     agent: Annotated[str, Meta(max_length=128, description="the agent's name, for the report")] = ""
+    nonce: Annotated[
+        str,
+        Meta(
+            max_length=128,
+            description="the same in every join this agent sends (e.g. 16 random hex digits): a join repeated while "
+            "its grant is pending (the reply was late or lost) gets that grant again",
+        ),
+    ] = ""
 
 
 class Kinematics(Struct, kw_only=True):

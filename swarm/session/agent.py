@@ -5,6 +5,7 @@ and answer every ``sense`` with a ``cmd`` (and, with ``debug``, the planning dat
 from __future__ import annotations
 
 import os
+import secrets
 import threading
 import time
 import zlib
@@ -79,12 +80,14 @@ class AgentCore:
         self.join: JoinOk | None = None
         self.planner: Planner | None = None
         self.last_tick = -1
+        self._nonce = secrets.token_hex(8)
         every = settings.map_every
         # each robot draws its map at a phase of its own, so a swarm's maps do not all fall on one tick
         self._map_phase = zlib.crc32(settings.robot.encode()) % every if every else 0
 
     def join_request(self) -> bytes:
-        return encode(Join(robot=self.settings.robot, pid=self.pid, agent=self.settings.name))
+        """The same bytes for every attempt: their nonce lets the world hand a repeated join the grant it made."""
+        return encode(Join(robot=self.settings.robot, pid=self.pid, agent=self.settings.name, nonce=self._nonce))
 
     def accept_join_reply(self, payload: bytes) -> JoinOk:
         """The world's answer to our join: a join_ok (we drive the robot now) or JoinRefused with the reason."""

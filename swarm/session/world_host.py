@@ -82,6 +82,7 @@ class Driver:
     token: str | None = None
     pid: int | None = None
     agent: str = ""
+    nonce: str = ""  # the granted join's nonce: a join repeated with it while the grant is pending gets it again
     alive: bool = False  # its liveliness token is present
     joined_at: float = float("-inf")  # clock time its join was granted
     joins: int = 0
@@ -216,6 +217,10 @@ class WorldHost:
             raise ProtocolError(f"robot {robot!r} is already driven by an agent (pid {driver.pid})")
         waited = self._clock() - driver.joined_at
         if driver.token and waited < defaults.PENDING_JOIN_GRACE:
+            if request.nonce and request.nonce == driver.nonce:
+                # the agent asked again before our reply reached it (a world slow to answer a burst of joins):
+                # the same grant, not a refusal that would cost the robot its agent
+                return self._join_ok(robot, driver.token)
             raise ProtocolError(
                 f"robot {robot!r} has a pending join: an agent joined {waited:.1f} s ago and has not declared its "
                 f"liveliness token yet (a join is void {defaults.PENDING_JOIN_GRACE:g} s after it was granted)"
@@ -230,13 +235,17 @@ class WorldHost:
         driver.joined_at = self._clock()
         driver.pid = None if request.pid is None or request.pid is UNSET else int(request.pid)
         driver.agent = request.agent
+        driver.nonce = request.nonce
         driver.joins += 1
         self._recount()
+        return self._join_ok(robot, driver.token)
+
+    def _join_ok(self, robot: str, token: str) -> JoinOk:
         i = self.world.index_of(robot)
         spec = self.scenario.robots[i]
         return JoinOk(
             run_id=self.settings.run_id,
-            token=driver.token,
+            token=token,
             seed=self.seed,
             tick=self.world.tick,
             dt=self.scenario.dt,

@@ -236,7 +236,11 @@ async fn open(connect: &str, credentials: Option<&str>, patience: f64) -> Result
 }
 
 async fn join(session: &zenoh::Session, prefix: &str, robot: &str, patience: f64) -> Result<Value, Error> {
-    let request = json!({"v": PROTOCOL_VERSION, "type": "join", "robot": robot, "pid": std::process::id(), "agent": "examples/rust_agent"});
+    // the same in every attempt: a retry after a late reply gets the grant that reply carried
+    let clock = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    let nonce = format!("{:08x}{:08x}", std::process::id(), clock.subsec_nanos() ^ (clock.as_secs() as u32));
+    let request = json!({"v": PROTOCOL_VERSION, "type": "join", "robot": robot, "pid": std::process::id(),
+                         "agent": "examples/rust_agent", "nonce": nonce});
     let deadline = Instant::now() + Duration::from_secs_f64(patience);
     while Instant::now() < deadline {
         let replies = session
