@@ -208,7 +208,7 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
         "protocol version",
         "missing required field `type`",
         "missing required field `tick`",
-        "not robot 'c''s join token",
+        "not robot c's join token",
         "stale",
         "future",
         "payload is not JSON",

@@ -196,9 +196,10 @@ def test_every_message_of_a_real_run_validates(tmp_path):
     try:
         with Tap(where, "tap") as tap:
             token = tap.declare_token("recorder/alive")  # the world waits for a recorder: be it, so we miss nothing
-            info = tap.get("info")
+            info = tap.replies("info")
             while not info:
-                info = tap.get("info")  # asked again until the world's queryable has propagated
+                info = tap.replies("info")  # asked again until the world's queryable has propagated
+            info_encoding, info = str(info[0].encoding), [info[0].payload.to_bytes()]
             assert world.wait(timeout=120) == 0
             for a in agents:
                 a.wait(timeout=10)
@@ -210,6 +211,7 @@ def test_every_message_of_a_real_run_validates(tmp_path):
         stop(world, *agents)
     kinds = {json.loads(payload)["type"] for _, payload in raw}
     assert {"sense", "cmd", "state", "status"} <= kinds
+    assert tap.encodings == {"application/json"} and info_encoding == "application/json"  # replies too
     for key, payload in raw:
         assert schema_accepts(payload), (key, payload[:200])
         decode(payload, TYPES[json.loads(payload)["type"]])
@@ -229,6 +231,8 @@ def test_every_message_of_a_real_run_validates(tmp_path):
     "payload, reason",
     [
         (None, "empty payload"),
+        (b"", "empty payload"),  # what Zenoh delivers for a put of no bytes
+        (b'{"type": "cmd", "tick": 1, "waypoint": [0, 0], "token": "t"}', "missing required field `v`"),
         (b"x" * (MAX_PAYLOAD + 1), "exceeds the 65536-byte limit"),
         (b"\xff\xfe", "not UTF-8"),
         (b'{"v": 1, "type": "cmd", "x": "\xff"}', "not UTF-8"),  # even in a field that would be ignored
@@ -254,6 +258,14 @@ def test_hostile_commands_are_refused_with_a_reason(payload, reason):
         decode(payload, Cmd)
     assert reason in str(info.value)
     assert len(str(info.value)) <= 400  # a reason quotes at most a little of the bad input
+
+
+def test_a_join_without_its_version_is_refused_and_messages_we_build_carry_it():
+    # found by an agent written from docs/protocol.md alone: a join or cmd without "v" was accepted
+    with pytest.raises(ProtocolError, match="missing required field `v`"):
+        decode(b'{"type": "join", "robot": "r1"}', Join)
+    assert json.loads(encode(Join(robot="r1")))["v"] == 1
+    assert decode(encode(Join(robot="r1")), Join).robot == "r1"
 
 
 def test_floats_round_trip_bit_for_bit():

@@ -73,7 +73,7 @@ def test_commands_that_break_a_rule_are_answered_and_change_nothing():
     bad = {
         "stale": encode(command(tick - 1, here, token)),
         "future": encode(command(tick + 1, here, token)),
-        "not robot 'c''s join token": encode(command(tick, here, "forged")),
+        "not robot c's join token": encode(command(tick, here, "forged")),
         "not UTF-8": b"\xff",
         "'cmd' expected": encode(Join(robot="c")),
         "no robot '_' in this run": None,

@@ -26,6 +26,7 @@ class Tap:
         self.endpoint, self.prefix, self.run_id, self.user = endpoint, f"swarm/{run_id}", run_id, user
         self.messages: list[tuple[str, bytes]] = []
         self.attachments: list[tuple[str, bytes, bytes]] = []  # (key, payload, attachment) of the samples that had one
+        self.encodings: set[str] = set()  # the Zenoh encodings the samples came with
         self._lock = threading.Lock()
         self.session = None
 
@@ -47,15 +48,16 @@ class Tap:
         key, payload, attachment = str(sample.key_expr), sample.payload.to_bytes(), sample.attachment
         with self._lock:
             self.messages.append((key, payload))
+            self.encodings.add(str(sample.encoding))
             if attachment is not None:
                 self.attachments.append((key, payload, attachment.to_bytes()))
 
     def get(self, key: str, payload: bytes | None = None, timeout: float = 2.0) -> list[bytes]:
-        return [
-            r.ok.payload.to_bytes()
-            for r in self.session.get(f"{self.prefix}/{key}", payload=payload, timeout=timeout)
-            if r.ok is not None
-        ]
+        return [reply.payload.to_bytes() for reply in self.replies(key, payload, timeout)]
+
+    def replies(self, key: str, payload: bytes | None = None, timeout: float = 2.0) -> list:
+        """The Zenoh samples of the replies to a query (payload, encoding, ...)."""
+        return [r.ok for r in self.session.get(f"{self.prefix}/{key}", payload=payload, timeout=timeout) if r.ok]
 
     def ask(self, key: str, payload: bytes | None = None, patience: float = 30.0) -> dict:
         """The first reply to a query, asked again until one comes (the world may still be starting)."""

@@ -189,7 +189,7 @@ class ZenohTransport:
         def receive(query: zenoh.Query) -> None:
             key = str(query.key_expr)
             payload = None if query.payload is None else _bounded(query.payload)
-            on_query(Query(key, payload, lambda data: query.reply(key, data)))
+            on_query(Query(key, payload, lambda data: query.reply(key, data, encoding=zenoh.Encoding.APPLICATION_JSON)))
 
         self._entities.append(self.session.declare_queryable(key_expr, receive))
 

@@ -102,7 +102,7 @@ def encode(message: Message) -> bytes:
 def decode(payload: bytes | bytearray | memoryview | None, expected: type[M]) -> M:
     """An inbound payload as message type ``expected``, or ProtocolError with the reason: too large, not UTF-8,
     not JSON, not an object, a field missing, of the wrong type or out of range, or another message type."""
-    if payload is None:
+    if not payload:  # None, or no bytes at all (Zenoh delivers an empty put as b"")
         raise ProtocolError("empty payload")
     limit = size_limit(expected)
     if len(payload) > limit:
@@ -125,6 +125,10 @@ def decode(payload: bytes | bytearray | memoryview | None, expected: type[M]) ->
         raise ProtocolError(f"payload is not JSON: {str(exc)[:MAX_REASON]}") from None
     if type(message) is not expected:  # the unsent type
         raise ProtocolError(f"field 'type': {expected.__struct_config__.tag!r} expected")
+    # ``v`` has a default for the messages we build; one read from the wire holds a Version (made by _integer),
+    # one that left it out holds the default, a plain int
+    if type(message.v) is not Version:
+        raise ProtocolError("invalid message: Object missing required field `v`")
     return message
 
 

@@ -89,6 +89,11 @@ class Driver:
     lost_at: list[float] = field(default_factory=list)  # wall-clock times (epoch s) the world noticed it gone
 
 
+def _pid_note(pid: int | None) -> str:
+    """`` (pid N)`` for a message about an agent, or nothing when it did not say its pid."""
+    return "" if pid is None else f" (pid {pid})"
+
+
 @dataclass
 class _Timing:
     tick_s: list[float] = field(default_factory=list)
@@ -214,7 +219,7 @@ class WorldHost:
             raise ProtocolError("the run has ended")
         driver, stats = self.drivers[robot], self.world.stats[robot]
         if driver.token and driver.alive:
-            raise ProtocolError(f"robot {robot!r} is already driven by an agent (pid {driver.pid})")
+            raise ProtocolError(f"robot {robot!r} is already driven by an agent{_pid_note(driver.pid)}")
         waited = self._clock() - driver.joined_at
         if driver.token and waited < defaults.PENDING_JOIN_GRACE:
             if request.nonce and request.nonce == driver.nonce:
@@ -227,13 +232,14 @@ class WorldHost:
             )
         if stats.status in (RobotStatus.CAUGHT, RobotStatus.DONE):
             raise ProtocolError(f"robot {robot!r} has finished ({stats.status})")
+        pid = None if request.pid is None or request.pid is UNSET else int(request.pid)
         if stats.status in (RobotStatus.LOST, RobotStatus.ABSENT):
             self.world.rejoin_robot(robot)
-            self._log(f"{robot} rejoined (pid {request.pid or '?'}) at tick {self.world.tick}")
+            self._log(f"{robot} rejoined{_pid_note(pid)} at tick {self.world.tick}")
         driver.token = self._new_token()
         self._joined[self.world.index_of(robot)] = bool(driver.token)
         driver.joined_at = self._clock()
-        driver.pid = None if request.pid is None or request.pid is UNSET else int(request.pid)
+        driver.pid = pid
         driver.agent = request.agent
         driver.nonce = request.nonce
         driver.joins += 1
@@ -302,7 +308,7 @@ class WorldHost:
             command = decode(event.payload, Cmd)
             driver = self.drivers[robot]
             if not driver.token or not secrets.compare_digest(command.token, driver.token):
-                raise ProtocolError(f"field 'token' is not robot {robot!r}'s join token: join first")
+                raise ProtocolError(f"field 'token' is not robot {robot}'s join token: join first")
             i = self.world.index_of(robot)
             if not self.world.active[i]:
                 raise ProtocolError(f"robot {robot!r} is {self.world.stats[robot].status}; commands are ignored")
