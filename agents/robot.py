@@ -4,6 +4,7 @@ join, with the same seeded random stream."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -33,6 +34,21 @@ class AgentOptions:
     credentials: Credentials | None = None  # this robot's user and password; None: an insecure run
 
 
+def schedule_as_batch() -> None:
+    """Run this agent under Linux's SCHED_BATCH (no privilege needed; ``SWARM_AGENT_SCHED=normal`` keeps the default
+    policy): a batch task that wakes does not preempt the task running, so where agents outnumber cores each plans
+    its tick through instead of being cut off by the next agent's ``sense`` (and resuming with cold caches). The
+    threads started later (Zenoh's, the callbacks') inherit it; the world keeps the normal policy, so its wake-ups
+    still preempt an agent. Measured (``swarm perf tick --robots 100 --ticks 300``, 13 alternated pairs on 2 cores):
+    tick p50 7 % lower (median of the pairs' ratios; 11 of 13 pairs faster)."""
+    if os.environ.get("SWARM_AGENT_SCHED", "batch") != "batch" or not hasattr(os, "SCHED_BATCH"):
+        return
+    try:
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    except OSError:  # a sandbox that forbids it: the default policy
+        pass
+
+
 def run_agent_process(
     options: AgentOptions,
     *,
@@ -55,6 +71,7 @@ def run_agent_process(
     log = log or line_logger(f"agent {robot}")
     ours = driver is None  # our planners never wait on the network: answer where a sense arrives, one Zenoh thread
     if ours:
+        schedule_as_batch()
         use_one_runtime_thread()
         # the compiled SOMA kernel (numba: ~0.5 s to load, 3-4 s to compile once per machine) loads while the session
         # opens, and is ready before we join: a robot's first plan is as fast as the others (a forked agent has it)

@@ -49,11 +49,16 @@ def test_swarm_run_forks_its_agents_from_the_template(tmp_path, scenario, robots
     report, log = tmp_path / "run.json", tmp_path / "run.log"
     run = spawn(["run", scenario, "--report", str(report), "--moving-step", "0.4"], log=log)
     seen: dict[int, str] = {}
+    policies: dict[int, int] = {}  # each child's scheduling policy, as last seen
     try:
         deadline = time.monotonic() + 120
         while run.poll() is None and time.monotonic() < deadline:
             for pid in children_of(run.pid):
                 seen.setdefault(pid, cmdline(pid))
+                try:
+                    policies[pid] = os.sched_getscheduler(pid)
+                except OSError:  # gone meanwhile
+                    pass
             time.sleep(0.02)
         assert run.wait(timeout=10) == 0, log.read_text()[-3000:]
     finally:
@@ -63,6 +68,9 @@ def test_swarm_run_forks_its_agents_from_the_template(tmp_path, scenario, robots
     assert data["outcome"] == "caught" and all(r["caught"] for r in data["robots"]) and len(set(pids)) == robots
     for pid in pids:  # each agent was the launcher's own child, forked from the template (its command line)
         assert pid in seen and " template --control-fd " in seen[pid], (pid, seen)
+    # the agents plan under SCHED_BATCH (agents.robot.schedule_as_batch), the world keeps the normal policy
+    assert all(policies.get(pid) == os.SCHED_BATCH for pid in pids), policies
+    assert {policies[pid] for pid, line in seen.items() if " world " in line and pid in policies} == {os.SCHED_OTHER}
     text = log.read_text()
     assert "Traceback" not in text and "exited with code" not in text and "on their own" not in text, text
     # counted in the whole text, not per line: agents write to one pipe, and a loaded machine once gave a log where
