@@ -1,5 +1,8 @@
 """The compiled SOMA kernel against its specification: fitness.map_cost and soma.soma_minimize in numpy."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -166,3 +169,14 @@ def test_mismatched_body_arrays_are_refused_before_the_compiled_pass():
             np.zeros(2), target=np.ones(2), centres=np.ones((3, 2)), radii=np.ones(3), c=1.0, robot_radius=0.4,
             alpha=1.0, b=1.0, guard_weights=np.ones(2),
         )  # fmt: skip
+
+
+def test_loading_the_kernel_does_not_import_scipy_and_scipy_imports_after_it():
+    # numba's BLAS probe imported scipy.linalg (0.2 s of every agent's start); the kernel never calls BLAS
+    probe = (
+        "import sys; import swarm.planning.soma_kernel as k; k.warm_up(); "
+        "print(sorted(m for m in sys.modules if m == 'scipy' or m.startswith(('scipy.', 'numpy.f2py')))); "
+        "import scipy.ndimage; print(scipy.ndimage.distance_transform_edt([[0, 1, 1]]).tolist())"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
+    assert out.stdout.splitlines() == ["[]", "[[0.0, 1.0, 2.0]]"], out

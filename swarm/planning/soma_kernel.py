@@ -17,6 +17,7 @@ process that forks agents.
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -34,8 +35,26 @@ def _cache_directory() -> None:
     os.environ["NUMBA_CACHE_DIR"] = str(Path(tempfile.gettempdir()) / f"swarm-numba-{os.getuid()}")
 
 
+def _import_njit():
+    """numba probes for scipy's BLAS (``numba.np.arraymath`` imports ``scipy.linalg.cython_blas``, for
+    ``np.dot`` in compiled code, which this kernel never calls): 0.2 s of every process that loads the kernel where
+    scipy is installed (it is, for maps: ``scipy.linalg`` pulls ``numpy.f2py`` in). scipy is hidden while numba and
+    that module import, as if it were not installed (numba then takes its BLAS-free paths, which this kernel does not
+    reach either way), and imports normally afterwards."""
+    hide = "numba" not in sys.modules and "scipy" not in sys.modules
+    if hide:
+        sys.modules["scipy"] = None  # type: ignore[assignment]  # "import scipy" raises ImportError
+    try:
+        import numba.np.arraymath  # noqa: F401  (where the probe is: numba imports it when it first compiles or loads)
+        from numba import njit
+    finally:
+        if hide and "scipy" in sys.modules and sys.modules["scipy"] is None:
+            del sys.modules["scipy"]
+    return njit
+
+
 _cache_directory()
-from numba import njit  # noqa: E402  (after the cache directory is settled)
+njit = _import_njit()  # after the cache directory is settled
 
 __all__ = ["disc_terms", "soma_plan", "warm_up"]
 
