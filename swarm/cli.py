@@ -183,10 +183,17 @@ def _planner_list(text: str | None) -> list[str]:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from swarm.core.scenario import load_scenario, scenario_warnings
+    """One line per file (errors on stderr, each naming its file as its first word), every file checked."""
+    from swarm.core.scenario import ScenarioError, load_scenario, scenario_warnings
 
+    failed = 0
     for path in args.scenarios:
-        scenario = load_scenario(path)
+        try:
+            scenario = load_scenario(path)
+        except ScenarioError as exc:
+            print(exc, file=sys.stderr)
+            failed += 1
+            continue
         for warning in scenario_warnings(scenario):
             print(f"warning: {warning}", file=sys.stderr)
         shapes = f" and {len(scenario.shapes)} shape(s)" if scenario.shapes else ""
@@ -202,7 +209,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
             f"{len(scenario.targets)} target(s), max {scenario.max_ticks} ticks of {scenario.dt:g} s"
             + "".join(f"; {extra}" for extra in extras)
         )
-    return 0
+    return Exit.USAGE if failed else Exit.OK
 
 
 def cmd_floor(args: argparse.Namespace) -> int:

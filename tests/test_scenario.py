@@ -42,6 +42,17 @@ def test_cli_exit_code_2_without_traceback(path, capsys):
     assert expectation(path) in lines[0]
 
 
+def test_validate_checks_every_file_and_gives_one_line_each(tmp_path, capsys):
+    # found by a tester from the docs alone: validate stopped at the first bad file
+    good = ROOT / "scenarios" / "paper.toml"
+    assert main(["validate", str(BAD[0]), str(good), str(BAD[1]), str(tmp_path / "missing.toml")]) == 2
+    captured = capsys.readouterr()
+    errors, oks = captured.err.strip().splitlines(), captured.out.strip().splitlines()
+    assert [line.split(": ")[0] for line in errors] == [str(BAD[0]), str(BAD[1]), str(tmp_path / "missing.toml")]
+    assert len(oks) == 1 and oks[0].startswith(f"{good}: ok:")
+    assert main(["validate", str(good), str(good)]) == 0
+
+
 def test_cli_subprocess_bad_file_and_missing_file(tmp_path):
     bad = BAD[0]
     for target in (bad, tmp_path / "missing.toml", tmp_path):
