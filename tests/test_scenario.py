@@ -215,3 +215,19 @@ def test_warnings_when_the_papers_speed_assumption_is_broken():
         MINIMAL.replace("start = [50, 50]", 'start = [50, 50]\nmotion = { type = "linear", velocity = [0.6, 0.0] }')
     )
     assert any("target t reaches 0.6" in w for w in scenario_warnings(fast_prey))
+
+
+def test_a_robot_that_starts_in_contact_with_a_body_is_warned_of():
+    # found by a tester from the docs alone: a start inside a box validated silently (a map's cells are refused)
+    from swarm.core.scenario import scenario_warnings
+
+    assert scenario_warnings(parse_scenario(MINIMAL)) == []
+    boxed = MINIMAL + '[[obstacles]]\nid = "box"\nshape = "box"\nstart = [1.5, 1]\nsize = [2, 1]\n'
+    disc = MINIMAL + '[[obstacles]]\nid = "o"\nstart = [1.8, 1]\nradius = 0.5\n'
+    twins = MINIMAL.replace('id = "a"\nstart = [1, 1]', 'id = "a"\nstart = [1, 1]\ntarget = "t"') + (
+        '[[robots]]\nid = "b"\nstart = [1.5, 1]\nradius = 0.5\nsensor_range = 3\nmoving_step = 0.5\n'
+    )
+    for text, body in ((boxed, "obstacle box"), (disc, "obstacle o"), (twins, "robot b")):
+        warnings = scenario_warnings(parse_scenario(text))
+        assert any(f"robot a starts in contact with {body} (depth" in w for w in warnings), (body, warnings)
+    assert scenario_warnings(parse_scenario(disc.replace("start = [1.8, 1]", "start = [2.1, 1]"))) == []

@@ -472,7 +472,8 @@ def _check_motions(scenario: Scenario, obstacles: list[ObstacleSpec | ShapeSpec]
 
 
 def scenario_warnings(scenario: Scenario) -> list[str]:
-    """Assumptions of the method that a scenario breaks (not errors: it still runs).
+    """Assumptions of the method that a scenario breaks, and robots that start in contact with a body (not errors:
+    it still runs).
 
     Sect. 2.1 of the paper: a robot must be faster than every obstacle (else it cannot avoid them) and than its
     target (else it cannot catch it). Speeds are the largest over the run, sampled at each tick.
@@ -506,4 +507,20 @@ def scenario_warnings(scenario: Scenario) -> list[str]:
                 f"{scenario.source}: target {target.id} reaches {speed:.3g} m/s, not slower than its fastest "
                 f"robot ({fastest:.3g} m/s): it may never be caught"
             )
-    return warnings
+    return warnings + _start_contacts(scenario)
+
+
+def _start_contacts(scenario: Scenario) -> list[str]:
+    """A robot that starts in contact with a body (a map's occupied cells are refused outright, above): the world
+    counts it as a collision at tick 0, so the file is most likely wrong."""
+    from swarm.core.kinds import EventKind
+    from swarm.core.world import World  # the world's own contact rule, on the scenario's first tick
+
+    peer = "robot:"  # how the world's events name a peer
+    return [
+        f"{scenario.source}: robot {event.robot} starts in contact with "
+        f"{'robot ' + event.other[len(peer) :] if event.other.startswith(peer) else 'obstacle ' + event.other} "
+        f"({event.detail}): a collision from tick 0"
+        for event in World(scenario).events
+        if event.kind == EventKind.COLLISION
+    ]
