@@ -59,3 +59,21 @@ def test_swarm_router_refuses_a_missing_config_in_one_line(tmp_path):
     )
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0 and "no such file" in result.stderr
+
+
+def test_a_world_behind_a_router_that_is_not_up_says_so_and_says_when_it_connects(tmp_path):
+    # found by a tester from the docs alone: such a world said only "behind the router …" until its join timeout
+    router_at, log = endpoint(), tmp_path / "world.log"
+    world = spawn(
+        ["world", str(ROOT / "tests" / "scenarios" / "three.toml"), "--router", router_at, "--run-id", "late"]
+        + ["--insecure", "--join-timeout", "30"],
+        log=log,
+    )
+    router = None
+    try:
+        assert wait_for_text(log, f"not connected to the router {router_at} yet", timeout=30), log.read_text()
+        router = spawn(["router", "--listen", router_at, "--insecure"], log=tmp_path / "router.log")
+        assert wait_for_text(log, f"connected to the router {router_at}\n", timeout=30), log.read_text()
+    finally:
+        stop(world, *([router] if router else []))
+    assert "Traceback" not in log.read_text()

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import tempfile
+import threading
+import time
 import traceback
 from collections import Counter
 from dataclasses import dataclass
@@ -66,6 +68,8 @@ def serve_world(scenario: Scenario, seed: int, options: WorldOptions) -> int:
                 run_id=options.settings.run_id,
             )
         )
+    if options.listen is None:
+        _watch_the_router(transport, options.connect[0], options.credentials is not None)
     host = WorldHost(scenario, seed, options.settings, transport.send, clock=inbox.clock, log=_log)
     failure = None
     if options.credentials is None:
@@ -90,6 +94,32 @@ def serve_world(scenario: Scenario, seed: int, options: WorldOptions) -> int:
         report["internal_error"] = failure
     _write_report(report, options.report)
     return exit_code_of(outcome)
+
+
+ROUTER_SILENCE = 2.0  # seconds behind a router without a link to it before the world says so (then every 10 s)
+
+
+def _watch_the_router(transport: ZenohTransport, endpoint: str, logs_in: bool) -> None:
+    """Behind a router the world's session opens whether the router is up or not (Zenoh keeps trying), and agents
+    can reach the world only through it: say so while there is no link to it, and once there is (a daemon thread
+    that ends then, or with the process)."""
+    why = "is it up, and does it accept this run's world credentials?" if logs_in else "is it up?"
+
+    def watch() -> None:
+        started, next_say, said = time.monotonic(), ROUTER_SILENCE, False
+        try:
+            while transport.routers() == 0:
+                waited = time.monotonic() - started
+                if waited >= next_say:
+                    _log(f"not connected to the router {endpoint} yet ({waited:.0f} s): {why}")
+                    said, next_say = True, waited + 10.0
+                time.sleep(0.25)
+        except Exception:  # the session closed under us: the run is over
+            return
+        if said:
+            _log(f"connected to the router {endpoint}")
+
+    threading.Thread(target=watch, name="router watch", daemon=True).start()
 
 
 def _refuse_a_second_world(options: WorldOptions) -> None:

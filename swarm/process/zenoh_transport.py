@@ -196,6 +196,10 @@ class ZenohTransport:
     def get(self, key: str, payload: bytes | None, timeout: float) -> list[bytes]:
         return [r.ok.payload.to_bytes() for r in self.session.get(key, payload=payload, timeout=timeout) if r.ok]
 
+    def routers(self) -> int:
+        """How many routers this session has a link to now."""
+        return len(self.session.info.routers_zid())
+
     def declare_token(self, key: str):
         token = self.session.liveliness().declare_token(key)
         self._entities.append(token)
