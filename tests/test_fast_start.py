@@ -70,7 +70,7 @@ def test_swarm_run_forks_its_agents_from_the_template(tmp_path, scenario, robots
         assert pid in seen and " template --control-fd " in seen[pid], (pid, seen)
     # the agents plan under SCHED_BATCH (agents.robot.schedule_as_batch), the world keeps the normal policy
     assert all(policies.get(pid) == os.SCHED_BATCH for pid in pids), policies
-    assert {policies[pid] for pid, line in seen.items() if " world " in line and pid in policies} == {os.SCHED_OTHER}
+    assert policies.get(data["world_pid"]) == os.SCHED_OTHER, (data["world_pid"], policies)
     text = log.read_text()
     assert "Traceback" not in text and "exited with code" not in text and "on their own" not in text, text
     # counted in the whole text, not per line: agents write to one pipe, and a loaded machine once gave a log where

@@ -7,6 +7,7 @@ import re
 import numpy as np
 import pytest
 
+from swarm.core.kinds import RobotStatus
 from swarm.core.scenario import load_scenario
 from swarm.protocol import Cmd, Join, JoinOk, Keys, Mode, State, Status, decode, encode, unpack_debug_frames
 from swarm.protocol.convert import command
@@ -182,6 +183,41 @@ def test_a_join_repeated_with_its_nonce_while_pending_gets_the_same_grant_and_no
     ask(pid=7, nonce="n1")
     run.run_until(lambda: len(replies) == 7)
     assert "has a pending join" in decode(replies[-1], Error).reason
+
+
+def test_a_robot_granted_before_the_join_deadline_but_marked_absent_joins_when_its_token_comes():
+    # found in review: the grant was pending when the deadline marked the robot absent; the agent's nonce retry got
+    # the grant back, declared its token, and the robot stayed absent (no sense) until the run ended
+    run = MemoryRun(THREE, settings(join_timeout=3.0, step_timeout=0.5))
+    replies = []
+    ask = lambda: run.network.query("swarm/mem/join/a", encode(Join(robot="a", nonce="n1")), replies.append)  # noqa: E731
+    ask()
+    run.run_until(lambda: len(replies) == 1)
+    granted = decode(replies[0], JoinOk).token
+    for agent in run.agents("b", "c").values():
+        agent.silent = True
+    run.inbox.max_wait = 0.25
+    run.run_until(lambda: run.inbox.clock() >= 3.5)
+    assert run.host.world.stats["a"].status == "absent"
+    ask()
+    run.run_until(lambda: len(replies) == 2)
+    assert decode(replies[1], JoinOk).token == granted
+    run.network.transport().declare_token(run.keys.alive("a"))
+    run.run_until(lambda: run.inbox.clock() >= 6.0)
+    assert run.host.world.stats["a"].status == "active" and run.host.world.active[run.host.world.index_of("a")]
+    assert run.puts_on("sense/a") and any(line.startswith("a rejoined") for line in run.logs)
+
+
+def test_a_repeated_join_of_a_robot_caught_meanwhile_is_refused_as_finished():
+    run = MemoryRun(THREE, settings())
+    replies = []
+    ask = lambda: run.network.query("swarm/mem/join/a", encode(Join(robot="a", nonce="n1")), replies.append)  # noqa: E731
+    ask()
+    run.run_until(lambda: len(replies) == 1)
+    run.host.world.stats["a"].status = RobotStatus.CAUGHT  # caught while its grant was pending
+    ask()
+    run.run_until(lambda: len(replies) == 2)
+    assert "has finished" in decode(replies[1], Error).reason
 
 
 def test_an_agent_sends_the_same_join_every_attempt_with_a_nonce_of_its_own():

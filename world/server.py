@@ -108,7 +108,7 @@ def _watch_the_router(transport: ZenohTransport, endpoint: str, logs_in: bool) -
     def watch() -> None:
         started, next_say, said = time.monotonic(), ROUTER_SILENCE, False
         try:
-            while transport.routers() == 0:
+            while transport.routers() == 0 and not transport.closed:
                 waited = time.monotonic() - started
                 if waited >= next_say:
                     _log(f"not connected to the router {endpoint} yet ({waited:.0f} s): {why}")
@@ -116,7 +116,7 @@ def _watch_the_router(transport: ZenohTransport, endpoint: str, logs_in: bool) -
                 time.sleep(0.25)
         except Exception:  # the session closed under us: the run is over
             return
-        if said:
+        if said and not transport.closed:
             _log(f"connected to the router {endpoint}")
 
     threading.Thread(target=watch, name="router watch", daemon=True).start()

@@ -40,7 +40,9 @@ def _import_njit():
     ``np.dot`` in compiled code, which this kernel never calls): 0.2 s of every process that loads the kernel where
     scipy is installed (it is, for maps: ``scipy.linalg`` pulls ``numpy.f2py`` in). scipy is hidden while numba and
     that module import, as if it were not installed (numba then takes its BLAS-free paths, which this kernel does not
-    reach either way), and imports normally afterwards."""
+    reach either way), and imports normally afterwards. The window is process-wide: an ``import scipy`` on another
+    thread inside it would fail (a standalone agent imports the kernel on a preload thread while its main thread only
+    opens Zenoh, which imports no scipy)."""
     hide = "numba" not in sys.modules and "scipy" not in sys.modules
     if hide:
         sys.modules["scipy"] = None  # type: ignore[assignment]  # "import scipy" raises ImportError

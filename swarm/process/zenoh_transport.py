@@ -194,7 +194,12 @@ class ZenohTransport:
         self._entities.append(self.session.declare_queryable(key_expr, receive))
 
     def get(self, key: str, payload: bytes | None, timeout: float) -> list[bytes]:
-        return [r.ok.payload.to_bytes() for r in self.session.get(key, payload=payload, timeout=timeout) if r.ok]
+        replies = self.session.get(key, payload=payload, encoding=zenoh.Encoding.APPLICATION_JSON, timeout=timeout)
+        return [r.ok.payload.to_bytes() for r in replies if r.ok]
+
+    @property
+    def closed(self) -> bool:
+        return self.session.is_closed()
 
     def routers(self) -> int:
         """How many routers this session has a link to now."""

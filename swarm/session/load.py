@@ -6,6 +6,7 @@ Pure: messages in, messages out (the shell, ``swarm.agents.load``, carries them 
 
 from __future__ import annotations
 
+import secrets
 from collections.abc import Iterable
 
 import msgspec
@@ -39,6 +40,7 @@ class SwarmLoad:
         self.steps: dict[str, float] = {}
         self.answered = 0
         self.ended = False
+        self._nonce = secrets.token_hex(8)
 
     def learn(self, info_payload: bytes) -> list[str]:
         """The run's robots, from the world's ``info``."""
@@ -46,7 +48,8 @@ class SwarmLoad:
         return self.robots
 
     def join_request(self, robot: str) -> bytes:
-        return encode(Join(robot=robot, pid=self.pid, agent="swarm-perf-world-load"))
+        """The same bytes for every attempt at ``robot``: a retry after a late reply gets the grant it carried."""
+        return encode(Join(robot=robot, pid=self.pid, agent="swarm-perf-world-load", nonce=f"{self._nonce}-{robot}"))
 
     def joined(self, robot: str, reply: bytes) -> bool:
         """Keep a join's token; False when the world refused (the reply is an error)."""

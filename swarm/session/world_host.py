@@ -221,17 +221,19 @@ class WorldHost:
         if driver.token and driver.alive:
             raise ProtocolError(f"robot {robot!r} is already driven by an agent{_pid_note(driver.pid)}")
         waited = self._clock() - driver.joined_at
-        if driver.token and waited < defaults.PENDING_JOIN_GRACE:
-            if request.nonce and request.nonce == driver.nonce:
-                # the agent asked again before our reply reached it (a world slow to answer a burst of joins):
-                # the same grant, not a refusal that would cost the robot its agent
-                return self._join_ok(robot, driver.token)
+        pending = bool(driver.token) and waited < defaults.PENDING_JOIN_GRACE
+        # the agent asked again before our reply reached it (a world slow to answer a burst of joins): the same
+        # grant, not a refusal that would cost the robot its agent
+        repeated = pending and bool(request.nonce) and request.nonce == driver.nonce
+        if pending and not repeated:
             raise ProtocolError(
                 f"robot {robot!r} has a pending join: an agent joined {waited:.1f} s ago and has not declared its "
                 f"liveliness token yet (a join is void {defaults.PENDING_JOIN_GRACE:g} s after it was granted)"
             )
         if stats.status in (RobotStatus.CAUGHT, RobotStatus.DONE):
             raise ProtocolError(f"robot {robot!r} has finished ({stats.status})")
+        if repeated:
+            return self._join_ok(robot, driver.token)  # an absent robot rejoins when its token comes (_on_liveliness)
         pid = None if request.pid is None or request.pid is UNSET else int(request.pid)
         if stats.status in (RobotStatus.LOST, RobotStatus.ABSENT):
             self.world.rejoin_robot(robot)
@@ -282,6 +284,11 @@ class WorldHost:
             return
         driver.alive = event.present
         self._alive[self.world.index_of(robot)] = event.present
+        if event.present and driver.token and self.world.stats[robot].status == RobotStatus.ABSENT:
+            # granted, then marked absent by the join deadline before its agent's token came: it joins now
+            self.world.rejoin_robot(robot)
+            self._log(f"{robot} rejoined{_pid_note(driver.pid)} at tick {self.world.tick}")
+            self._recount()
         if not event.present and driver.token:
             driver.token = None  # its commands are no longer accepted; a restarted agent must join again
             self._joined[self.world.index_of(robot)] = False
