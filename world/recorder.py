@@ -25,7 +25,7 @@ from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, agent_config
 from swarm.protocol import Info, Keys, Phase, ProtocolError, decode
 from swarm.protocol.codec import MAX_WORLD_PAYLOAD
-from swarm.recording.intake import Intake
+from swarm.recording.intake import GAP_CAUSE, Intake
 
 __all__ = ["RecorderOptions", "run_recorder"]
 
@@ -165,10 +165,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
             recorder.close()
         if intake is not None:
             if intake.ticks.missed:
-                _log(
-                    f"missed the state of {intake.ticks.missed} tick(s) (dropped on the way under load); "
-                    "the recording has gaps there"
-                )
+                _log(f"missed the state of {intake.ticks.missed} tick(s) ({GAP_CAUSE}); the recording has gaps there")
             if intake.rejected:
                 _log(
                     f"skipped {sum(intake.rejected.values())} bad message(s) from {len(intake.rejected)} key(s): "

@@ -11,7 +11,11 @@ from swarm.protocol import Debug, Error, Keys, ProtocolError, State, Status, dec
 from swarm.protocol.convert import debug_data
 from swarm.session.transport import Sample
 
-__all__ = ["Intake", "TickGaps"]
+__all__ = ["GAP_CAUSE", "Intake", "TickGaps"]
+
+# why a tick's state is missing from a recording: lost on the way, or a state that came out of order (a forged one
+# ahead of the run, in an insecure run) made the real ones be skipped
+GAP_CAUSE = "dropped on the way under load, or skipped as out of order"
 
 _TYPES = {"state": State, "status": Status, "error": Error, "debug": Debug}
 

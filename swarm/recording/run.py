@@ -22,6 +22,7 @@ from swarm.protocol.codec import unpack_f32
 from swarm.protocol.convert import DebugData
 from swarm.protocol.messages import InfoMap
 from swarm.recording.blueprint import TRAILS, run_blueprint
+from swarm.recording.intake import GAP_CAUSE
 from swarm.recording.stream import RecordingFile
 
 __all__ = ["TRAILS", "RunRecorder", "warm_up"]
@@ -585,7 +586,7 @@ class RunRecorder:
     def log_gap(self, first: int, last: int) -> None:
         self._time(first)
         ticks = f"tick {first}" if first == last else f"ticks {first}-{last}"
-        self._text(f"recorder missed the state of {ticks} (dropped on the way under load)", "WARN")
+        self._text(f"recorder missed the state of {ticks} ({GAP_CAUSE})", "WARN")
 
     def log_rejected(self, key: str, reason: str) -> None:
         self._text(f"recorder skipped a bad message on {key}: {reason}", "WARN")
