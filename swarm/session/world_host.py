@@ -236,8 +236,7 @@ class WorldHost:
             return self._join_ok(robot, driver.token)  # an absent robot rejoins when its token comes (_on_liveliness)
         pid = None if request.pid is None or request.pid is UNSET else int(request.pid)
         if stats.status in (RobotStatus.LOST, RobotStatus.ABSENT):
-            self.world.rejoin_robot(robot)
-            self._log(f"{robot} rejoined{_pid_note(pid)} at tick {self.world.tick}")
+            self._rejoin(robot, pid)
         driver.token = self._new_token()
         self._joined[self.world.index_of(robot)] = bool(driver.token)
         driver.joined_at = self._clock()
@@ -247,6 +246,11 @@ class WorldHost:
         driver.joins += 1
         self._recount()
         return self._join_ok(robot, driver.token)
+
+    def _rejoin(self, robot: str, pid: int | None) -> None:
+        """A lost or absent robot's agent is back: the robot continues from where its body is now."""
+        self.world.rejoin_robot(robot)
+        self._log(f"{robot} rejoined{_pid_note(pid)} at tick {self.world.tick}")
 
     def _join_ok(self, robot: str, token: str) -> JoinOk:
         i = self.world.index_of(robot)
@@ -286,8 +290,7 @@ class WorldHost:
         self._alive[self.world.index_of(robot)] = event.present
         if event.present and driver.token and self.world.stats[robot].status == RobotStatus.ABSENT:
             # granted, then marked absent by the join deadline before its agent's token came: it joins now
-            self.world.rejoin_robot(robot)
-            self._log(f"{robot} rejoined{_pid_note(driver.pid)} at tick {self.world.tick}")
+            self._rejoin(robot, driver.pid)
             self._recount()
         if not event.present and driver.token:
             driver.token = None  # its commands are no longer accepted; a restarted agent must join again
