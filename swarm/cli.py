@@ -60,7 +60,8 @@ def _positive_float(text: str) -> float:
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
-    from swarm.core.scenario import load_scenario, scenario_warnings
+    from swarm.core.scenario import load_scenario
+    from swarm.core.scenario_checks import scenario_warnings
 
     scenario = load_scenario(args.scenario)
     if getattr(args, "planner", None) is not None and getattr(args, "verb", "") != "bench":
@@ -146,7 +147,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.record:
         import numpy as np
 
-        from swarm.recording.bench import record_bench
+        from swarm.recording.bench_recording import record_bench
 
         longest = max((r["steps"] for r in summary["per_run"]), default=0)
         times = np.arange(longest + 1) * scenario.dt
@@ -184,7 +185,8 @@ def _planner_list(text: str | None) -> list[str]:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     """One line per file (errors on stderr, each naming its file as its first word), every file checked."""
-    from swarm.core.scenario import ScenarioError, load_scenario, scenario_warnings
+    from swarm.core.scenario import ScenarioError, load_scenario
+    from swarm.core.scenario_checks import scenario_warnings
 
     failed = 0
     for path in args.scenarios:

@@ -11,18 +11,16 @@ import dataclasses
 import difflib
 import functools
 import math
-import re
 import types
 import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
-__all__ = ["IDENTIFIER", "ConfigError", "as_identifier", "as_number", "as_point", "build", "check_keys", "spec"]
+from swarm.ids import is_id
+
+__all__ = ["ConfigError", "as_identifier", "as_number", "as_point", "build", "check_keys", "spec"]
 
 T = TypeVar("T")
-
-# Identifiers end up inside Zenoh key expressions and file names: no '/', '*', '$', '?', '#', spaces.
-IDENTIFIER = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$")
 
 
 class ConfigError(ValueError):
@@ -87,7 +85,7 @@ def as_point(value: Any, where: str) -> tuple[float, float]:
 def as_identifier(value: Any, where: str) -> str:
     if isinstance(value, int) and not isinstance(value, bool):
         value = str(value)
-    if not isinstance(value, str) or not IDENTIFIER.match(value):
+    if not is_id(value):
         raise ConfigError(
             where,
             f"expected an id of letters, digits, '_', '-', '.' (1-64 chars, no '/', '*', '$'), got {value!r}"[:200],

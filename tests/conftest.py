@@ -10,7 +10,7 @@ SCENARIOS = ROOT / "scenarios"
 def pytest_sessionstart(session):
     """Compile the SOMA kernel once, before any test starts agent processes: on a fresh clone each of them would
     otherwise compile it at the same time (3-4 s of CPU each) instead of loading it from the on-disk cache."""
-    from swarm.planning.soma_kernel import warm_up
+    from swarm.planning.planners.soma import warm_up
 
     warm_up()
 

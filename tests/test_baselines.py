@@ -6,12 +6,11 @@ import subprocess
 import numpy as np
 import pytest
 
+from swarm.contracts import Observation, RobotBody, Sensed
 from swarm.core.episode import run_episode
 from swarm.core.scenario import load_scenario
 from swarm.core.seeding import robot_rng
-from swarm.planning.observation import Observation, Sensed
 from swarm.planning.planners import make_planner, planner_class, planner_names
-from swarm.planning.planners.base import RobotBody
 from tests.conftest import ROOT, SCENARIOS, swarm_command
 from tests.procs import spawn, stop
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from swarm.planning.fitness import MapTerms, hills, imaginary_map, map_cost
-from swarm.planning.soma import SomaSettings, _prt_masks, jump_lengths, soma_minimize, uniform16
+from swarm.planning.soma_search import SomaSettings, _prt_masks, jump_lengths, soma_minimize, uniform16
 
 TABLE3 = SomaSettings(pop_size=40, migrations=10, path_length=2.7, prt=0.1, step=0.11)
 

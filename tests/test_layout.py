@@ -1,13 +1,14 @@
 """The architecture, written down once and checked: which package may import which, and what gets installed.
 
 Layers, top to bottom; a module may import its own package and the layers below it, never one above. Packages
-separated in one layer are independent of each other. ``world/`` and ``agents/`` are installed as
-``swarm.world`` and ``swarm.agents`` (pyproject.toml), so they are read here under those names.
+separated in one layer are independent of each other. No import cycles either, lazy imports (inside functions)
+included: a cycle hidden by a lazy import is still two modules that cannot be understood apart.
 """
 
 from __future__ import annotations
 
 import ast
+import sys
 import tomllib
 from pathlib import Path
 
@@ -22,15 +23,19 @@ LAYERS: list[tuple[str, ...]] = [
     ("swarm.session",),  # the rules of a run (joining, commands, deadlines, report) for any transport
     ("swarm.protocol", "swarm.ros2"),  # the wire messages and keys; ROS 2's (rmw_zenoh's) layout
     ("swarm.core",),  # world physics, scenarios, motions, expressions, in-process episodes
-    ("swarm.planning",),  # what a robot senses and how it plans (fitness, SOMA, tracking, planners)
+    ("swarm.planning",),  # how a robot plans (fitness, SOMA, tracking, planners)
+    ("swarm.contracts",),  # what a robot senses and answers: the world's and the planners' one contract
     ("swarm.geometry",),  # distances to shapes, shared by the world and the planners
     (
         "swarm.config",
         "swarm.defaults",
         "swarm.log",
     ),  # typed configuration tables; every default and exit code; log lines
+    ("swarm.ids",),  # the one rule for ids, and the map's ids
 ]
 PURE = (
+    "swarm.ids",
+    "swarm.contracts",
     "swarm.config",
     "swarm.defaults",
     "swarm.geometry",
@@ -48,17 +53,14 @@ ONLY_IN = {
 
 
 def module_name(path: Path) -> str:
-    relative = path.relative_to(ROOT).with_suffix("")
-    parts = list(relative.parts)
-    if parts[0] in ("world", "agents"):
-        parts.insert(0, "swarm")
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
     if parts[-1] == "__init__":
         parts.pop()
     return ".".join(parts)
 
 
 def sources() -> list[Path]:
-    return sorted(p for folder in ("swarm", "world", "agents") for p in (ROOT / folder).rglob("*.py"))
+    return sorted((ROOT / "swarm").rglob("*.py"))
 
 
 def imports_of(path: Path) -> list[tuple[int, str]]:
@@ -113,10 +115,76 @@ def test_imports_respect_the_layers(path):
         assert theirs > mine, f"{where}: {their_package} is not below {my_package}"
 
 
-def test_only_the_swarm_package_is_installed_and_every_package_is_listed():
+def test_only_the_swarm_package_is_installed_and_the_tree_is_the_package():
     setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]
-    listed = set(setuptools["packages"])
-    assert all(name == "swarm" or name.startswith("swarm.") for name in listed)  # no top-level world/agents
-    on_disk = {module_name(p) for p in sources() if p.name == "__init__.py"}
-    assert listed == on_disk
-    assert setuptools["package-dir"] == {"swarm.world": "world", "swarm.agents": "agents"}
+    assert setuptools == {"packages": {"find": {"include": ["swarm", "swarm.*"]}}}  # no remapped folders
+    assert not (ROOT / "world").exists() and not (ROOT / "agents").exists()
+    folders = {p.parent for p in sources()}
+    assert all((folder / "__init__.py").exists() for folder in folders), "a folder of modules without __init__.py"
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the project's modules it imports (a name imported from a package that is a module of its own counts
+    as that module)."""
+    modules = {module_name(p): p for p in sources()}
+    graph: dict[str, set[str]] = {}
+    for me, path in modules.items():
+        edges = set()
+        for _, imported in imports_of(path):
+            while imported not in modules and "." in imported:
+                imported = imported.rsplit(".", 1)[0]
+            if imported in modules and imported != me:
+                edges.add(imported)
+        graph[me] = edges
+    # `from swarm.x import y` names both swarm.x and swarm.x.y: where y is a module, the import is of y alone
+    for me, path in modules.items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if (
+                isinstance(node, ast.ImportFrom)
+                and node.module in modules
+                and all(f"{node.module}.{a.name}" in modules for a in node.names)
+            ):
+                graph[me].discard(node.module)
+                graph[me] |= {f"{node.module}.{a.name}" for a in node.names} - {me}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    sys.setrecursionlimit(max(10_000, sys.getrecursionlimit()))
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_no_import_cycles_lazy_imports_included():
+    assert cycles(import_graph()) == []
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]

@@ -13,7 +13,7 @@ from swarm.analysis.perf import circle_swap_toml
 from swarm.core.scenario import parse_scenario
 from swarm.protocol import Cmd, Keys, decode, encode
 from swarm.protocol.messages import JoinOk, RobotConfig, Sense
-from swarm.session.load import STEP_SHARE, SwarmLoad
+from swarm.session.swarm_load import STEP_SHARE, SwarmLoad
 from tests.conftest import ROOT, swarm_command
 
 
@@ -24,7 +24,7 @@ def _perf_world_processes() -> list[int]:
             text = Path(f"/proc/{entry}/cmdline").read_bytes().replace(b"\0", b" ")
         except OSError:
             continue
-        if b"perf-world" in text and (b"swarm.agents.load" in text or b" world " in text):
+        if b"perf-world" in text and (b"swarm.agents.load_agent" in text or b" world " in text):
             found.append(int(entry))
     return found
 

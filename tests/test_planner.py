@@ -4,12 +4,11 @@ import numpy as np
 import pytest
 
 from swarm.analysis.bench import run_bench
+from swarm.contracts import Observation, RobotBody, Sensed
 from swarm.core.episode import run_episode
 from swarm.core.scenario import load_scenario
 from swarm.core.seeding import robot_rng
-from swarm.planning.observation import Observation, Sensed
 from swarm.planning.planners import make_planner, planner_names
-from swarm.planning.planners.base import RobotBody
 from swarm.planning.planners.soma import SomaParams
 from tests.conftest import SCENARIOS
 

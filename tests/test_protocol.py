@@ -8,7 +8,7 @@ import jsonschema
 import numpy as np
 import pytest
 
-from swarm.planning.observation import Observation, Sensed
+from swarm.contracts import Observation, Sensed
 from swarm.protocol import (
     MAX_PAYLOAD,
     Cmd,

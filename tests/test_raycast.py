@@ -405,7 +405,7 @@ def test_the_worlds_scans_equal_robot_by_robot_casts_with_their_noise_streams():
     from swarm.analysis.perf import lidar_world_toml
     from swarm.core.scenario import parse_scenario
     from swarm.core.seeding import robot_rng
-    from swarm.core.world import World
+    from swarm.core.simulation import World
 
     sensors = [
         ('sensor = { kind = "lidar", beams = 360 }', 10.0),

@@ -32,7 +32,7 @@ sdk_utils = pytest.importorskip("zenoh_ros2_sdk.utils")
 zenoh_ext = pytest.importorskip("zenoh.ext")
 
 from swarm import ros2  # noqa: E402
-from swarm.ros2 import messages, wire  # noqa: E402
+from swarm.ros2 import payloads, wire  # noqa: E402
 
 DISTROS = ("humble", "jazzy")
 STORES = {"humble": rosbags_typesys.Stores.ROS2_HUMBLE, "jazzy": rosbags_typesys.Stores.ROS2_JAZZY}
@@ -644,5 +644,5 @@ def test_numpy_scalars_are_numbers():
 
 
 def test_module_split():
-    assert ros2.odometry is messages.odometry and ros2.data_key is wire.data_key
+    assert ros2.odometry is payloads.odometry and ros2.data_key is wire.data_key
     assert set(ros2.DISTROS) == set(DISTROS) == set(ros2.RMW_ZENOH_RELEASES)

@@ -204,7 +204,7 @@ def test_several_targets_need_a_choice():
 
 
 def test_warnings_when_the_papers_speed_assumption_is_broken():
-    from swarm.core.scenario import scenario_warnings
+    from swarm.core.scenario_checks import scenario_warnings
 
     for path in sorted(SCENARIOS.glob("*.toml")):
         assert scenario_warnings(load_scenario(path)) == [], path  # the library respects it
@@ -219,7 +219,7 @@ def test_warnings_when_the_papers_speed_assumption_is_broken():
 
 def test_a_robot_that_starts_in_contact_with_a_body_is_warned_of():
     # found by a tester from the docs alone: a start inside a box validated silently (a map's cells are refused)
-    from swarm.core.scenario import scenario_warnings
+    from swarm.core.scenario_checks import scenario_warnings
 
     assert scenario_warnings(parse_scenario(MINIMAL)) == []
     boxed = MINIMAL + '[[obstacles]]\nid = "box"\nshape = "box"\nstart = [1.5, 1]\nsize = [2, 1]\n'

@@ -8,8 +8,8 @@ import pytest
 
 from swarm.geometry.outline import Outline
 from swarm.planning.fitness import MapTerms, map_cost
-from swarm.planning.soma import SomaSettings, _prt_masks, prt_thresholds, soma_map, soma_minimize, uniform16
 from swarm.planning.soma_kernel import _costs
+from swarm.planning.soma_search import SomaSettings, _prt_masks, prt_thresholds, soma_map, soma_minimize, uniform16
 
 TABLE3 = SomaSettings()
 
@@ -174,7 +174,7 @@ def test_mismatched_body_arrays_are_refused_before_the_compiled_pass():
 def test_loading_the_kernel_does_not_import_scipy_and_scipy_imports_after_it():
     # numba's BLAS probe imported scipy.linalg (0.2 s of every agent's start); the kernel never calls BLAS
     probe = (
-        "import sys; import swarm.planning.soma_kernel as k; k.warm_up(); "
+        "import sys; import swarm.planning.planners.soma as k; k.warm_up(); "
         "print(sorted(m for m in sys.modules if m == 'scipy' or m.startswith(('scipy.', 'numpy.f2py')))); "
         "import scipy.ndimage; print(scipy.ndimage.distance_transform_edt([[0, 1, 1]]).tolist())"
     )

@@ -10,14 +10,14 @@ import functools
 import numpy as np
 import pytest
 
-import swarm.core.world as world_module
+import swarm.core.simulation as simulation
 import swarm.geometry.pairs as pairs_module
+from swarm.contracts import NO_SHAPES, Observation, Sensed, SensedShapes
 from swarm.core.scenario import parse_scenario
-from swarm.core.world import World
+from swarm.core.simulation import World
 from swarm.geometry.outline import closest_points, signed_distances
 from swarm.geometry.pairs import grid_pairs, nearest_pairs
 from swarm.geometry.sweep import swept_disc_gaps
-from swarm.planning.observation import NO_SHAPES, Observation, Sensed, SensedShapes
 from swarm.protocol.codec import encode
 from swarm.protocol.convert import sense_from_observation
 from swarm.protocol.sense_codec import SenseEncoder
@@ -339,11 +339,11 @@ def test_the_grid_of_robot_obstacle_pairs_gives_what_the_dense_matrices_give(see
         grids.append(len(args) == 4)  # a grid of robot-obstacle pairs (others given), not of peers
         return nearest_pairs(*args)
 
-    monkeypatch.setattr(world_module, "nearest_pairs", counted)
+    monkeypatch.setattr(simulation, "nearest_pairs", counted)
 
     def run(sparse_from: int) -> list:
-        monkeypatch.setattr(world_module, "SPARSE_PAIRS", sparse_from)
-        monkeypatch.setattr(world_module, "SPARSE_OBSTACLES", min(sparse_from, 10**6))
+        monkeypatch.setattr(simulation, "SPARSE_PAIRS", sparse_from)
+        monkeypatch.setattr(simulation, "SPARSE_OBSTACLES", min(sparse_from, 10**6))
         w = crowded_discs_world(seed)
         rng = np.random.default_rng(seed)
         records = []
@@ -413,11 +413,11 @@ def test_swept_distances_to_shapes_from_the_pairs_that_matter_give_what_the_matr
 
         return count
 
-    monkeypatch.setattr(world_module, "swept_shape_pair_distances", counted(sweep.swept_shape_pair_distances))
-    monkeypatch.setattr(world_module, "pair_signed_distances", counted(outline_module.pair_signed_distances))
+    monkeypatch.setattr(simulation, "swept_shape_pair_distances", counted(sweep.swept_shape_pair_distances))
+    monkeypatch.setattr(simulation, "pair_signed_distances", counted(outline_module.pair_signed_distances))
 
     def run(sparse_from: int) -> tuple[list, int]:
-        monkeypatch.setattr(world_module, "SPARSE_SHAPE_PAIRS", sparse_from)
+        monkeypatch.setattr(simulation, "SPARSE_SHAPE_PAIRS", sparse_from)
         w = crowded_shapes_world(seed)
         rng = np.random.default_rng(seed)
         records = []
@@ -466,7 +466,7 @@ moving_step = 0.1
 """
     results = []
     for sparse_from in (0, 10**12):
-        monkeypatch.setattr(world_module, "SPARSE_SHAPE_PAIRS", sparse_from)
+        monkeypatch.setattr(simulation, "SPARSE_SHAPE_PAIRS", sparse_from)
         w = World(parse_scenario(text))
         w.step({})
         results.append((w.clearance_now.tobytes(), dataclasses.astuple(w.stats["r0"])))

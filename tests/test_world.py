@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from swarm.core.scenario import parse_scenario
-from swarm.core.world import World
+from swarm.core.simulation import World
 
 BASE = """
 bounds = [0, 0, 40, 40]

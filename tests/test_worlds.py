@@ -6,9 +6,11 @@ import math
 import numpy as np
 import pytest
 
+from swarm.contracts import VelocityCommand
 from swarm.core.episode import run_episode
 from swarm.core.scenario import load_scenario, parse_scenario
-from swarm.core.world import MAP_BODY, VelocityCommand, World
+from swarm.core.simulation import World
+from swarm.ids import MAP_ID
 from swarm.protocol.codec import ProtocolError, decode, encode
 from swarm.protocol.convert import command, observation_from_sense, sense_from_observation
 from swarm.protocol.messages import Cmd, Sense
@@ -165,7 +167,7 @@ moving_step = 3.0
 
 def test_a_map_is_one_body_sensed_as_its_surface_segments():
     world = maze_world()
-    assert world.body_ids[-1] == MAP_BODY and world.scenario.bounds == pytest.approx((0, 0, 28.8, 28.8))
+    assert world.body_ids[-1] == MAP_ID and world.scenario.bounds == pytest.approx((0, 0, 28.8, 28.8))
     observation = world.observe("r")
     assert observation.shapes.ids and all(i.startswith("map.") for i in observation.shapes.ids)
     assert all(len(v) == 2 for v in observation.shapes.vertices)

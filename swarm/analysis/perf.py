@@ -8,10 +8,9 @@ from typing import Any
 
 import numpy as np
 
+from swarm.contracts import Observation, RobotBody, Sensed
 from swarm.core.seeding import robot_rng
-from swarm.planning.observation import Observation, Sensed
 from swarm.planning.planners import make_planner
-from swarm.planning.planners.base import RobotBody
 from swarm.planning.planners.soma import SomaParams
 
 __all__ = ["circle_swap_toml", "percentiles_ms", "planner_benchmark", "ring_swap_toml"]
@@ -144,7 +143,7 @@ def plan_floor(scenario_file: str | Path, robots: int | None, ticks: int, planne
     from swarm.core.episode import build_planners, command_of
     from swarm.core.scaling import scale_robots
     from swarm.core.scenario import load_scenario
-    from swarm.core.world import World
+    from swarm.core.simulation import World
     from swarm.planning.planners.greedy import GreedyParams
 
     scenario = load_scenario(scenario_file)
@@ -537,7 +536,7 @@ def lidar_benchmark(repeat: int = 200, robots: int = 100, seed: int = 0) -> dict
     from a 360-beam scan (the paper's scenario seen through a lidar, every tick of a run replayed)."""
     from swarm.core.episode import build_planners
     from swarm.core.scenario import load_scenario, parse_scenario
-    from swarm.core.world import World
+    from swarm.core.simulation import World
 
     scenario = parse_scenario(lidar_world_toml(robots, 50, 50, seed), source="<perf lidar>")
     world = World(scenario)

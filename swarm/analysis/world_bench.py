@@ -1,8 +1,8 @@
 """``swarm perf world``: the world's own capacity. The real world process (``swarm world``, over Zenoh on loopback,
-multicast scouting off, an ``--insecure`` run) with ONE load process (``swarm.agents.load``) that joins as every robot
-and answers each tick's ``sense`` messages at once with a waypoint, so no planner is in the way: the ticks/s, the
-tick's latency, and the world's CPU time per robot and tick (every thread of the world process, from its first tick
-to its end) are what the world itself costs."""
+multicast scouting off, an ``--insecure`` run) with ONE load process (``swarm.agents.load_agent``) that joins as
+every robot and answers each tick's ``sense`` messages at once with a waypoint, so no planner is in the way: the
+ticks/s, the tick's latency, and the world's CPU time per robot and tick (every thread of the world process, from
+its first tick to its end) are what the world itself costs."""
 
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ def world_benchmark(
             + load
         )
         agents = spawn_child(
-            [*python, "swarm.agents.load", "--connect", endpoint, "--run-id", "perf-world"]
+            [*python, "swarm.agents.load_agent", "--connect", endpoint, "--run-id", "perf-world"]
             + ["--join-timeout", "120", "--timeout", repr(timeout)]
         )
         launched = time.monotonic()

@@ -12,11 +12,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swarm.contracts import Plan, VelocityCommand
 from swarm.core.report import collision_totals
 from swarm.core.scenario import Scenario
 from swarm.core.seeding import robot_rng
-from swarm.core.world import Event, RobotStats, VelocityCommand, World
-from swarm.planning.planners import Plan, Planner, make_planner
+from swarm.core.simulation import Event, RobotStats, World
+from swarm.planning.planners import Planner, make_planner
 
 __all__ = ["EpisodeResult", "build_planners", "command_of", "run_episode"]
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm.core.world import RobotStats
+from swarm.core.simulation import RobotStats
 
 __all__ = ["collision_totals", "finite_or_none", "natural_order", "percentiles", "robot_record"]
 

@@ -17,13 +17,14 @@ from typing import Any
 import numpy as np
 
 from swarm.config import ConfigError, as_identifier, as_number, as_point, build, check_keys
+from swarm.contracts import RobotBody
 from swarm.core.kinematics import HOLONOMIC, KinematicsSpec, kinematics_from_table
 from swarm.core.motion import Motion, motion_from_table
 from swarm.core.sensors import DISC_SENSOR, SensorSpec, sensor_from_table
 from swarm.core.shapes import ShapeSpec, shape_from_table
 from swarm.geometry.grid_map import MapError, OccupancyMap, load_occupancy_map
+from swarm.ids import MAP_ID, is_map_segment_id
 from swarm.planning.planners import planner_class
-from swarm.planning.planners.base import RobotBody
 
 __all__ = [
     "ObstacleSpec",
@@ -33,7 +34,6 @@ __all__ = [
     "TargetSpec",
     "load_scenario",
     "parse_scenario",
-    "scenario_warnings",
 ]
 
 MAX_BODIES = 10_000
@@ -158,7 +158,6 @@ _ROBOT_KEYS = (
     "kinematics",
     "sensor",
 )
-MAP_PREFIX = "map."  # the ids of a map's surface segments as robots sense them: map.<k>
 _OBSTACLE_KEYS = ("id", "shape", "start", "radius", "motion")
 _TARGET_KEYS = ("id", "start", "motion")
 
@@ -267,8 +266,8 @@ def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
     _unique([o.id for o in bodies], "obstacles")
     if occupancy is not None:
         for i, body in enumerate(bodies):
-            if body.id.startswith(MAP_PREFIX):
-                raise ConfigError(f"obstacles[{i}].id", f"ids starting {MAP_PREFIX!r} name the map's surfaces")
+            if body.id == MAP_ID or is_map_segment_id(body.id):
+                raise ConfigError(f"obstacles[{i}].id", f"{MAP_ID!r} and ids starting '{MAP_ID}.' name the map")
     obstacles = tuple(o for o in bodies if isinstance(o, ObstacleSpec))
     shapes = tuple(o for o in bodies if isinstance(o, ShapeSpec))
 
@@ -469,58 +468,3 @@ def _check_motions(scenario: Scenario, obstacles: list[ObstacleSpec | ShapeSpec]
                 raise ConfigError(f"{key}[{i}].motion", f"position is not finite at t = {t:g} s")
             if np.abs(positions).max() > 1e9:
                 raise ConfigError(f"{key}[{i}].motion", "position exceeds 1e9 m within the run")
-
-
-def scenario_warnings(scenario: Scenario) -> list[str]:
-    """Assumptions of the method that a scenario breaks, and robots that start in contact with a body (not errors:
-    it still runs).
-
-    Sect. 2.1 of the paper: a robot must be faster than every obstacle (else it cannot avoid them) and than its
-    target (else it cannot catch it). Speeds are the largest over the run, sampled at each tick.
-    """
-    warnings: list[str] = []
-    if not scenario.robots:
-        return warnings
-    times = np.arange(min(scenario.max_ticks, 100_000) + 1, dtype=float) * scenario.dt
-    slowest = min(r.moving_step for r in scenario.robots) / scenario.dt
-
-    def top_speed(motion: Motion) -> float:
-        if motion.stateful:
-            return float(getattr(motion, "speed", 0.0))
-        path = motion.positions(times)
-        return float(np.hypot(*np.diff(path, axis=0).T).max() / scenario.dt) if len(path) > 1 else 0.0
-
-    for obstacle in scenario.obstacles:
-        speed = top_speed(obstacle.motion)
-        if speed >= slowest:
-            warnings.append(
-                f"{scenario.source}: obstacle {obstacle.id} reaches {speed:.3g} m/s, not slower than the slowest "
-                f"robot ({slowest:.3g} m/s): the method assumes robots outrun obstacles (paper, Sect. 2.1)"
-            )
-    for target in scenario.targets:
-        chasers = [r for r in scenario.robots if r.target == target.id]
-        if not chasers:
-            continue
-        speed, fastest = top_speed(target.motion), max(r.moving_step for r in chasers) / scenario.dt
-        if speed >= fastest:
-            warnings.append(
-                f"{scenario.source}: target {target.id} reaches {speed:.3g} m/s, not slower than its fastest "
-                f"robot ({fastest:.3g} m/s): it may never be caught"
-            )
-    return warnings + _start_contacts(scenario)
-
-
-def _start_contacts(scenario: Scenario) -> list[str]:
-    """A robot that starts in contact with a body (a map's occupied cells are refused outright, above): the world
-    counts it as a collision at tick 0, so the file is most likely wrong."""
-    from swarm.core.kinds import EventKind
-    from swarm.core.world import World  # the world's own contact rule, on the scenario's first tick
-
-    peer = "robot:"  # how the world's events name a peer
-    return [
-        f"{scenario.source}: robot {event.robot} starts in contact with "
-        f"{'robot ' + event.other[len(peer) :] if event.other.startswith(peer) else 'obstacle ' + event.other} "
-        f"({event.detail}): a collision from tick 0"
-        for event in World(scenario).events
-        if event.kind == EventKind.COLLISION
-    ]

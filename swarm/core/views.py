@@ -1,5 +1,5 @@
 """What every robot senses at one tick, in flat arrays: the world computes it for all robots at once
-(:meth:`swarm.core.world.World.views`), the world process encodes each robot's ``sense`` straight from it
+(:meth:`swarm.core.simulation.World.views`), the world process encodes each robot's ``sense`` straight from it
 (:mod:`swarm.protocol.sense_codec`), and :meth:`Views.observation` gives one robot's :class:`Observation` for a planner
 in the same process. Robot i's share of a list is ``index[start[i]:start[i + 1]]`` (compressed rows)."""
 
@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm.core.scenario import MAP_PREFIX
-from swarm.planning.observation import NO_SHAPES, Observation, Scan, Sensed, SensedShapes
+from swarm.contracts import NO_SHAPES, Observation, Scan, Sensed, SensedShapes
+from swarm.ids import map_segment_id
 
 __all__ = ["Rows", "Views"]
 
@@ -91,7 +91,7 @@ class Views:
         if not which and not pieces:
             return NO_SHAPES
         return SensedShapes(
-            tuple(self.shape_ids[k] for k in which) + tuple(f"{MAP_PREFIX}{k}" for k in pieces),
+            tuple(self.shape_ids[k] for k in which) + tuple(map_segment_id(k) for k in pieces),
             tuple(self.shape_vertices[k].copy() for k in which) + tuple(self.map_segments[k].copy() for k in pieces),
             tuple(self.shape_closed[k] for k in which) + (False,) * len(pieces),
             tuple(self.shape_thickness[k] for k in which) + (0.0,) * len(pieces),

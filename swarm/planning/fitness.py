@@ -5,7 +5,7 @@
 ``dis_obs_j`` is the *surface-to-surface gap* between a robot centred at p and body j:
 ``|p - o_j| - r_j - r_robot``, clipped at 0 inside contact. So a hill's height at contact is (c + r_j)/b,
 the same for every robot size, and bigger obstacles are both taller (numerator) and wider (they start
-closer to the robot). Points are complex numbers relative to the robot (see :mod:`swarm.planning.soma`).
+closer to the robot). Points are complex numbers relative to the robot (see :mod:`swarm.planning.soma_search`).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.geometry.outline import Outline, signed_distances
-from swarm.planning.soma import compiled_kernel
+from swarm.planning.kernel import compiled_kernel
 
 __all__ = ["MapTerms", "hills", "imaginary_map", "map_cost", "shape_hills"]
 

@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
+from swarm.contracts import Observation, Scan, SensedShapes
 from swarm.geometry.outline import cut_edges
-from swarm.planning.observation import Observation, Scan, SensedShapes
 from swarm.planning.tracking import KnownShapes, SurfacePieces
 
 __all__ = ["SCAN_PREFIX", "ScanMotion", "scan_polylines", "scan_shapes", "with_scan"]

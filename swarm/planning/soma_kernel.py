@@ -1,5 +1,5 @@
 """SOMA AllToOne over eq. (1), compiled: the whole plan (ten migrations of 40 × 24 candidates, each candidate's
-cost) in one call of machine code, with the same random stream as :func:`swarm.planning.soma.soma_minimize`.
+cost) in one call of machine code, with the same random stream as :func:`swarm.planning.soma_search.soma_minimize`.
 
 Why compiled: a plan is ~9 400 candidates × (bodies + pieces) terms; numpy spends as much time per call as on the
 arithmetic at these sizes (~30 calls a migration), so the plan cost 0.6 ms at 10 obstacles. Here each term is one
@@ -10,8 +10,8 @@ numpy path only in the last bits (a magnitude is ``sqrt(x² + y²)`` here, numpy
 algorithm per CPU), so this kernel is the reference for every plan and the numpy path is kept for tests only.
 
 Numba compiles on first use and caches the machine code beside this file, or in the user's cache directory when
-that is not writable, or else in a private temporary directory; :func:`warm_up` does that up front, e.g. in a
-process that forks agents.
+that is not writable, or else in a private temporary directory; :func:`swarm.planning.planners.soma.warm_up` does
+that up front, e.g. in a process that forks agents.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ def _import_njit():
 _cache_directory()
 njit = _import_njit()  # after the cache directory is settled
 
-__all__ = ["disc_terms", "soma_plan", "warm_up"]
+__all__ = ["disc_terms", "soma_plan"]
 
 F32 = np.float32
 
@@ -314,23 +314,3 @@ def disc_terms(rel, radii, heights, slack, weights, keeps_right, robot_radius, r
             limit32[k] = radii[i] + robot_radius + slack[i]
             weight32[k] = weights[i]
     return centres, contact32, heights32, limit32, weight32, taylor, leaning
-
-
-def warm_up() -> None:
-    """Compile (or load from the cache) the kernels for the argument types plans use, by making a plan: 3-4 s the
-    first time on a machine, ~0.3 s from the cache."""
-    from swarm.planning.fitness import MapTerms
-    from swarm.planning.soma import SomaSettings, soma_map
-
-    terms = MapTerms.relative_to(
-        np.zeros(2),
-        target=np.array([5.0, 0.0]),
-        centres=np.array([[1.0, 0.5]]),
-        radii=np.array([0.3]),
-        c=1.0,
-        robot_radius=0.4,
-        alpha=1.0,
-        b=1.0,
-        reach=0.3,
-    )
-    soma_map(terms, 0.3, SomaSettings(pop_size=2, migrations=1), np.random.default_rng(0))

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarm.contracts import Sensed, SensedShapes
 from swarm.geometry.outline import Outline, pieces
-from swarm.planning.observation import Sensed, SensedShapes
 
 __all__ = [
     "BodyMemory",

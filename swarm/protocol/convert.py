@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from msgspec import UNSET
 
+from swarm.contracts import NO_SHAPES, Observation, Scan, Sensed, SensedShapes
 from swarm.core.sensors import MAX_BEAMS
-from swarm.planning.observation import NO_SHAPES, Observation, Scan, Sensed, SensedShapes
 from swarm.protocol.codec import ProtocolError, pack_f32, unpack_f32, unpack_ranges
 from swarm.protocol.messages import (
     MAX_POPULATION,
@@ -41,8 +41,8 @@ from swarm.protocol.messages import (
 if TYPE_CHECKING:  # the agents use this module too: they need not load the world's code
     from swarm.core.kinematics import KinematicsSpec
     from swarm.core.sensors import SensorSpec
-    from swarm.core.world import Event as WorldEvent
-    from swarm.core.world import World
+    from swarm.core.simulation import Event as WorldEvent
+    from swarm.core.simulation import World
     from swarm.geometry.grid_map import OccupancyMap
 
 __all__ = [

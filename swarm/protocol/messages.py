@@ -14,9 +14,9 @@ from typing import Annotated, Any, ClassVar, Literal
 from msgspec import UNSET, Meta, Struct, UnsetType
 
 from swarm.core.kinds import EventKind, Outcome, RobotStatus
+from swarm.ids import ID_PATTERN
 
 __all__ = [
-    "ID_PATTERN",
     "MAX_CELLS",
     "MAX_COORDINATE",
     "MAX_ITEMS",
@@ -65,7 +65,6 @@ MAX_ITEMS = 10_000  # bodies, robots or events in one message
 MAX_POPULATION = 1000  # points of a debug message's population
 MAX_CELLS = 120  # a debug map's cells per side
 MAX_VERTICES = 10_000  # points of one shape
-ID_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}(?![\s\S])"  # not "$": Python's "$" also matches before a final "\n"
 
 
 class Integer(int):

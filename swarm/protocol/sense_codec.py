@@ -14,8 +14,8 @@ from collections.abc import Sequence
 import msgspec
 import numpy as np
 
-from swarm.core.scenario import MAP_PREFIX
 from swarm.core.views import Views
+from swarm.ids import map_segment_id
 from swarm.protocol.codec import encode
 from swarm.protocol.convert import laser_scan, shape_message
 from swarm.protocol.messages import PROTOCOL_VERSION
@@ -107,7 +107,7 @@ class SenseEncoder:
                                   views.shape_thickness[k])  # fmt: skip
             written[k] = encode(shape)
         for k in set(pieces.index.tolist()) - self._map.keys():
-            self._map[k] = encode(shape_message(f"{MAP_PREFIX}{k}", views.map_segments[k], False, 0.0))
+            self._map[k] = encode(shape_message(map_segment_id(k), views.map_segments[k], False, 0.0))
 
         def of_robot(i: int) -> bytes:
             which = [written[k] for k in rows.of_robot(i).tolist()] + [

@@ -3,7 +3,7 @@ liveliness tokens) and CDR payloads of the messages a simulator exchanges with R
 Humble and Jazzy. Pure functions, no Zenoh session; they need the ``rosbags`` and ``xxhash`` packages.
 """
 
-from swarm.ros2.messages import (
+from swarm.ros2.payloads import (
     CMD_VEL_TYPES,
     TWIST,
     TWIST_STAMPED,

@@ -16,12 +16,12 @@ from typing import Any
 
 from swarm import defaults
 from swarm.config import ConfigError, build
+from swarm.contracts import RobotBody
 from swarm.core.kinds import Outcome
 from swarm.core.seeding import robot_rng
 from swarm.defaults import Exit
 from swarm.log import line_logger
 from swarm.planning.planners import Planner, make_planner, planner_class
-from swarm.planning.planners.base import RobotBody
 from swarm.protocol import Error, Join, JoinOk, Keys, Phase, ProtocolError, Sense, Status, decode, encode
 from swarm.protocol.codec import MAX_PAYLOAD, MAX_WORLD_PAYLOAD
 from swarm.protocol.convert import command, debug_from_plan, map_grid, map_surface, observation_from_sense

@@ -19,10 +19,11 @@ from msgspec import UNSET
 
 from swarm import defaults
 from swarm.config import to_table
+from swarm.contracts import VelocityCommand
 from swarm.core.kinds import Outcome, RobotStatus
 from swarm.core.report import collision_totals, percentiles, robot_record
 from swarm.core.scenario import Scenario
-from swarm.core.world import VelocityCommand, World
+from swarm.core.simulation import World
 from swarm.log import say
 from swarm.protocol import (
     UNKNOWN_ROBOT,

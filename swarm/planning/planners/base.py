@@ -3,37 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
-from swarm.planning.observation import Observation
+from swarm.contracts import Observation, Plan, RobotBody
 
-__all__ = ["Plan", "Planner", "RobotBody", "planner_class", "planner_names", "register_planner"]
-
-
-@dataclass(frozen=True)
-class RobotBody:
-    """The fixed facts about a robot that a planner may rely on."""
-
-    robot_id: str
-    radius: float
-    moving_step: float  # metres per tick, at most
-    dt: float  # seconds per tick
-    bounds: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax of the robot's centre + radius
-    sensor_range: float = float("inf")  # surfaces this close to its centre are sensed
-
-
-@dataclass
-class Plan:
-    """A planner's answer for one tick: the waypoint, plus what it looked at (for recordings and tests)."""
-
-    waypoint: np.ndarray  # (2,) absolute, metres
-    fitness: float = float("nan")
-    population: np.ndarray | None = None  # (P, 2) absolute candidate points of the final population
-    trapped: bool = False  # a trap was detected at this tick and the hills were raised
-    velocity: tuple[float, float] | None = None  # instead of the waypoint: (v m/s, omega rad/s) for the tick
+__all__ = ["Planner", "planner_class", "planner_names", "register_planner"]
 
 
 class Planner:

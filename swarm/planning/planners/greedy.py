@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm.planning.observation import Observation
-from swarm.planning.planners.base import Plan, Planner, register_planner
+from swarm.contracts import Observation, Plan
+from swarm.planning.planners.base import Planner, register_planner
 
 __all__ = ["GreedyParams", "GreedyPlanner"]
 

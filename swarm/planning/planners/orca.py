@@ -21,10 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.config import spec
+from swarm.contracts import Observation, Plan
 from swarm.geometry.outline import polygon_area
-from swarm.planning.observation import Observation
 from swarm.planning.perception import with_scan
-from swarm.planning.planners.base import Plan, Planner, register_planner
+from swarm.planning.planners.base import Planner, register_planner
 from swarm.planning.planners.greedy import step_toward
 from swarm.planning.tracking import ShapeMemory, SurroundingsMemory
 

@@ -17,12 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.config import spec
+from swarm.contracts import Observation, Plan, RobotBody
 from swarm.geometry.outline import Outline, signed_distances
 from swarm.planning.fitness import MapTerms, imaginary_map
-from swarm.planning.observation import Observation
 from swarm.planning.perception import ScanMotion, scan_pieces, scan_shapes
-from swarm.planning.planners.base import Plan, Planner, RobotBody, register_planner
-from swarm.planning.soma import SomaSettings, soma_map
+from swarm.planning.planners.base import Planner, register_planner
+from swarm.planning.soma_search import SomaSettings, soma_map
 from swarm.planning.tracking import (
     PieceMemory,
     PointTracker,
@@ -32,7 +32,7 @@ from swarm.planning.tracking import (
     SurroundingsMemory,
 )
 
-__all__ = ["SomaParams", "SomaPlanner"]
+__all__ = ["SomaParams", "SomaPlanner", "warm_up"]
 
 
 @dataclass(frozen=True)
@@ -404,3 +404,20 @@ class TrapMonitor:
         if not self.factors:
             return 1.0
         return np.array([self.factors.get(i, 1.0) for i in ids])
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) the kernels for the argument types plans use, by making a plan: 3-4 s the
+    first time on a machine, ~0.3 s from the cache."""
+    terms = MapTerms.relative_to(
+        np.zeros(2),
+        target=np.array([5.0, 0.0]),
+        centres=np.array([[1.0, 0.5]]),
+        radii=np.array([0.3]),
+        c=1.0,
+        robot_radius=0.4,
+        alpha=1.0,
+        b=1.0,
+        reach=0.3,
+    )
+    soma_map(terms, 0.3, SomaSettings(pop_size=2, migrations=1), np.random.default_rng(0))

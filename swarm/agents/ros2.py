@@ -20,14 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 import zenoh
 from msgspec import UNSET
-from swarm.agents.robot import AgentOptions, run_agent_process
 
 from swarm import defaults
 from swarm import ros2 as rmw
+from swarm.agents.robot import AgentOptions, run_agent_process
+from swarm.contracts import Observation, Plan
 from swarm.defaults import Exit
 from swarm.log import line_logger
-from swarm.planning.observation import Observation
-from swarm.planning.planners.base import Plan
 from swarm.process.credentials import Credentials
 from swarm.process.zenoh_transport import ros_config
 from swarm.protocol import JoinOk, Mode

@@ -19,7 +19,7 @@ from swarm.protocol import JoinOk
 from swarm.session.agent import AgentCore, AgentSettings, run_agent
 from swarm.session.transport import ThreadInbox
 
-KERNEL = "swarm.planning.soma_kernel"
+KERNEL = "swarm.planning.planners.soma"  # its warm_up() loads the compiled SOMA kernel by planning once
 
 __all__ = ["AgentOptions", "run_agent_process"]
 

@@ -24,7 +24,9 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["SomaResult", "SomaSettings", "compiled_kernel", "jump_lengths", "soma_map", "soma_minimize"]
+from swarm.planning.kernel import compiled_kernel
+
+__all__ = ["SomaResult", "SomaSettings", "jump_lengths", "soma_map", "soma_minimize"]
 
 Cost = Callable[[np.ndarray], np.ndarray]
 
@@ -131,20 +133,6 @@ def _draws(settings: SomaSettings, rng: np.random.Generator) -> tuple[np.ndarray
     per jump (M, P, J) that :func:`prt_thresholds` turns into its PRT vector."""
     _, _, shape = _kernel_layout(settings)
     return rng.uniform(-1.0, 1.0, size=(settings.pop_size, 2)), uniform16(rng, shape)
-
-
-_kernel = None
-
-
-def compiled_kernel():
-    """:mod:`swarm.planning.soma_kernel`, imported by the first plan (numba: not by every reader of the planners),
-    without an import statement's cost on every plan."""
-    global _kernel
-    if _kernel is None:
-        from swarm.planning import soma_kernel
-
-        _kernel = soma_kernel
-    return _kernel
 
 
 def soma_map(terms, radius: float, settings: SomaSettings, rng: np.random.Generator) -> SomaResult:

@@ -82,10 +82,9 @@ def _warm_up() -> None:
     import numpy as np
 
     from swarm.config import build
+    from swarm.contracts import Observation, RobotBody, Sensed
     from swarm.core.seeding import robot_rng
-    from swarm.planning.observation import Observation, Sensed
     from swarm.planning.planners import make_planner, planner_class, planner_names
-    from swarm.planning.planners.base import RobotBody
     from swarm.protocol import Error, JoinOk, ProtocolError, Sense, Status, decode
 
     for kind in (JoinOk, Error, Sense, Status):

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swarm.contracts import Observation, Scan, VelocityCommand
 from swarm.core.kinds import EventKind, Outcome, RobotStatus
 from swarm.core.kinematics import DriveState, advance, holonomic_heading, toward_waypoint
 from swarm.core.scenario import Scenario
@@ -24,20 +25,9 @@ from swarm.geometry.outline import Outline, closest_points, pair_signed_distance
 from swarm.geometry.pairs import loosened, nearest_pairs
 from swarm.geometry.raycast import apply_noise, beam_layout, cast_scans, segments_of
 from swarm.geometry.sweep import swept_disc_gaps, swept_pair_gaps, swept_shape_distances, swept_shape_pair_distances
-from swarm.planning.observation import Observation, Scan
+from swarm.ids import MAP_ID
 
-__all__ = ["MAP_BODY", "Event", "RobotStats", "VelocityCommand", "World"]
-
-MAP_BODY = "map"  # the id of a scenario's occupancy map as one body (its collisions, detection, clearance)
-
-
-@dataclass(frozen=True)
-class VelocityCommand:
-    """A command in velocities, for agents that think in them: forward speed (m/s) and turn rate (rad/s, counter-
-    clockwise), applied for one tick within the robot's kinematic limits."""
-
-    v: float
-    omega: float
+__all__ = ["Event", "RobotStats", "World"]
 
 
 _CHUNK = 512  # ticks of obstacle/target motion sampled at once
@@ -94,7 +84,7 @@ class World:
         self.shapes = ShapeSet(scenario.shapes)
         self.shape_ids = tuple(self.shapes.ids)
         # discs first, then shapes: the columns of every (robots, obstacles) array below
-        self.body_ids = self.obstacle_ids + self.shape_ids + ((MAP_BODY,) if self.map is not None else ())
+        self.body_ids = self.obstacle_ids + self.shape_ids + ((MAP_ID,) if self.map is not None else ())
         self._shape_starts = np.array([s.motion.position(0.0) for s in scenario.shapes], dtype=float).reshape(-1, 2)
         self.robot_target = np.array(
             [self.target_ids.index(r.target) if r.target is not None else -1 for r in scenario.robots], dtype=int

@@ -2,7 +2,7 @@
 answers each tick's ``sense`` messages all at once, each with a valid waypoint (the moving step, or less, toward the
 robot's target; where it is when it has none). No planning: what the world spends is all that is measured.
 
-Pure: messages in, messages out (the shell, ``swarm.agents.load``, carries them over Zenoh)."""
+Pure: messages in, messages out (the shell, ``swarm.agents.load_agent``, carries them over Zenoh)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The load of ``swarm perf world``: one process that joins an insecure run as every robot and answers every
-``sense`` with a command (:class:`swarm.session.load.SwarmLoad`), so that the world's own capacity is what a run
-measures. Run as ``python -m swarm.agents.load --connect ENDPOINT --run-id ID``; it leaves when the run ends, when
+``sense`` with a command (:class:`swarm.session.swarm_load.SwarmLoad`), so that the world's own capacity is what a run
+measures. Run as ``python -m swarm.agents.load_agent --connect ENDPOINT --run-id ID``; it leaves when the run ends, when
 the world goes, or after ``--timeout`` seconds.
 
 It needs an ``--insecure`` world: with credentials every robot is its own Zenoh user, each session logs in as one
@@ -20,7 +20,7 @@ from swarm.defaults import Exit
 from swarm.log import say
 from swarm.process.signals import stop_signals
 from swarm.process.zenoh_transport import ZenohTransport, agent_config
-from swarm.session.load import SwarmLoad
+from swarm.session.swarm_load import SwarmLoad
 from swarm.session.transport import Sample
 
 __all__ = ["main"]
@@ -105,7 +105,7 @@ def _answer(load: SwarmLoad, inbox: queue.SimpleQueue, puts: dict, deadline: flo
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m swarm.agents.load", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m swarm.agents.load_agent", description=__doc__.split("\n\n")[0])
     parser.add_argument("--connect", required=True, help="the world's endpoint, e.g. tcp/127.0.0.1:7447")
     parser.add_argument("--run-id", required=True)
     parser.add_argument("--join-timeout", type=float, default=60.0, help="seconds to find the world and join")

@@ -1,7 +1,10 @@
-"""What one robot knows at one tick: its own pose, its target, and the bodies its sensors detect.
+"""The contract between the world and a robot's brain: what a robot knows at one tick (:class:`Observation`), the
+fixed facts of its body (:class:`RobotBody`), and what it answers (:class:`Plan`, or a :class:`VelocityCommand`).
 
-This is the only input a planner gets. It is built by :func:`swarm.core.world.World.observe` in-process and decoded
-from the wire by an agent process, so both paths hand a planner the very same values.
+An :class:`Observation` is the only input a planner gets. It is built by
+:meth:`swarm.core.simulation.World.observe` in-process and decoded from the wire by an agent process, so both
+paths hand a planner the very same values. This module sits beneath both the world (``swarm.core``) and the
+planners (``swarm.planning``): neither imports the other's contract.
 """
 
 from __future__ import annotations
@@ -12,7 +15,17 @@ import numpy as np
 
 from swarm.geometry.outline import Outline
 
-__all__ = ["NOTHING_SENSED", "NO_SHAPES", "Observation", "Scan", "Sensed", "SensedShapes"]
+__all__ = [
+    "NOTHING_SENSED",
+    "NO_SHAPES",
+    "Observation",
+    "Plan",
+    "RobotBody",
+    "Scan",
+    "Sensed",
+    "SensedShapes",
+    "VelocityCommand",
+]
 
 
 @dataclass(frozen=True)
@@ -80,3 +93,35 @@ class Observation:
     shapes: SensedShapes = NO_SHAPES
     heading: float = 0.0  # radians, counter-clockwise from +x
     scan: Scan | None = None  # lidar robots: what the beams returned (then obstacles, peers and shapes are empty)
+
+
+@dataclass(frozen=True)
+class RobotBody:
+    """The fixed facts about a robot that a planner may rely on."""
+
+    robot_id: str
+    radius: float
+    moving_step: float  # metres per tick, at most
+    dt: float  # seconds per tick
+    bounds: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax of the robot's centre + radius
+    sensor_range: float = float("inf")  # surfaces this close to its centre are sensed
+
+
+@dataclass
+class Plan:
+    """A planner's answer for one tick: the waypoint, plus what it looked at (for recordings and tests)."""
+
+    waypoint: np.ndarray  # (2,) absolute, metres
+    fitness: float = float("nan")
+    population: np.ndarray | None = None  # (P, 2) absolute candidate points of the final population
+    trapped: bool = False  # a trap was detected at this tick and the hills were raised
+    velocity: tuple[float, float] | None = None  # instead of the waypoint: (v m/s, omega rad/s) for the tick
+
+
+@dataclass(frozen=True)
+class VelocityCommand:
+    """A command in velocities, for agents that think in them: forward speed (m/s) and turn rate (rad/s, counter-
+    clockwise), applied for one tick within the robot's kinematic limits."""
+
+    v: float
+    omega: float
