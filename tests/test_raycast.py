@@ -442,6 +442,6 @@ def test_the_worlds_scans_equal_robot_by_robot_casts_with_their_noise_streams():
             expected = apply_noise(exact, rngs[i], sensor.noise, sensor.dropout, reach)
             np.testing.assert_array_equal(world.scans[i], expected)
             if not (sensor.noise or sensor.dropout):  # one robot alone (draws nothing from its stream)
-                np.testing.assert_array_equal(world._scan(i, obstacles, shapes), expected)
+                np.testing.assert_array_equal(world._scan([i], obstacles, shapes)[i], expected)
         steps = walk.uniform(-0.2, 0.2, (len(world.robot_ids), 2))
         world.step({rid: world.robot_positions[k] + steps[k] for k, rid in enumerate(world.robot_ids)})

@@ -10,7 +10,7 @@ import functools
 import numpy as np
 import pytest
 
-import swarm.core.simulation as simulation
+import swarm.core.contacts as contacts_module
 import swarm.geometry.pairs as pairs_module
 from swarm.contracts import NO_SHAPES, Observation, Sensed, SensedShapes
 from swarm.core.scenario import parse_scenario
@@ -330,7 +330,7 @@ def crowded_discs_world(seed: int) -> World:
 
 @pytest.mark.parametrize("seed", range(6))
 def test_the_grid_of_robot_obstacle_pairs_gives_what_the_dense_matrices_give(seed, monkeypatch):
-    """Beyond world.SPARSE_PAIRS robot-obstacle pairs only those that may matter are measured: every view, clearance,
+    """Beyond contacts.SPARSE_PAIRS robot-obstacle pairs only those that may matter are measured: every view, clearance,
     smallest clearance, contact and event stays the same, bit for bit (forced on here; against the dense matrices)."""
 
     grids = []
@@ -339,11 +339,11 @@ def test_the_grid_of_robot_obstacle_pairs_gives_what_the_dense_matrices_give(see
         grids.append(len(args) == 4)  # a grid of robot-obstacle pairs (others given), not of peers
         return nearest_pairs(*args)
 
-    monkeypatch.setattr(simulation, "nearest_pairs", counted)
+    monkeypatch.setattr(contacts_module, "nearest_pairs", counted)
 
     def run(sparse_from: int) -> list:
-        monkeypatch.setattr(simulation, "SPARSE_PAIRS", sparse_from)
-        monkeypatch.setattr(simulation, "SPARSE_OBSTACLES", min(sparse_from, 10**6))
+        monkeypatch.setattr(contacts_module, "SPARSE_PAIRS", sparse_from)
+        monkeypatch.setattr(contacts_module, "SPARSE_OBSTACLES", min(sparse_from, 10**6))
         w = crowded_discs_world(seed)
         rng = np.random.default_rng(seed)
         records = []
@@ -397,7 +397,7 @@ def crowded_shapes_world(seed: int) -> World:
 
 @pytest.mark.parametrize("seed", range(6))
 def test_swept_distances_to_shapes_from_the_pairs_that_matter_give_what_the_matrices_give(seed, monkeypatch):
-    """Beyond world.SPARSE_SHAPE_PAIRS robot-shape pairs, the distances now and along each robot's move are measured
+    """Beyond contacts.SPARSE_SHAPE_PAIRS robot-shape pairs, the distances now and along each robot's move are measured
     only for the pairs that may decide a detection, an overlap, a contact or a robot's nearest or smallest value:
     every view, clearance, smallest clearance, contact (with its depth) and event stays the same, bit for bit
     (forced on here; against the matrices)."""
@@ -413,11 +413,11 @@ def test_swept_distances_to_shapes_from_the_pairs_that_matter_give_what_the_matr
 
         return count
 
-    monkeypatch.setattr(simulation, "swept_shape_pair_distances", counted(sweep.swept_shape_pair_distances))
-    monkeypatch.setattr(simulation, "pair_signed_distances", counted(outline_module.pair_signed_distances))
+    monkeypatch.setattr(contacts_module, "swept_shape_pair_distances", counted(sweep.swept_shape_pair_distances))
+    monkeypatch.setattr(contacts_module, "pair_signed_distances", counted(outline_module.pair_signed_distances))
 
     def run(sparse_from: int) -> tuple[list, int]:
-        monkeypatch.setattr(simulation, "SPARSE_SHAPE_PAIRS", sparse_from)
+        monkeypatch.setattr(contacts_module, "SPARSE_SHAPE_PAIRS", sparse_from)
         w = crowded_shapes_world(seed)
         rng = np.random.default_rng(seed)
         records = []
@@ -466,7 +466,7 @@ moving_step = 0.1
 """
     results = []
     for sparse_from in (0, 10**12):
-        monkeypatch.setattr(simulation, "SPARSE_SHAPE_PAIRS", sparse_from)
+        monkeypatch.setattr(contacts_module, "SPARSE_SHAPE_PAIRS", sparse_from)
         w = World(parse_scenario(text))
         w.step({})
         results.append((w.clearance_now.tobytes(), dataclasses.astuple(w.stats["r0"])))

@@ -543,7 +543,7 @@ def lidar_benchmark(repeat: int = 200, robots: int = 100, seed: int = 0) -> dict
     scan_times = []
     for _ in range(repeat):
         started = time.perf_counter()
-        world._scan(0, world.obstacle_positions)
+        world._scan([0], world.obstacle_positions)
         scan_times.append(time.perf_counter() - started)
     hold = {rid: world.robot_positions[i].copy() for i, rid in enumerate(world.robot_ids)}
     step_times = []

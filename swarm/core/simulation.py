@@ -15,16 +15,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarm.contracts import Observation, Scan, VelocityCommand
+from swarm.core.contacts import PeerPairs, disc_gaps, peer_pairs, shape_surface, swept_still_shapes
 from swarm.core.kinds import EventKind, Outcome, RobotStatus
 from swarm.core.kinematics import DriveState, advance, holonomic_heading, toward_waypoint
 from swarm.core.scenario import Scenario
 from swarm.core.seeding import robot_rng
+from swarm.core.sensing import lidar_scans, map_nearest, sensed_map_segments, within_view
 from swarm.core.shapes import ShapeSet
 from swarm.core.views import Rows, Views
-from swarm.geometry.outline import Outline, closest_points, pair_signed_distances, signed_distances
-from swarm.geometry.pairs import loosened, nearest_pairs
-from swarm.geometry.raycast import apply_noise, beam_layout, cast_scans, segments_of
-from swarm.geometry.sweep import swept_disc_gaps, swept_pair_gaps, swept_shape_distances, swept_shape_pair_distances
+from swarm.geometry.outline import Outline, closest_points
+from swarm.geometry.raycast import beam_layout, segments_of
+from swarm.geometry.sweep import swept_shape_distances
 from swarm.ids import MAP_ID
 
 __all__ = ["Event", "RobotStats", "World"]
@@ -265,16 +266,8 @@ class World:
 
     def _sensed_map(self, i: int) -> np.ndarray:
         """The indices (increasing) of the map's surface segments within robot i's range (and view)."""
-        here, reach = self.robot_positions[i], float(self.sensor_ranges[i])
-        near = self.map.segments_near(here, reach)
-        segments = self.map.segments[near]
-        if not len(segments):
-            return np.zeros(0, dtype=np.int64)
-        closest = _closest_on_segments(here, segments)
-        keep = np.hypot(*(closest - here).T) <= reach
-        if self._fov_limited[i]:
-            keep &= _within_view(here, self.robot_headings[i], self._half_fov[i], closest)
-        return near[keep].astype(np.int64)
+        view = (self.robot_headings[i], self._half_fov[i]) if self._fov_limited[i] else None
+        return sensed_map_segments(self.map, self.robot_positions[i], float(self.sensor_ranges[i]), view)
 
     # -- stepping ----------------------------------------------------------------------------------------------
 
@@ -407,7 +400,7 @@ class World:
         then shapes)."""
         return self._detected_obstacles & self.active[:, None]
 
-    def _limit_to_view(self, obstacles: np.ndarray, peers: _PeerPairs) -> None:
+    def _limit_to_view(self, obstacles: np.ndarray, peers: PeerPairs) -> None:
         """Robots whose sensor has a field of view detect only bodies whose nearest point lies within it (a disc's:
         toward its centre)."""
         fov = np.flatnonzero(self._fov_limited)
@@ -416,40 +409,21 @@ class World:
         if self.shape_ids:
             nearest.append(closest_points(here[:, 0], here[:, 1], self.shape_outline()[0]).transpose(1, 0, 2))
         if self.map is not None:
-            nearest.append(np.stack([self._map_nearest(h) for h in here]))
+            nearest.append(np.stack([map_nearest(self.map, h, float(self.sensor_ranges.max())) for h in here]))
         points = np.concatenate(nearest, axis=1)
-        self._detected_obstacles[fov] &= _within_view(here[:, None], heading[:, None], half[:, None], points)
+        self._detected_obstacles[fov] &= within_view(here[:, None], heading[:, None], half[:, None], points)
         ask = np.flatnonzero(peers.seen & self._fov_limited[peers.i])
         observer, seen = peers.i[ask], self.robot_positions[peers.j[ask]]
         looking = self.robot_positions[observer], self.robot_headings[observer], self._half_fov[observer]
-        peers.seen[ask] = _within_view(*looking, seen)
-
-    def _map_nearest(self, here: np.ndarray) -> np.ndarray:
-        """(1, 2): the nearest point of the map's surface to ``here`` (here itself if the map is out of reach)."""
-        near = self.map.segments_near(here, float(self.sensor_ranges.max()))
-        if not len(near):
-            return here[None, :].copy()
-        candidates = _closest_on_segments(here, self.map.segments[near])
-        return candidates[np.argmin(np.hypot(*(candidates - here).T))][None, :]
+        peers.seen[ask] = within_view(*looking, seen)
 
     def _scan(
-        self, i: int | list[int], obstacles: np.ndarray, shape_segments: tuple | None = None
-    ) -> np.ndarray | dict[int, np.ndarray]:
-        """The lidar readings now of robot ``i`` ((B,) float32), or of every robot of a list of indices (a dict,
-        index -> readings, in that order): every beam against the discs, the other robots, the shapes (their edges as
-        :func:`segments_of` gives them, computed once per tick by the caller) and the map.
-
-        The robots that share a beam layout and range are cast together, in one :func:`cast_scans` call: a scan is
-        mostly numpy's per-call overhead (100 robots in the warehouse: 8 ms in one pass, 20 ms one by one).
-        The map's segments go to every robot whole: the range broad phase drops the far ones, which the bucket index
-        would never have given that robot, so the scans are the same; and for 100 robots in the warehouse (110
-        segments, ~20 near each robot) all of them cost 8 ms where the robots' near sets cost 10 (their union, or a
-        mask of each robot's own), the look-ups included. Each robot's noise is then drawn from its own stream, robot
-        after robot, as when robots were cast one at a time."""
-        single = isinstance(i, int | np.integer)
-        robots = [int(i)] if single else [int(k) for k in i]
-        centres = np.vstack([obstacles, self.robot_positions])
-        radii = np.concatenate([self.obstacle_radii, self.robot_radii])
+        self, robots: list[int], obstacles: np.ndarray, shape_segments: tuple | None = None
+    ) -> dict[int, np.ndarray]:
+        """The lidar readings now of every robot of a list of indices (a dict, index -> readings, in that order):
+        every beam against the discs, the other robots, the shapes (their edges as :func:`segments_of` gives them,
+        computed once per tick by the caller) and the map."""
+        discs = np.vstack([obstacles, self.robot_positions]), np.concatenate([self.obstacle_radii, self.robot_radii])
         origins, edges, thickness = [np.zeros((0, 2))], [np.zeros((0, 2))], [np.zeros(0)]
         if self.shape_ids:
             a, e, h = shape_segments if shape_segments is not None else segments_of(self.shape_outline()[0])
@@ -459,24 +433,11 @@ class World:
             origins.append(surface[:, 0]), edges.append(surface[:, 1] - surface[:, 0])
             thickness.append(np.zeros(len(surface)))
         segments = np.vstack(origins), np.vstack(edges), np.concatenate(thickness)
-        groups: dict[tuple[int, float, float], list[int]] = {}
-        for k in robots:
-            sensor = self.scenario.robots[k].sensor
-            groups.setdefault((sensor.beams, sensor.fov, float(self.sensor_ranges[k])), []).append(k)
-        ranges: dict[int, np.ndarray] = {}
-        for (beams, fov, reach), members in groups.items():
-            angle_min, increment = beam_layout(beams, fov)
-            scans = cast_scans(
-                self.robot_positions[members], self.robot_headings[members], angle_min, increment, beams, reach,
-                centres, radii, len(obstacles) + np.array(members), *segments,
-            )  # fmt: skip
-            ranges.update(zip(members, scans))
-        readings = {}
-        for k in robots:
-            sensor = self.scenario.robots[k].sensor
-            reach = float(self.sensor_ranges[k])
-            readings[k] = apply_noise(ranges[k], self._lidar_rngs[k], sensor.noise, sensor.dropout, reach)
-        return readings[robots[0]] if single else readings
+        sensors = [r.sensor for r in self.scenario.robots]
+        return lidar_scans(
+            robots, self.robot_positions, self.robot_headings, sensors, self.sensor_ranges, self._lidar_rngs, discs,
+            len(obstacles), segments,
+        )  # fmt: skip
 
     def scan_of(self, i: int) -> Scan | None:
         """Robot i's scan at this tick (None: not a lidar robot, or not active)."""
@@ -493,45 +454,6 @@ class World:
         if self.shape_ids and self.shapes.moving:
             return obstacles, self._shape_chunk[self.tick - self._chunk_start]
         return obstacles, self._shape_starts
-
-    def _disc_gaps(
-        self, obstacles: np.ndarray, before: tuple[np.ndarray, np.ndarray] | None, moved: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray | None]:
-        """(robots, disc obstacles): the gaps now, and the smallest during the last tick given ``before`` (robots
-        and obstacles then; ``moved``: how far each robot moved). From SPARSE_PAIRS pairs and SPARSE_OBSTACLES
-        obstacles on only those that may matter are measured (a grid's neighbours, and each robot's pairs that may
-        hold its smallest gap: nearest_pairs), unless one huge disc, sensor or jump would have the grid pair nearly
-        everybody; the others are +inf, as no detection, contact or smallest clearance can be decided by them."""
-        robots, radii, sizes = self.robot_positions, self.robot_radii, self.obstacle_radii
-        n, m = len(robots), len(obstacles)
-        if n * m < SPARSE_PAIRS or m < SPARSE_OBSTACLES:
-            return self._dense_disc_gaps(obstacles, before)
-        robot_step = float(moved.max())
-        obstacle_step = 0.0 if before is None else float(np.hypot(*(obstacles - before[1]).T).max())
-        biggest, largest = float(radii.max()), float(sizes.max())
-        # a pair beyond `reach` can be neither detected, nor touching, nor touch during the tick; a robot's smallest
-        # gap, now or during the tick, is to an obstacle whose centre is at most `slack` farther than its nearest's
-        reach = max(float(self.sensor_ranges.max()) + largest, biggest + largest + robot_step + obstacle_step)
-        slack = (largest - float(sizes.min())) + robot_step + obstacle_step
-        extent = max(float(np.ptp(robots, axis=0).max()), float(np.ptp(obstacles, axis=0).max()))
-        if not reach + slack < extent / 4:  # one huge disc, sensor or jump: the grid would pair nearly everybody
-            return self._dense_disc_gaps(obstacles, before)
-        i, j = nearest_pairs(robots, reach, slack, obstacles)
-        gap = np.full((n, m), np.inf)
-        gap[i, j] = np.hypot(robots[i, 0] - obstacles[j, 0], robots[i, 1] - obstacles[j, 1]) - radii[i] - sizes[j]
-        if before is None:
-            return gap, None
-        swept = np.full((n, m), np.inf)
-        swept[i, j] = swept_pair_gaps(before[0][i], robots[i], radii[i], before[1][j], obstacles[j], sizes[j])
-        return gap, swept
-
-    def _dense_disc_gaps(
-        self, obstacles: np.ndarray, before: tuple[np.ndarray, np.ndarray] | None
-    ) -> tuple[np.ndarray, np.ndarray | None]:
-        robots, radii, sizes = self.robot_positions, self.robot_radii, self.obstacle_radii
-        gap = _gaps(robots, obstacles, radii, sizes)
-        swept = None if before is None else swept_disc_gaps(before[0], robots, radii, before[1], obstacles, sizes)
-        return gap, swept
 
     def _swept_obstacle_gaps(
         self,
@@ -557,83 +479,12 @@ class World:
                     ]
                 )
             else:
-                swept_shapes = self._swept_still_shapes(robots_then, outline, surface_now, moved)
+                swept_shapes = swept_still_shapes(robots_then, robots, radii, outline, surface_now, moved)
             swept_obstacle = np.hstack([swept_obstacle, swept_shapes.T - radii[:, None]])
         if self.map is not None:
             along = self.map.swept_distance(robots_then, robots) - radii
             swept_obstacle = np.hstack([swept_obstacle, along[:, None]])
         return swept_obstacle
-
-    def _shape_surface(self, outline: Outline, moved: np.ndarray) -> np.ndarray:
-        """(robots, shapes): each robot centre's signed distance to each shape now. From SPARSE_SHAPE_PAIRS pairs
-        on, only for the pairs that may decide a detection, an overlap, a robot's nearest body or (each having
-        ``moved`` that far) a contact or smallest value during the tick: a shape's box (widened by its half-thickness)
-        is no farther than its surface, its first vertex (less the half-thickness) no nearer; the others are +inf."""
-        robots, radii = self.robot_positions, self.robot_radii
-        n, shapes = len(robots), len(outline)
-        if n * shapes < SPARSE_SHAPE_PAIRS:
-            return signed_distances(robots[:, 0], robots[:, 1], outline).T
-        low, high = outline.boxes
-        low, high = low - outline.half_thickness[:, None], high + outline.half_thickness[:, None]
-        x, y = robots[:, 0:1], robots[:, 1:2]
-        below = np.hypot(
-            np.maximum(np.maximum(low[:, 0] - x, x - high[:, 0]), 0.0),
-            np.maximum(np.maximum(low[:, 1] - y, y - high[:, 1]), 0.0),
-        )  # (n, shapes): no more than the distance to the surface outside the box; 0 inside it
-        first = outline.origins[outline.first_edge]
-        nearest = (np.hypot(x - first[:, 0], y - first[:, 1]) - outline.half_thickness).min(axis=1)  # no less
-        step = moved[:, None]
-        reach = np.maximum(np.maximum(nearest, self.sensor_ranges), radii)[:, None]
-        room = 1e-6 * (below + step) + _far_room(robots, outline.origins, outline.edges)
-        i, j = np.nonzero(below - step <= loosened(reach) + room)
-        surface = np.full((n, shapes), np.inf)
-        surface[i, j] = pair_signed_distances(robots[i, 0], robots[i, 1], outline, j)
-        return surface
-
-    def _swept_still_shapes(
-        self, robots_then: np.ndarray, outline: Outline, surface: np.ndarray, moved: np.ndarray
-    ) -> np.ndarray:
-        """(shapes, robots): each robot's smallest signed distance to each shape that does not move, during the last
-        tick. From SPARSE_SHAPE_PAIRS pairs on, only the pairs that may hold a contact or the robot's smallest value
-        are measured: along a path no longer than the robot's move, the distance is at most that much less than
-        now's (signed distances change no faster than the point moves); the others are +inf, deciding nothing."""
-        robots, radii = self.robot_positions, self.robot_radii
-        n, shapes = surface.shape
-        # a closed shape with a thickness has a signed distance that jumps at its edges: no bound from now's (a guard:
-        # the scenario format gives polygons and boxes no thickness)
-        if n * shapes < SPARSE_SHAPE_PAIRS or (outline.closed & (outline.half_thickness > 0)).any():
-            return swept_shape_distances(robots_then, robots, outline)
-        step = moved[:, None]
-        bound = np.maximum(surface.min(axis=1), radii)[:, None]  # a contact is below the radius
-        room = 1e-6 * (np.abs(surface) + step) + _far_room(robots, robots_then, outline.origins, outline.edges)
-        near = surface - step <= loosened(bound) + room
-        i, j = np.nonzero(near & np.isfinite(surface))  # a pair not measured now (+inf) is not during the tick either
-        swept = np.full((shapes, n), np.inf)
-        swept[j, i] = swept_shape_pair_distances(robots_then, robots, outline, i, j)
-        return swept
-
-    def _peer_pairs(self, robots_then: np.ndarray | None, moved: np.ndarray) -> _PeerPairs:
-        """The pairs of robots that may matter now (a grid's neighbours: the gaps to anybody farther cannot
-        decide a detection, a contact or a smallest clearance), with their gaps now and during the last tick
-        (``moved``: how far each robot moved from ``robots_then``)."""
-        robots, radii = self.robot_positions, self.robot_radii
-        n = len(robots)
-        if n < 2:
-            return _PeerPairs.none()
-        step, biggest = float(moved.max()), float(radii.max())
-        # a pair beyond `reach` can be neither detected, nor touching, nor touch during the tick
-        reach = max(float(self.sensor_ranges.max()) + biggest, 2 * biggest + 2 * step)
-        # robot i's smallest gap, now or during the tick, is to a peer whose centre is at most this farther than
-        # its nearest peer's
-        slack = (biggest - float(radii.min())) + 2 * step
-        i, j = nearest_pairs(robots, reach, slack)
-        gap = np.hypot(robots[i, 0] - robots[j, 0], robots[i, 1] - robots[j, 1]) - radii[i] - radii[j]
-        if robots_then is None:
-            swept = gap
-        else:
-            swept = swept_pair_gaps(robots_then[i], robots[i], radii[i], robots_then[j], robots[j], radii[j])
-        seen = gap + radii[i] <= self.sensor_ranges[i]
-        return _PeerPairs(i, j, i * n + j, gap, swept, seen, np.searchsorted(i, np.arange(n + 1)))
 
     def _evaluate(self, before: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> None:
         """Collisions, clearances, catches and detections on the current state; ``before`` (robots, obstacles and
@@ -643,18 +494,25 @@ class World:
         robots = self.robot_positions
         n = len(self.robot_ids)
         moved = np.zeros(n) if before is None else np.hypot(*(robots - before[0]).T)  # each robot's move this tick
-        gap_obstacle, swept_discs = self._disc_gaps(obstacles, None if before is None else before[:2], moved)
+        gap_obstacle, swept_discs = disc_gaps(
+            robots, self.robot_radii, self.sensor_ranges, obstacles, self.obstacle_radii,
+            None if before is None else before[:2], moved,
+        )  # fmt: skip
         surface = np.zeros((n, 0))
         if self.shape_ids:
             outline, _ = self.shape_outline()
-            surface = self._shape_surface(outline, moved)  # (n, shapes), centre to surface
+            surface = shape_surface(
+                robots, self.robot_radii, self.sensor_ranges, outline, moved
+            )  # (n, shapes), centre to surface
             gap_obstacle = np.hstack([gap_obstacle, surface - self.robot_radii[:, None]])
         if self.map is not None:
             gap_obstacle = np.hstack([gap_obstacle, (self.map.distance_at(robots) - self.robot_radii)[:, None]])
         swept_obstacle = (
             gap_obstacle if before is None else self._swept_obstacle_gaps(before, swept_discs, surface, moved)
         )
-        peers = self._peers = self._peer_pairs(None if before is None else before[0], moved)
+        peers = self._peers = peer_pairs(
+            robots, self.robot_radii, self.sensor_ranges, None if before is None else before[0], moved
+        )
 
         # Per-robot clearance now (surface to surface, any body) and distance to its target, for recorders.
         nearest = np.full(n, np.inf)
@@ -721,7 +579,7 @@ class World:
         new_obstacle: np.ndarray,
         swept_obstacle: np.ndarray,
         new_robot: np.ndarray,
-        peers: _PeerPairs,
+        peers: PeerPairs,
     ) -> None:
         """The events of new detections and contacts, robot by robot in order (each robot's detections, then its
         contacts with bodies, then with robots), and the contacts' counts."""
@@ -753,78 +611,7 @@ class World:
                     )
 
 
-def _far_room(*coordinates: np.ndarray) -> float:
-    """What rounding may take from a distance computed among these coordinates: a few ulps of the largest (at 5e8 m
-    a box corner rounds by 3e-8 m, more than 1e-6 of a sub-millimetre gap: a review found a robot's nearest wall
-    dropped there)."""
-    return 64 * float(np.spacing(max(float(np.abs(c).max(initial=0.0)) for c in coordinates)))
-
-
-# from this many robot-obstacle pairs, and obstacles, the grid's pairs beat the dense (robots, obstacles) matrices
-# (measured on robots on a ring, obstacles beside it, ms by the grid / dense: 100 x 200 1.6 / 2.6, 300 x 64
-# 1.8 / 2.1, 1000 x 100 4.4 / 10.8; but 100 x 100 1.3 / 1.2, 1000 x 10 4.9 / 1.2: most robots far from every
-# obstacle cost a wider grid or two each)
-SPARSE_PAIRS, SPARSE_OBSTACLES = 20_000, 50
-# from this many robot-shape pairs, the distances to shapes (now, and during the tick to shapes that do not move) are
-# measured only for the pairs that may decide something (one world step, robots on a ring among walls and
-# triangles, ms, these pairs / every pair: 1000 x 100 12.0 / 63.7, 400 x 60 5.7 / 18.8, 100 x 20 1.8 / 2.4,
-# 50 x 10 1.45 / 1.40; 20 x 5, the swept distances alone: 1.8 / 1.6)
-SPARSE_SHAPE_PAIRS = 1000
-
-
-@dataclass
-class _PeerPairs:
-    """Ordered pairs of robots (i, j), sorted by i then j, that include every pair that matters at this tick: their
-    gap now and the smallest during the last tick (surface to surface), and whether i detects j."""
-
-    i: np.ndarray
-    j: np.ndarray
-    codes: np.ndarray  # i·n + j
-    gap: np.ndarray
-    swept: np.ndarray
-    seen: np.ndarray  # bool
-    start: np.ndarray  # (n + 1,): robot i's pairs are [start[i], start[i + 1])
-
-    @classmethod
-    def none(cls) -> _PeerPairs:
-        empty, nothing = np.zeros(0, dtype=np.int64), np.zeros(0)
-        return cls(empty, empty, empty, nothing, nothing, np.zeros(0, dtype=bool), np.zeros(2, dtype=np.int64))
-
-    def row_min(self, values: np.ndarray) -> np.ndarray:
-        """Each robot's smallest value over its pairs (every robot has one when there are two robots or more)."""
-        return np.minimum.reduceat(values, self.start[:-1])
-
-    def swept_of(self, i: int, j: int) -> float:
-        k = self.start[i] + int(np.searchsorted(self.j[self.start[i] : self.start[i + 1]], j))
-        return float(self.swept[k])
-
-
-def _closest_on_segments(point: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """(k, 2): the point of each segment (k, 2, 2) closest to ``point``."""
-    start, edge = segments[:, 0], segments[:, 1] - segments[:, 0]
-    length2 = (edge * edge).sum(axis=1)
-    along = np.divide(((point - start) * edge).sum(axis=1), length2, out=np.zeros(len(edge)), where=length2 > 0)
-    return start + np.clip(along, 0.0, 1.0)[:, None] * edge
-
-
-def _within_view(here: np.ndarray, heading, half_fov, points: np.ndarray) -> np.ndarray:
-    """Which points lie within ``half_fov`` of the heading, seen from ``here`` (a point at ``here``: yes); any shapes
-    that broadcast, the points' coordinates on the last axis."""
-    offset = points - here
-    bearing = np.arctan2(offset[..., 1], offset[..., 0]) - heading
-    off_axis = np.abs((bearing + np.pi) % (2 * np.pi) - np.pi)
-    return (off_axis <= half_fov + 1e-12) | (np.hypot(offset[..., 0], offset[..., 1]) < 1e-12)
-
-
 def _positions(bodies, times: np.ndarray) -> np.ndarray:
     if not bodies:
         return np.zeros((times.size, 0, 2))
     return np.stack([b.motion.positions(times) for b in bodies], axis=1)
-
-
-def _gaps(a: np.ndarray, b: np.ndarray, ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
-    """Surface-to-surface distances between discs (negative when they overlap)."""
-    if a.size == 0 or b.size == 0:
-        return np.zeros((a.shape[0], b.shape[0]))
-    d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
-    return d - ra[:, None] - rb[None, :]
