@@ -2,6 +2,7 @@
 real messages validate; hostile payloads are refused with a reason."""
 
 import json
+import re
 import time
 
 import jsonschema
@@ -217,7 +218,15 @@ def test_every_message_of_a_real_run_validates(tmp_path):
         decode(payload, TYPES[json.loads(payload)["type"]])
     assert schema_accepts(info[0])
     # the planning data rides on each cmd and comes back, unchanged, framed in the attachment of the next state
+    # (a cmd that came after its tick was stepped, e.g. while the agents' first plans compiled on a loaded machine, is
+    # refused as stale: its frame is not passed on)
+    stale = {
+        (message["robot"], int(re.search(r"'tick' is (\d+)", message["reason"]).group(1)))
+        for message in (json.loads(payload) for _, payload in raw)
+        if message["type"] == "error" and "(stale)" in message["reason"]
+    }
     sent = [(key.rsplit("/", 1)[-1], data) for key, _, data in attachments if "/cmd/" in key]
+    sent = [(robot, data) for robot, data in sent if (robot, json.loads(data)["tick"]) not in stale]
     passed_on = [frame for key, _, data in attachments if key.endswith("/state") for frame in unpack_debug_frames(data)]
     assert sent and sorted(passed_on) == sorted(sent)
     debug = [decode(data, Debug) for _, data in sent]
