@@ -8,7 +8,6 @@ included: a cycle hidden by a lazy import is still two modules that cannot be un
 from __future__ import annotations
 
 import ast
-import sys
 import tomllib
 from pathlib import Path
 
@@ -151,7 +150,6 @@ def import_graph() -> dict[str, set[str]]:
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     """The strongly connected components of more than one module (Tarjan)."""
-    sys.setrecursionlimit(max(10_000, sys.getrecursionlimit()))
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     stack: list[str] = []

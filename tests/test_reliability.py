@@ -478,7 +478,9 @@ def test_the_last_robot_lost_waits_for_its_agent_and_continues_when_it_rejoins(t
     r0 = data["robots"][0]
     assert data["outcome"] == "caught" and r0["caught"] and r0["joins"] == 2 and r0["pid"] == replacement.pid
     assert len(r0["lost_at"]) == 1
-    assert data["collisions"] == {"obstacle": 0, "robot": 0}
+    # no claim on contacts: the replacement starts with no velocity estimates, and restarted next to a moving obstacle
+    # it may touch it on its first tick (in-process, a fresh planner at tick 36-43 of paper.toml touches obstacle 5),
+    # so whether it does depends on the tick the first agent was killed at
 
 
 def test_the_last_robot_lost_for_good_ends_the_run_with_no_agents(tmp_path):
