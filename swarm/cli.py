@@ -534,7 +534,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from swarm.process.launch import RunOptions, launch
+    from swarm.process.launcher import RunOptions, launch
 
     scenario = _scenario(args)
     recording_flags = [

@@ -198,7 +198,7 @@ def _over_zenoh(
     folder: Path,
 ) -> RunResult:
     from swarm.process.credentials import ensure_credentials, role_file, run_users
-    from swarm.process.launch import free_port
+    from swarm.process.endpoints import free_port
     from swarm.protocol.access import robot_user
 
     timeout, step_timeout, join_timeout = limits

@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from swarm.process.launch import free_port
+from swarm.process.endpoints import free_port
 
 ROOT = Path(__file__).resolve().parent.parent
 SWARM = [sys.executable, "-m", "swarm.cli"]

@@ -156,7 +156,8 @@ CRASHING_TEMPLATE = textwrap.dedent(
 def test_an_agent_that_crashes_in_the_template_prints_its_traceback_and_exits_1(tmp_path):
     """As an agent process started on its own: the traceback on its stderr, exit code 1; the others are unaffected
     and every exit code reaches the launcher (here, this test's process)."""
-    from swarm.process.launch import AgentTemplate, stop_all
+    from swarm.process.children import stop_all
+    from swarm.process.template_client import AgentTemplate
 
     script = tmp_path / "template.py"
     script.write_text(CRASHING_TEMPLATE)
@@ -216,7 +217,8 @@ SLOW_FORKING_TEMPLATE = textwrap.dedent(
 def test_the_agents_of_a_batch_start_once_the_template_has_forked_them_all(tmp_path):
     """Agents forked while the template is still forking their batch would take its CPU (measured: 100 agents on 2
     cores made its forks 5 x slower, one agent at a time): a batch's agents hold until the last one is forked."""
-    from swarm.process.launch import AgentTemplate, stop_all
+    from swarm.process.children import stop_all
+    from swarm.process.template_client import AgentTemplate
 
     script, log = tmp_path / "template.py", tmp_path / "log"
     script.write_text(SLOW_FORKING_TEMPLATE)
@@ -241,7 +243,7 @@ def test_agents_of_a_batch_the_template_never_answered_for_exit_without_running(
     agents on its own, so the agents already forked must not run beside them: each says so and exits, none runs."""
     import threading
 
-    from swarm.process.launch import AgentTemplate
+    from swarm.process.template_client import AgentTemplate
 
     script, log = tmp_path / "template.py", tmp_path / "log"
     script.write_text(SLOW_FORKING_TEMPLATE)
@@ -282,7 +284,7 @@ def test_agents_of_a_batch_the_template_never_answered_for_exit_without_running(
 def test_a_template_too_slow_to_answer_is_stopped_and_its_unanswered_agents_never_run(tmp_path):
     """The launcher gives up waiting for a batch's answers and starts those robots' agents on its own: the template,
     still forking, must not release its agents later (found by a review: they ran beside the launcher's, untracked)."""
-    from swarm.process.launch import AgentTemplate
+    from swarm.process.template_client import AgentTemplate
 
     script, log = tmp_path / "template.py", tmp_path / "log"
     script.write_text(SLOW_FORKING_TEMPLATE)
@@ -375,7 +377,7 @@ def test_a_refused_fork_in_a_batch_leaves_no_agent_untracked():
     must not hide the agents forked after it, or the launcher would start a second agent for their robots."""
     import socket as sockets
 
-    from swarm.process.launch import AgentTemplate
+    from swarm.process.template_client import AgentTemplate
 
     ours, theirs = sockets.socketpair()
     template = AgentTemplate.__new__(AgentTemplate)  # the exchange alone: no template process

@@ -7,10 +7,10 @@ Fork is safe here because Zenoh is never imported in this process (``prepare`` c
 and sessions do not survive a fork, so each child opens its own after it.
 
 Process tree: each agent is forked through a short-lived intermediate that exits at once, so the agent is adopted
-by the launcher (which made itself a child subreaper, ``swarm.process.launch``) and is the launcher's own child, as
-a subprocess would be: the launcher waits for it and reads its exit code. Once adopted, the agent asks to receive
-SIGTERM when the launcher dies (``PR_SET_PDEATHSIG``) and exits at once if the launcher is already gone, so no agent
-outlives it, whatever kills it.
+by the launcher (which made itself a child subreaper, ``swarm.process.template_client``) and is the launcher's own
+child, as a subprocess would be: the launcher waits for it and reads its exit code. Once adopted, the agent asks to
+receive SIGTERM when the launcher dies (``PR_SET_PDEATHSIG``) and exits at once if the launcher is already gone, so no
+agent outlives it, whatever kills it.
 
 Start-up: the agents of one batch of requests hold still until the template has forked them all and told the
 launcher their pids (a gate: a pipe whose write end only the template keeps; it then writes one byte for each agent
@@ -36,7 +36,7 @@ import sys
 import traceback
 from collections.abc import Callable
 
-from swarm.process.launch import die_with_parent
+from swarm.process.children import die_with_parent
 
 __all__ = ["prepare", "serve"]
 

@@ -191,7 +191,7 @@ def tick_benchmark(
     agent_start: str = "fork",
     planner: str | None = None,
 ) -> dict[str, Any]:
-    """A lockstep run over Zenoh on loopback, started as ``swarm run`` starts one (swarm.process.launch.Run: agents
+    """A lockstep run over Zenoh on loopback, started as ``swarm run`` starts one (swarm.process.launcher.Run: agents
     forked from the agent template unless ``agent_start="spawn"``): world + one agent process per robot,
     circle-swap load (or ``scenario_file`` scaled to ``robots`` by ``--robots``, for ``ticks`` ticks at most), every
     robot's planner replaced by ``planner`` if given (``greedy``: what a tick costs with next to no planning);
@@ -199,7 +199,7 @@ def tick_benchmark(
     floor (:func:`plan_floor`) on the same load."""
     import tempfile
 
-    from swarm.process.launch import Run, RunOptions
+    from swarm.process.launcher import Run, RunOptions
 
     with tempfile.TemporaryDirectory(prefix="swarm-perf-") as tmp:
         if scenario_file is None:
@@ -403,8 +403,9 @@ def flood_benchmark(robots: int = 5, ticks: int = 300, repeat: int = 3, rate: fl
     import tempfile
     from pathlib import Path
 
+    from swarm.process.children import spawn_child, stop_all
     from swarm.process.credentials import ensure_credentials, role_file, run_users
-    from swarm.process.launch import free_port, spawn_child, stop_all
+    from swarm.process.endpoints import free_port
     from swarm.protocol.access import robot_user
 
     python = [sys.executable, "-m", "swarm.cli"]

@@ -33,7 +33,8 @@ def world_benchmark(
     """One lockstep run of ``robots`` robots for ``ticks`` ticks (the circle swap, its robots ``spacing`` apart
     with ``obstacles`` discs and ``walls`` walls beside it, or ``scenario_file`` scaled to ``robots``);
     RuntimeError when it does not end within ``timeout`` seconds or writes no report."""
-    from swarm.process.launch import free_port, spawn_child, stop_all
+    from swarm.process.children import spawn_child, stop_all
+    from swarm.process.endpoints import free_port
 
     with tempfile.TemporaryDirectory(prefix="swarm-perf-world-") as tmp:
         if scenario_file is None:

@@ -11,14 +11,11 @@ orphans running.
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import secrets
-import select
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -30,21 +27,13 @@ from typing import Any
 
 from swarm import defaults
 from swarm.log import say
+from swarm.process.children import spawn_child, stop_all
 from swarm.process.credentials import ensure_credentials, role_file, run_users
+from swarm.process.endpoints import free_port, listening
+from swarm.process.template_client import AgentTemplate, ForkedChild
 from swarm.protocol.access import RECORDER, robot_user
 
-__all__ = [
-    "AgentTemplate",
-    "ForkedChild",
-    "Run",
-    "RunOptions",
-    "die_with_parent",
-    "format_report",
-    "free_port",
-    "launch",
-    "spawn_child",
-    "stop_all",
-]
+__all__ = ["Run", "RunOptions", "format_report", "launch"]
 
 
 @dataclass(frozen=True)
@@ -76,211 +65,6 @@ class RunOptions:
     credentials: str | None = None  # a directory to keep the run's credentials in (default: a private one, removed)
     insecure: bool = False  # no credentials: anyone on the network may join, drive or forge
     agent_start: str = "fork"  # fork: from the agent template (swarm.agents.template); spawn: each its own process
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-PR_SET_PDEATHSIG, PR_SET_CHILD_SUBREAPER, PR_GET_CHILD_SUBREAPER = 1, 36, 37
-_LINUX = sys.platform.startswith("linux")
-
-
-def _prctl(option: int, value: Any) -> int:
-    libc = ctypes.CDLL("libc.so.6", use_errno=True)
-    return libc.prctl(option, value, 0, 0, 0)
-
-
-def die_with_parent() -> None:
-    """Ask for SIGTERM when our parent dies (``PR_SET_PDEATHSIG``). In a subprocess this runs between fork and exec:
-    no Python-level state is touched."""
-    try:
-        _prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    except OSError:
-        pass
-
-
-_die_with_parent = die_with_parent
-
-
-def spawn_child(command: list[str], **kwargs: Any) -> subprocess.Popen:
-    return subprocess.Popen(
-        command,
-        stdin=subprocess.DEVNULL,
-        start_new_session=True,  # our own signal handling decides when children stop
-        preexec_fn=die_with_parent if _LINUX else None,
-        **kwargs,
-    )
-
-
-def stop_all(processes: list, grace: float) -> None:
-    """SIGTERM what still runs, wait up to ``grace`` seconds, then SIGKILL; always reap."""
-    for p in processes:
-        if p.poll() is None:
-            try:
-                p.send_signal(signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-    deadline = time.monotonic() + grace
-    for p in processes:
-        try:
-            p.wait(timeout=max(0.0, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            pass
-    for p in processes:
-        if p.poll() is None:
-            try:
-                p.kill()
-            except ProcessLookupError:
-                pass
-            p.wait(timeout=5)
-
-
-# -- agents forked from a template ------------------------------------------------------------------------------------
-
-
-class ForkedChild:
-    """An agent forked by the agent template and adopted by this process (a child subreaper): our own child, so
-    we wait for it and read its exit code, as with a ``subprocess.Popen`` (the part of its interface used here)."""
-
-    def __init__(self, pid: int, args: list[str]):
-        self.pid, self.args = pid, args
-        self.returncode: int | None = None
-
-    def poll(self) -> int | None:
-        if self.returncode is None:
-            try:
-                pid, status = os.waitpid(self.pid, os.WNOHANG)
-            except ChildProcessError:  # not ours (cannot happen once adopted): nothing to wait for
-                self.returncode = -1
-                return self.returncode
-            if pid:
-                self.returncode = os.waitstatus_to_exitcode(status)
-        return self.returncode
-
-    def wait(self, timeout: float | None = None) -> int:
-        deadline = None if timeout is None else time.monotonic() + timeout
-        delay = 0.0005
-        while self.poll() is None:
-            if deadline is not None and time.monotonic() >= deadline:
-                raise subprocess.TimeoutExpired(self.args, timeout)
-            time.sleep(delay)
-            delay = min(delay * 2, 0.02)
-        return self.returncode
-
-    def send_signal(self, signum: int) -> None:
-        if self.poll() is None:
-            os.kill(self.pid, signum)
-
-    def kill(self) -> None:
-        self.send_signal(signal.SIGKILL)
-
-
-class AgentTemplate:
-    """``swarm template``: a child that has imported what agents need except Zenoh and forks agents on request
-    (swarm.agents.template). This process becomes a child subreaper for its lifetime, so the forked agents are its
-    own children; :meth:`close` ends the template and gives the subreaper setting back."""
-
-    def __init__(self, python: list[str]):
-        if not _LINUX:
-            raise OSError("forking agents from a template needs Linux (PR_SET_CHILD_SUBREAPER, PR_SET_PDEATHSIG)")
-        was = ctypes.c_int(0)
-        _prctl(PR_GET_CHILD_SUBREAPER, ctypes.byref(was))
-        self._was_subreaper = was.value
-        if _prctl(PR_SET_CHILD_SUBREAPER, 1) != 0:
-            raise OSError(ctypes.get_errno(), "PR_SET_CHILD_SUBREAPER failed")
-        ours, theirs = socket.socketpair()
-        self._socket, self._buffer = ours, b""
-        try:
-            self.process = spawn_child(
-                python + ["template", "--control-fd", str(theirs.fileno())], pass_fds=(theirs.fileno(),)
-            )
-        except BaseException:
-            ours.close()
-            self._restore()
-            raise
-        finally:
-            theirs.close()
-
-    def spawn(self, argvs: list[list[str]], timeout: float = 60.0) -> list[ForkedChild | None]:
-        """Fork one agent running ``swarm <argv>`` for each of ``argvs``; the requests go out at once (the template
-        forks while its first children start). ``timeout``: how long the template may take to answer them all (its
-        first answer waits for its imports). One entry per argv: the agent, or None where the template could not
-        fork it (its reason in ``self.refusals``). Every answer is read, so no forked agent goes untracked. Raises
-        OSError when the template stops answering (the agents answered so far are in ``self.forked``; one that did
-        not answer in time is killed first, so that the agents it forked and never answered for do not start)."""
-        self.forked: list[ForkedChild | None] = []
-        self.refusals: list[str] = []
-        self._socket.sendall(b"".join(json.dumps({"argv": argv}).encode() + b"\n" for argv in argvs))
-        deadline = time.monotonic() + timeout
-        for argv in argvs:
-            while b"\n" not in self._buffer:
-                left = deadline - time.monotonic()
-                ready = select.select([self._socket], [], [], left)[0] if left > 0 else []
-                if not ready:
-                    # the launcher starts the rest itself: the agents forked but not answered for must never run
-                    # beside those (the template's death withholds their release)
-                    self._kill()
-                    raise OSError(f"the agent template did not answer within {timeout:g} s")
-                chunk = self._socket.recv(65536)
-                if not chunk:
-                    raise OSError(f"the agent template exited (code {self.process.poll()})")
-                self._buffer += chunk
-            line, _, self._buffer = self._buffer.partition(b"\n")
-            answer = None
-            try:
-                answer = json.loads(line)
-                self.forked.append(ForkedChild(int(answer["pid"]), argv))
-            except (ValueError, TypeError, KeyError):
-                reason = answer.get("error") if isinstance(answer, dict) else None
-                self.refusals.append(f"the agent template could not fork an agent: {reason or line[:200]!r}")
-                self.forked.append(None)
-        return self.forked
-
-    def _kill(self) -> None:
-        if self.process.poll() is None:
-            self.process.kill()
-            self.process.wait(timeout=10)
-
-    def close(self) -> None:
-        """No more agents: the template leaves (the agents it forked are ours and go on)."""
-        self._socket.close()
-        try:
-            self.process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            stop_all([self.process], grace=1.0)
-        self._restore()
-
-    def _restore(self) -> None:
-        _prctl(PR_SET_CHILD_SUBREAPER, self._was_subreaper)
-
-
-def _listening(endpoint: str) -> bool | None:
-    """Whether something listens on a ``tcp/HOST:PORT`` endpoint of this machine (read from /proc, no connection
-    made); None when that cannot be told."""
-    if not endpoint.startswith("tcp/"):
-        return None
-    try:
-        port = int(endpoint.rsplit(":", 1)[1])
-    except ValueError:
-        return None
-    found = False
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        try:
-            lines = Path(table).read_text().splitlines()[1:]
-        except OSError:
-            continue
-        found = True
-        for line in lines:
-            fields = line.split()
-            if len(fields) > 3 and fields[3] == "0A" and int(fields[1].rsplit(":", 1)[1], 16) == port:
-                return True
-    return False if found else None
-
-
-# -- a run --------------------------------------------------------------------------------------------------------
 
 
 class Run:
@@ -403,7 +187,7 @@ class Run:
                 self.recorder = spawn_child(self._recorder_command(recorder_login))
                 self.processes.append(self.recorder)
             if ours:
-                self._wait_until_listening(o.join_timeout)
+                self._wait_untillistening(o.join_timeout)
             argvs = {robot: self._agent_argv(robot, agent_login[robot]) for robot in ours}
             if template is not None:
                 try:
@@ -432,12 +216,12 @@ class Run:
                 f"--connect {self.endpoint} --run-id {self.run_id} ({logins})"
             )
 
-    def _wait_until_listening(self, timeout: float) -> None:
+    def _wait_untillistening(self, timeout: float) -> None:
         """Agents started before the world listens only retry their connection: wait (at most ``timeout`` s, and no
         longer than the world lives) until it does, when that can be told."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and self.world.poll() is None:
-            if _listening(self.endpoint) is not False:
+            if listening(self.endpoint) is not False:
                 return
             time.sleep(0.02)
 
