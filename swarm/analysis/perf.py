@@ -199,34 +199,32 @@ def tick_benchmark(
     floor (:func:`plan_floor`) on the same load."""
     import tempfile
 
-    from swarm.process.launcher import Run, RunOptions
+    from swarm.process.launcher import Run
+    from swarm.process.options import RunOptions, ScenarioFacts, ScenarioOverrides, Timing
 
     with tempfile.TemporaryDirectory(prefix="swarm-perf-") as tmp:
         if scenario_file is None:
             scenario = Path(tmp) / "circle.toml"
             scenario.write_text(circle_swap_toml(robots, ticks))
-            robot_ids, load = [f"r{k}" for k in range(robots)], {}
+            robot_ids, overrides = [f"r{k}" for k in range(robots)], ScenarioOverrides(planner=planner)
         else:
             from swarm.core.scaling import scale_robots
             from swarm.core.scenario import load_scenario
 
             scenario = Path(scenario_file)
             robot_ids = [r.id for r in scale_robots(load_scenario(scenario), robots).robots]
-            load = {"robots": robots, "max_ticks_override": ticks}
+            overrides = ScenarioOverrides(planner=planner, robots=robots, max_ticks=ticks)
         floor = plan_floor(scenario, robots if scenario_file else None, ticks, planner)
         options = RunOptions(
             scenario=str(scenario),
-            planner=planner,
-            robot_ids=tuple(robot_ids),
-            max_ticks=ticks,
+            overrides=overrides,
+            timing=Timing(step_timeout=step_timeout, join_timeout=120.0),
             report=str(Path(tmp) / "report.json"),
             run_id="perf",
-            step_timeout=step_timeout,
-            join_timeout=120.0,
             insecure=insecure,
             agent_start=agent_start,
-            **load,
         )
+        facts = ScenarioFacts(tuple(robot_ids), max_ticks=ticks)
         peaks: dict[int, float] = {}
         pss: dict[int, float] = {}
         world_peak = [0.0]
@@ -251,7 +249,7 @@ def tick_benchmark(
                 next_pss[0] = time.monotonic() + PSS_EVERY
 
         children_before = _children_cpu_s()
-        with Run(options) as run:
+        with Run(options, facts) as run:
             run.start()
             launched = run.launched_epoch
             run.wait_for_world(lambda: False, on_poll=sample, budget=240 + ticks * step_timeout)

@@ -21,50 +21,18 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from swarm import defaults
 from swarm.log import say
 from swarm.process.children import spawn_child, stop_all
 from swarm.process.credentials import ensure_credentials, role_file, run_users
 from swarm.process.endpoints import free_port, listening
+from swarm.process.options import RunOptions, ScenarioFacts
 from swarm.process.template_client import AgentTemplate, ForkedChild
 from swarm.protocol.access import RECORDER, robot_user
 
-__all__ = ["Run", "RunOptions", "format_report", "launch"]
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    scenario: str
-    robot_ids: tuple[str, ...]
-    max_ticks: int
-    planner: str | None = None
-    seed: int | None = None
-    mode: str = "lockstep"
-    moving_step: float | None = None
-    robots: int | None = None
-    max_ticks_override: int | None = None
-    report: str | None = None
-    listen: str | None = None
-    tick_period: float = defaults.TICK_PERIOD
-    step_timeout: float = defaults.STEP_TIMEOUT
-    join_timeout: float = defaults.JOIN_TIMEOUT
-    rejoin_timeout: float | None = None
-    trajectories: bool = False
-    external: tuple[str, ...] = ()
-    record: str | None = None
-    run_id: str | None = None
-    viewer: bool = False
-    map_every: int = defaults.MAP_EVERY
-    map_robot: str | None = None
-    extra_world_args: tuple[str, ...] = ()
-    extra_agent_args: tuple[str, ...] = ()
-    credentials: str | None = None  # a directory to keep the run's credentials in (default: a private one, removed)
-    insecure: bool = False  # no credentials: anyone on the network may join, drive or forge
-    agent_start: str = "fork"  # fork: from the agent template (swarm.agents.template); spawn: each its own process
+__all__ = ["Run", "format_report", "launch"]
 
 
 class Run:
@@ -72,8 +40,8 @@ class Run:
     template, or plain subprocesses with ``agent_start="spawn"``) — started by :meth:`start` and all stopped and
     reaped when the ``with`` block ends. ``swarm run`` (``launch``) and ``swarm perf tick`` both run through here."""
 
-    def __init__(self, options: RunOptions):
-        self.options = options
+    def __init__(self, options: RunOptions, scenario: ScenarioFacts):
+        self.options, self.scenario = options, scenario
         self.endpoint = options.listen or f"tcp/127.0.0.1:{free_port()}"
         self.run_id = options.run_id or f"run-{secrets.token_hex(4)}"
         self.python = [sys.executable, "-m", "swarm.cli"]
@@ -97,46 +65,16 @@ class Run:
     def _logins(self) -> tuple[list[str], list[str], dict[str, list[str]]]:
         o = self.options
         if o.insecure:
-            return ["--insecure"], ["--insecure"], {robot: ["--insecure"] for robot in o.robot_ids}
+            return ["--insecure"], ["--insecure"], {robot: ["--insecure"] for robot in self.scenario.robot_ids}
         credentials = o.credentials or os.path.join(self.private, "credentials")
-        ensure_credentials(credentials, self.run_id, run_users(list(o.robot_ids)))
-        agents = {r: ["--credentials", str(role_file(credentials, robot_user(r)))] for r in o.robot_ids}
+        ensure_credentials(credentials, self.run_id, run_users(list(self.scenario.robot_ids)))
+        agents = {r: ["--credentials", str(role_file(credentials, robot_user(r)))] for r in self.scenario.robot_ids}
         return ["--credentials", credentials], ["--credentials", str(role_file(credentials, RECORDER))], agents
 
     def _world_command(self, login: list[str]) -> list[str]:
         o = self.options
-        command = self.python + [
-            "world",
-            o.scenario,
-            "--listen",
-            self.endpoint,
-            "--run-id",
-            self.run_id,
-            "--mode",
-            o.mode,
-            "--tick-period",
-            repr(o.tick_period),
-            "--step-timeout",
-            repr(o.step_timeout),
-            "--join-timeout",
-            repr(o.join_timeout),
-            "--report",
-            self.report_path,
-            *login,
-        ]
-        if o.planner is not None:
-            command += ["--planner", o.planner]
-        for flag, value in (
-            ("--seed", o.seed),
-            ("--moving-step", o.moving_step),
-            ("--robots", o.robots),
-            ("--max-ticks", o.max_ticks_override),
-            ("--rejoin-timeout", o.rejoin_timeout),
-        ):
-            if value is not None:
-                command += [flag, repr(value)]
-        if o.trajectories:
-            command.append("--trajectories")
+        command = self.python + ["world", o.scenario, "--listen", self.endpoint, "--run-id", self.run_id]
+        command += o.to_argv() + ["--report", self.report_path, *login]
         if o.record:
             command.append("--wait-for-recorder")
         return command + list(o.extra_world_args)
@@ -154,7 +92,7 @@ class Run:
                 "--out",
                 o.record,
                 "--join-timeout",
-                repr(o.join_timeout),
+                repr(o.timing.join_timeout),
             ]
             + login
             + (["--viewer"] if o.viewer else [])
@@ -165,14 +103,14 @@ class Run:
         o = self.options
         debug = ["--debug", "--map-every", str(o.map_every)] if o.record else []
         argv = ["agent", "--connect", self.endpoint, "--run-id", self.run_id, "--robot", robot]
-        return argv + ["--join-timeout", repr(o.join_timeout), *login] + debug + list(o.extra_agent_args)
+        return argv + ["--join-timeout", repr(o.timing.join_timeout), *login] + debug + list(o.extra_agent_args)
 
     def start(self) -> None:
         """Start every process of the run (the agents of robots that are not ``external``)."""
         o = self.options
         world_login, recorder_login, agent_login = self._logins()
         self.launched_epoch = time.time()
-        ours = [r for r in o.robot_ids if r not in o.external]
+        ours = [r for r in self.scenario.robot_ids if r not in o.external]
         template = None
         if ours and o.agent_start == "fork":
             try:  # first, so that its imports run while the world starts
@@ -187,7 +125,7 @@ class Run:
                 self.recorder = spawn_child(self._recorder_command(recorder_login))
                 self.processes.append(self.recorder)
             if ours:
-                self._wait_untillistening(o.join_timeout)
+                self._wait_untillistening(o.timing.join_timeout)
             argvs = {robot: self._agent_argv(robot, agent_login[robot]) for robot in ours}
             if template is not None:
                 try:
@@ -212,7 +150,7 @@ class Run:
         if o.external:
             logins = "; ".join(f"{r}: {' '.join(agent_login[r])}" for r in o.external)
             say(
-                f"[run] waiting up to {o.join_timeout:g} s for external agents of {', '.join(o.external)}: "
+                f"[run] waiting up to {o.timing.join_timeout:g} s for external agents of {', '.join(o.external)}: "
                 f"--connect {self.endpoint} --run-id {self.run_id} ({logins})"
             )
 
@@ -227,10 +165,10 @@ class Run:
 
     def budget_s(self) -> float:
         """How long the world may take, at most, before it is stopped."""
-        o = self.options
-        per_tick = o.step_timeout if o.mode == "lockstep" else o.tick_period
-        rejoin = o.join_timeout if o.rejoin_timeout is None else o.rejoin_timeout
-        return o.join_timeout * 2 + rejoin + o.max_ticks * (per_tick + 0.05) + 60
+        t = self.options.timing
+        per_tick = t.step_timeout if t.mode == "lockstep" else t.tick_period
+        rejoin = t.join_timeout if t.rejoin_timeout is None else t.rejoin_timeout
+        return t.join_timeout * 2 + rejoin + self.scenario.max_ticks * (per_tick + 0.05) + 60
 
     def wait_for_world(
         self, stop_asked: Callable[[], bool], on_poll: Callable[[], None] | None = None, budget: float | None = None
@@ -271,7 +209,7 @@ class Run:
         return _read(self.report_path)
 
 
-def launch(options: RunOptions) -> int:
+def launch(options: RunOptions, scenario: ScenarioFacts) -> int:
     interrupted: dict[str, int] = {}
 
     def on_signal(signum, _frame):
@@ -279,7 +217,7 @@ def launch(options: RunOptions) -> int:
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
-        with Run(options) as run:
+        with Run(options, scenario) as run:
             run.start()
             run.wait_for_world(lambda: "signal" in interrupted)
             if "signal" in interrupted:

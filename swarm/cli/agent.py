@@ -1,0 +1,63 @@
+"""``swarm agent``: one robot's agent process, driving it with its planner until the run ends."""
+
+from __future__ import annotations
+
+import argparse
+
+from swarm import defaults
+from swarm.cli.common import UsageError, endpoint, non_negative_int, positive_float, run_id
+from swarm.cli.login import login
+from swarm.cli.options import add_login_flags
+
+__all__ = ["register"]
+
+
+def register(verbs: argparse._SubParsersAction) -> None:
+    agent = verbs.add_parser(
+        "agent",
+        help="one robot's agent process",
+        description="Join a run as one robot and drive it with its planner until the run ends.",
+    )
+    agent.add_argument("--connect", type=endpoint, default=defaults.ENDPOINT, help="the world's endpoint")
+    agent.add_argument("--run-id", type=run_id, default=defaults.RUN_ID)
+    agent.add_argument("--robot", required=True, help="robot id to drive")
+    agent.add_argument(
+        "--join-timeout",
+        type=positive_float,
+        default=defaults.JOIN_TIMEOUT,
+        help=f"seconds to find the world (default {defaults.JOIN_TIMEOUT:g})",
+    )
+    agent.add_argument("--zenoh-config", metavar="FILE", default=None)
+    add_login_flags(agent, "this robot's credentials file (robot-<id>.json of the run's credentials)")
+    agent.add_argument(
+        "--debug",
+        action="store_true",
+        help="attach planning data (population, waypoint, imaginary map) to each command, for recorders",
+    )
+    agent.add_argument(
+        "--map-every",
+        type=non_negative_int,
+        default=None,
+        help=f"with --debug: send the imaginary map every K ticks (0: never; default {defaults.MAP_EVERY})",
+    )
+    agent.set_defaults(func=agent_verb)
+
+
+def agent_verb(args: argparse.Namespace) -> int:
+    from swarm.agents.robot import AgentOptions, run_agent_process
+    from swarm.session.agent import AgentSettings
+
+    if args.map_every is not None and not args.debug:
+        raise UsageError("--map-every applies to the planning data: add --debug")
+    settings = AgentSettings(
+        run_id=args.run_id,
+        robot=args.robot,
+        debug=args.debug,
+        map_every=defaults.MAP_EVERY if args.map_every is None else args.map_every,
+    )
+    from swarm.protocol.access import robot_user
+
+    credentials = login(args, robot_user(args.robot))
+    return run_agent_process(
+        AgentOptions(args.connect, settings, args.join_timeout, zenoh_config=args.zenoh_config, credentials=credentials)
+    )

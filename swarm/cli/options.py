@@ -1,0 +1,88 @@
+"""Groups of flags that several verbs share, each declared once (their values' types: swarm.process.options)."""
+
+from __future__ import annotations
+
+import argparse
+
+from swarm import defaults
+from swarm.cli.common import non_negative_int, positive_float, positive_int
+
+__all__ = ["add_load_flags", "add_login_flags", "add_scenario_flags", "add_timing_flags"]
+
+RUN_PLANNER_HELP = "drive every robot with this planner (soma, orca, potential, greedy)"
+
+
+def add_scenario_flags(
+    parser: argparse.ArgumentParser,
+    *,
+    seed: str | None = "run seed (default: the scenario's)",
+    planner: str | None = RUN_PLANNER_HELP,
+) -> None:
+    """``--seed --robots --planner --moving-step --max-ticks``: what a verb changes in its scenario
+    (swarm.process.options.ScenarioOverrides). ``seed``, ``planner``: the flag's help, or None for a verb without it."""
+    if seed is not None:
+        parser.add_argument("--seed", type=non_negative_int, default=None, help=seed)
+    parser.add_argument(
+        "--robots", type=positive_int, default=None, help="scale the swarm to N robots (rule in docs/scenarios.md)"
+    )
+    if planner is not None:
+        parser.add_argument("--planner", default=None, help=planner)
+    parser.add_argument(
+        "--moving-step", type=positive_float, default=None, help="override every robot's moving step (m)"
+    )
+    parser.add_argument("--max-ticks", type=positive_int, default=None, help="override the scenario's max ticks")
+
+
+def add_login_flags(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--credentials", metavar="PATH", default=None, help=what)
+    parser.add_argument(
+        "--insecure", action="store_true", help="no credentials: anyone who reaches the run may join, drive or forge"
+    )
+
+
+def add_timing_flags(parser: argparse.ArgumentParser) -> None:
+    """``--mode --tick-period --step-timeout --join-timeout --rejoin-timeout`` (swarm.process.options.Timing)."""
+    parser.add_argument(
+        "--mode",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="lockstep: each tick waits for every live robot (default); realtime: fixed period",
+    )
+    parser.add_argument(
+        "--tick-period",
+        type=positive_float,
+        default=defaults.TICK_PERIOD,
+        help=f"realtime: seconds per tick (default {defaults.TICK_PERIOD:g})",
+    )
+    parser.add_argument(
+        "--step-timeout",
+        type=positive_float,
+        default=defaults.STEP_TIMEOUT,
+        help=f"lockstep: seconds to wait for the commands of a tick (default {defaults.STEP_TIMEOUT:g})",
+    )
+    parser.add_argument(
+        "--join-timeout",
+        type=positive_float,
+        default=defaults.JOIN_TIMEOUT,
+        help=f"seconds to wait for agents to join (default {defaults.JOIN_TIMEOUT:g})",
+    )
+    parser.add_argument(
+        "--rejoin-timeout",
+        type=positive_float,
+        default=None,
+        help="seconds a run whose every remaining robot is lost waits for an agent to rejoin "
+        "(default: the join timeout)",
+    )
+
+
+def add_load_flags(parser: argparse.ArgumentParser, *, robots: int) -> None:
+    """The load of a lockstep benchmark over Zenoh (perf tick, perf world): how many robots, ticks, which scenario."""
+    parser.add_argument("--robots", type=positive_int, default=robots)
+    parser.add_argument("--ticks", type=positive_int, default=100)
+    parser.add_argument("--step-timeout", type=positive_float, default=10.0)
+    parser.add_argument(
+        "--scenario",
+        metavar="FILE",
+        help="run this scenario (scaled to --robots, at most --ticks) instead of the circle swap",
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON")

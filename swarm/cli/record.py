@@ -1,0 +1,59 @@
+"""``swarm record``: subscribe to a run and write it to one Rerun .rrd."""
+
+from __future__ import annotations
+
+import argparse
+
+from swarm import defaults
+from swarm.cli.common import check_writable, endpoint, positive_float, robot_id, run_id
+from swarm.cli.login import login
+from swarm.cli.options import add_login_flags
+
+__all__ = ["register"]
+
+
+def register(verbs: argparse._SubParsersAction) -> None:
+    record = verbs.add_parser(
+        "record",
+        help="record a run (any agents) to a Rerun .rrd",
+        description="Subscribe to a run and write its ground truth and the robots' planning "
+        "data (debug messages) to one .rrd file.",
+    )
+    record.add_argument("--connect", type=endpoint, default=defaults.ENDPOINT)
+    record.add_argument("--run-id", type=run_id, default=defaults.RUN_ID)
+    record.add_argument("--out", metavar="PATH", required=True, help="the .rrd file to write")
+    record.add_argument("--join-timeout", type=positive_float, default=defaults.JOIN_TIMEOUT)
+    record.add_argument("--viewer", action="store_true", help="also stream live to a spawned viewer")
+    record.add_argument(
+        "--map-robot",
+        metavar="ID",
+        type=robot_id,
+        default=None,
+        help="the robot whose imaginary map the 3-D view shows (default: the first)",
+    )
+    record.add_argument("--zenoh-config", metavar="FILE", default=None)
+    add_login_flags(record, "the recorder's credentials file (recorder.json of the run's credentials)")
+    # The recording and the Zenoh session are closed once the verb returns: the process then skips the interpreter's
+    # teardown of numpy, pyarrow and rerun, which a `swarm run --record` would otherwise wait for at its end.
+    record.set_defaults(func=record_verb, exit_at_once=True)
+
+
+def record_verb(args: argparse.Namespace) -> int:
+    from swarm.process.preload import preload
+
+    preload("swarm.recording.run", "warm_up")  # rerun loads while the recorder connects and waits for the world
+    from swarm.world.recorder import RecorderOptions, run_recorder
+
+    check_writable(args.out, "recording")
+    return run_recorder(
+        RecorderOptions(
+            connect=args.connect,
+            run_id=args.run_id,
+            out=args.out,
+            join_timeout=args.join_timeout,
+            viewer=args.viewer,
+            zenoh_config=args.zenoh_config,
+            map_robot=args.map_robot,
+            credentials=login(args, "recorder"),
+        )
+    )

@@ -1,0 +1,73 @@
+"""``swarm run``: the world plus one agent process per robot over Zenoh (swarm.process.launcher)."""
+
+from __future__ import annotations
+
+import argparse
+
+from swarm import defaults
+from swarm.cli import scenario as scenarios
+from swarm.cli.common import UsageError, check_writable, endpoint, non_negative_int, robot_id, run_id, some
+from swarm.cli.options import add_login_flags, add_scenario_flags, add_timing_flags
+
+__all__ = ["register"]
+
+
+def register(verbs: argparse._SubParsersAction) -> None:
+    run = verbs.add_parser(
+        "run",
+        help="a run over Zenoh: the world plus one agent process per robot",
+        description="Start the world and one agent process per robot, wait for the end "
+        "(every target caught or max ticks) and print the report.",
+    )
+    run.add_argument("scenario", metavar="SCENARIO")
+    add_scenario_flags(run)
+    run.add_argument("--listen", type=endpoint, default=None, help="world endpoint (default: a free port on 127.0.0.1)")
+    run.add_argument("--run-id", type=run_id, default=None, help="run id (default: a random one)")
+    run.add_argument("--report", metavar="PATH", default=None, help="write the JSON report here")
+    run.add_argument("--trajectories", action="store_true", help="include every robot's trajectory in the report")
+    run.add_argument(
+        "--external",
+        metavar="ROBOT_ID",
+        action="append",
+        default=[],
+        help="do not start an agent for this robot: an outside process joins it (repeatable)",
+    )
+    run.add_argument("--record", metavar="PATH", default=None, help="write the whole run to one Rerun .rrd file")
+    run.add_argument("--viewer", action="store_true", help="with --record: also stream live to a spawned Rerun viewer")
+    run.add_argument(
+        "--map-every",
+        type=non_negative_int,
+        default=None,
+        help=f"with --record: log each robot's imaginary map every K ticks (0: never; default {defaults.MAP_EVERY})",
+    )
+    run.add_argument(
+        "--map-robot",
+        metavar="ID",
+        type=robot_id,
+        default=None,
+        help="with --record: the robot whose imaginary map the 3-D view shows (default: the first)",
+    )
+    add_login_flags(run, "keep the run's credentials in this directory (default: a private one, removed at the end)")
+    add_timing_flags(run)
+    run.set_defaults(func=run_verb)
+
+
+def run_verb(args: argparse.Namespace) -> int:
+    from swarm.process.launcher import launch
+    from swarm.process.options import RunOptions, ScenarioFacts
+
+    scenario = scenarios.load(args, warn=True)
+    recording_flags = [
+        flag
+        for flag, value in (("--viewer", args.viewer), ("--map-every", args.map_every), ("--map-robot", args.map_robot))
+        if value not in (None, False)
+    ]
+    if args.record is None and recording_flags:
+        raise UsageError(f"{recording_flags[0]} applies to a recording: add --record PATH")
+    check_writable(args.record, "recording")
+    check_writable(args.report, "report")
+    robots = {x.id for x in scenario.robots}
+    for flag, named in [("--external", r) for r in args.external] + [("--map-robot", args.map_robot)]:
+        if named is not None and named not in robots:
+            raise UsageError(f"{flag} {named}: no such robot (robots: {some(r.id for r in scenario.robots)})")
+    return launch(RunOptions.from_args(args), ScenarioFacts.of(scenario))
