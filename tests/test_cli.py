@@ -150,3 +150,43 @@ def test_recording_flags_without_a_recording_are_refused():
         result.returncode == 2
         and result.stderr.strip() == "swarm agent: error: --map-every applies to the planning data: add --debug"
     )
+
+
+def test_an_agent_waits_for_a_credentials_file_up_to_its_join_timeout(tmp_path):
+    """`swarm run ... &` then `swarm agent --credentials keys/robot-c.json` (README): the file may come a moment
+    after the agent starts. One that never comes: the same one-line error, after the join timeout."""
+    import time
+
+    from tests.procs import free_port
+
+    missing = tmp_path / "keys" / "robot-c.json"
+    started = time.monotonic()
+    result = run("agent", "--robot", "c", "--credentials", str(missing), "--join-timeout", "1", timeout=30)
+    waited = time.monotonic() - started
+    assert result.returncode == 2
+    assert result.stderr.strip() == f"swarm agent: error: {missing}: no such credentials file"
+    assert waited >= 1.0
+
+    from swarm import defaults
+    from swarm.process.credentials import ensure_credentials
+
+    agent = subprocess.Popen(
+        swarm_command()
+        + ["agent", "--robot", "c", "--credentials", str(missing), "--join-timeout", "2"]
+        + ["--connect", f"tcp/127.0.0.1:{free_port()}"],  # no world there: it gets past its login, then cannot reach it
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        time.sleep(0.5)
+        assert agent.poll() is None  # still waiting for the file
+        ensure_credentials(missing.parent, defaults.RUN_ID, ["robot-c"])
+        _, stderr = agent.communicate(timeout=30)
+    finally:
+        if agent.poll() is None:
+            agent.kill()
+            agent.wait(timeout=5)
+    assert agent.returncode == 3, stderr  # unreachable: the credentials were read
+    assert "no such credentials file" not in stderr and "robot-c's credentials" in stderr

@@ -28,7 +28,11 @@ def register(verbs: argparse._SubParsersAction) -> None:
         help=f"seconds to find the world (default {defaults.JOIN_TIMEOUT:g})",
     )
     agent.add_argument("--zenoh-config", metavar="FILE", default=None)
-    add_login_flags(agent, "this robot's credentials file (robot-<id>.json of the run's credentials)")
+    add_login_flags(
+        agent,
+        "this robot's credentials file (robot-<id>.json of the run's credentials); one not there yet is waited for, "
+        "up to the join timeout",
+    )
     agent.add_argument(
         "--debug",
         action="store_true",
@@ -57,7 +61,7 @@ def agent_verb(args: argparse.Namespace) -> int:
     )
     from swarm.protocol.access import robot_user
 
-    credentials = login(args, robot_user(args.robot))
+    credentials = login(args, robot_user(args.robot), wait=args.join_timeout)  # swarm run & may be making it
     return run_agent_process(
         AgentOptions(args.connect, settings, args.join_timeout, zenoh_config=args.zenoh_config, credentials=credentials)
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -14,9 +15,10 @@ if TYPE_CHECKING:
 __all__ = ["login", "world_login"]
 
 
-def login(args: argparse.Namespace, user: str):
-    """The credentials of ``user`` for this run (``--credentials``), or None with ``--insecure``."""
-    from swarm.process.credentials import CredentialsError, load_credentials
+def login(args: argparse.Namespace, user: str, *, wait: float = 0.0):
+    """The credentials of ``user`` for this run (``--credentials``), or None with ``--insecure``. ``wait``: seconds
+    to wait for a credentials file that is not there yet (the run that makes it may be starting beside us)."""
+    from swarm.process.credentials import CredentialsError, load_credentials, role_file
 
     if args.insecure and args.credentials:
         raise UsageError("--credentials and --insecure: give one")
@@ -27,8 +29,12 @@ def login(args: argparse.Namespace, user: str):
             f"give --credentials FILE ({user}'s, from the run's credentials: see swarm world --credentials) "
             "or --insecure"
         )
+    given = Path(args.credentials)
+    deadline = time.monotonic() + wait
+    while not (role_file(given, user) if given.is_dir() else given).exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
     try:
-        return load_credentials(args.credentials, run_id=args.run_id, user=user)
+        return load_credentials(given, run_id=args.run_id, user=user)
     except CredentialsError as exc:
         raise UsageError(str(exc)) from None
 

@@ -46,10 +46,13 @@ def role_file(directory: str | Path, user: str) -> Path:
 
 
 def _write_private(path: Path, payload: dict) -> None:
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    """Written whole, then renamed into place: a process waiting for the file (swarm agent) never reads half of it."""
+    partial = path.with_name(f".{path.name}.partial")
+    fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     with os.fdopen(fd, "w", encoding="utf-8") as out:
         json.dump(payload, out, indent=1)
         out.write("\n")
+    os.replace(partial, path)
 
 
 def ensure_credentials(directory: str | Path, run_id: str, users: list[str]) -> Path:
