@@ -250,7 +250,12 @@ def main() -> int:
     parser.add_argument("--robot", required=True)
     parser.add_argument("--margin", type=float, default=0.3, help="clearance to keep from every sensed body (m)")
     parser.add_argument("--join-timeout", type=float, default=30.0)
-    parser.add_argument("--credentials", metavar="FILE", default=None, help="this robot's credentials (JSON)")
+    parser.add_argument(
+        "--credentials",
+        metavar="FILE",
+        default=None,
+        help="this robot's credentials (JSON); waited for up to --join-timeout",
+    )
     parser.add_argument(
         "--drive",
         choices=("auto", "waypoint", "velocity"),
@@ -269,6 +274,9 @@ def main() -> int:
 
     login = None
     if args.credentials:
+        deadline = time.monotonic() + args.join_timeout  # `swarm run ... &` may not have written it yet
+        while not os.path.exists(args.credentials) and time.monotonic() < deadline:
+            time.sleep(0.05)
         try:
             with open(args.credentials, encoding="utf-8") as file:
                 login = json.load(file)
