@@ -190,3 +190,43 @@ def test_an_agent_waits_for_a_credentials_file_up_to_its_join_timeout(tmp_path):
             agent.wait(timeout=5)
     assert agent.returncode == 3, stderr  # unreachable: the credentials were read
     assert "no such credentials file" not in stderr and "robot-c's credentials" in stderr
+
+
+def test_the_template_verb_runs_but_is_not_listed():
+    listed = run("--help")
+    assert listed.returncode == 0 and "template" not in listed.stdout and "SUPPRESS" not in listed.stdout
+    unknown = run("nope")
+    assert unknown.returncode == 2 and "'run'" in unknown.stderr and "template" not in unknown.stderr
+    invoked = run("template", "--help")
+    assert invoked.returncode == 0 and invoked.stdout.startswith("usage: swarm template")
+
+
+def test_the_run_options_give_the_world_the_flags_they_were_parsed_from():
+    """swarm run's shared flags, parsed once (RunOptions.from_args) and handed to its world (to_argv), mean to the
+    world what they meant to the run."""
+    from swarm.cli import build_parser
+    from swarm.process.options import RunOptions, ScenarioOverrides, Timing
+
+    flags = ["--seed", "7", "--robots", "4", "--planner", "orca", "--moving-step", "0.35", "--max-ticks", "90"]
+    flags += ["--mode", "realtime", "--tick-period", "0.2", "--step-timeout", "3", "--rejoin-timeout", "4"]
+    for given in ([], flags, [*flags, "--trajectories"]):
+        options = RunOptions.from_args(build_parser().parse_args(["run", "s.toml", *given]))
+        world = build_parser().parse_args(["world", "s.toml", "--insecure", *options.to_argv()])
+        assert ScenarioOverrides.from_args(world) == options.overrides
+        assert Timing.from_args(world) == options.timing
+        assert world.trajectories == options.trajectories
+    assert options.overrides == ScenarioOverrides("orca", 7, 0.35, 4, 90)
+
+
+def test_the_console_script_and_python_m_end_a_verb_the_same_way(tmp_path):
+    import sys
+    from pathlib import Path
+
+    script = Path(sys.executable).parent / "swarm"
+    if not script.exists():
+        pytest.skip("the swarm console script is not installed beside this interpreter")
+    args = ["record", "--connect", "tcp/127.0.0.1:9", "--run-id", "x", "--out", str(tmp_path)]  # a directory
+    ours = run(*args)
+    theirs = subprocess.run([str(script), *args], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert (ours.returncode, ours.stdout, ours.stderr) == (theirs.returncode, theirs.stdout, theirs.stderr)
+    assert ours.returncode == 2

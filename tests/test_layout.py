@@ -188,3 +188,13 @@ def test_no_import_cycles_lazy_imports_included():
 
 def test_the_cycle_finder_finds_a_cycle():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_the_command_line_is_a_package_of_small_modules_with_one_main():
+    cli = ROOT / "swarm" / "cli"
+    assert (cli / "__init__.py").exists() and (cli / "__main__.py").exists()  # python -m swarm.cli
+    assert not (ROOT / "swarm" / "cli.py").exists()
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["scripts"]
+    assert scripts == {"swarm": "swarm.cli:main"}
+    long = {p.name: n for p in cli.glob("*.py") if (n := len(p.read_text(encoding="utf-8").splitlines())) > 300}
+    assert not long, f"modules of swarm/cli over 300 lines (one verb, or one group of verbs, each): {long}"
