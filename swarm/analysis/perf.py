@@ -191,7 +191,7 @@ def tick_benchmark(
     agent_start: str = "fork",
     planner: str | None = None,
 ) -> dict[str, Any]:
-    """A lockstep run over Zenoh on loopback, started as ``swarm run`` starts one (swarm.process.launch.Run: agents
+    """A lockstep run over Zenoh on loopback, started as ``swarm run`` starts one (swarm.process.launcher.Run: agents
     forked from the agent template unless ``agent_start="spawn"``): world + one agent process per robot,
     circle-swap load (or ``scenario_file`` scaled to ``robots`` by ``--robots``, for ``ticks`` ticks at most), every
     robot's planner replaced by ``planner`` if given (``greedy``: what a tick costs with next to no planning);
@@ -199,34 +199,32 @@ def tick_benchmark(
     floor (:func:`plan_floor`) on the same load."""
     import tempfile
 
-    from swarm.process.launch import Run, RunOptions
+    from swarm.process.launcher import Run
+    from swarm.process.options import RunOptions, ScenarioFacts, ScenarioOverrides, Timing
 
     with tempfile.TemporaryDirectory(prefix="swarm-perf-") as tmp:
         if scenario_file is None:
             scenario = Path(tmp) / "circle.toml"
             scenario.write_text(circle_swap_toml(robots, ticks))
-            robot_ids, load = [f"r{k}" for k in range(robots)], {}
+            robot_ids, overrides = [f"r{k}" for k in range(robots)], ScenarioOverrides(planner=planner)
         else:
             from swarm.core.scaling import scale_robots
             from swarm.core.scenario import load_scenario
 
             scenario = Path(scenario_file)
             robot_ids = [r.id for r in scale_robots(load_scenario(scenario), robots).robots]
-            load = {"robots": robots, "max_ticks_override": ticks}
+            overrides = ScenarioOverrides(planner=planner, robots=robots, max_ticks=ticks)
         floor = plan_floor(scenario, robots if scenario_file else None, ticks, planner)
         options = RunOptions(
             scenario=str(scenario),
-            planner=planner,
-            robot_ids=tuple(robot_ids),
-            max_ticks=ticks,
+            overrides=overrides,
+            timing=Timing(step_timeout=step_timeout, join_timeout=120.0),
             report=str(Path(tmp) / "report.json"),
             run_id="perf",
-            step_timeout=step_timeout,
-            join_timeout=120.0,
             insecure=insecure,
             agent_start=agent_start,
-            **load,
         )
+        facts = ScenarioFacts(tuple(robot_ids), max_ticks=ticks)
         peaks: dict[int, float] = {}
         pss: dict[int, float] = {}
         world_peak = [0.0]
@@ -251,7 +249,7 @@ def tick_benchmark(
                 next_pss[0] = time.monotonic() + PSS_EVERY
 
         children_before = _children_cpu_s()
-        with Run(options) as run:
+        with Run(options, facts) as run:
             run.start()
             launched = run.launched_epoch
             run.wait_for_world(lambda: False, on_poll=sample, budget=240 + ticks * step_timeout)
@@ -403,8 +401,9 @@ def flood_benchmark(robots: int = 5, ticks: int = 300, repeat: int = 3, rate: fl
     import tempfile
     from pathlib import Path
 
+    from swarm.process.children import spawn_child, stop_all
     from swarm.process.credentials import ensure_credentials, role_file, run_users
-    from swarm.process.launch import free_port, spawn_child, stop_all
+    from swarm.process.endpoints import free_port
     from swarm.protocol.access import robot_user
 
     python = [sys.executable, "-m", "swarm.cli"]
