@@ -15,16 +15,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from swarm.geometry.grid_map import (
-    DISTANCE_ERROR,
-    OVERSHOOT,
-    SAMPLE_ERROR,
-    MapError,
-    OccupancyMap,
-    load_occupancy_map,
-    parse_map_yaml,
-    parse_occupancy_map,
-)
+from swarm.geometry.grid_map import DISTANCE_ERROR, OVERSHOOT, SAMPLE_ERROR, OccupancyMap
+from swarm.geometry.map_files import MapError, load_occupancy_map, parse_map_yaml, parse_occupancy_map
 
 shapely = pytest.importorskip("shapely")
 from shapely.geometry import LineString, MultiLineString, Point, box  # noqa: E402
@@ -487,8 +479,11 @@ def test_wrong_query_shapes_are_caller_bugs():
         occupancy.swept_distance(np.zeros((2, 2)), np.zeros((3, 2)))
 
 
-def test_importing_the_module_does_not_import_scipy_pillow_or_yaml():
-    code = "import sys, swarm.geometry.grid_map; print(sorted({'scipy', 'PIL', 'yaml'} & set(sys.modules)))"
+def test_importing_the_modules_does_not_import_scipy_pillow_or_yaml():
+    code = (
+        "import sys, swarm.geometry.grid_map, swarm.geometry.map_files; "
+        "print(sorted({'scipy', 'PIL', 'yaml'} & set(sys.modules)))"
+    )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert result.stdout.strip() == "[]", result.stdout + result.stderr
 

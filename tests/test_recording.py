@@ -686,7 +686,7 @@ def test_scans_that_do_not_fit_the_info_are_skipped_and_said_once(tmp_path):
 
 
 def test_a_map_scenario_draws_its_surface_and_its_occupied_cells_beneath_the_robots(tmp_path):
-    from swarm.geometry.grid_map import load_occupancy_map
+    from swarm.geometry.map_files import load_occupancy_map
 
     rrd = tmp_path / "maze.rrd"
     log = tmp_path / "maze.log"

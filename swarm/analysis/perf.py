@@ -492,7 +492,7 @@ def flood_benchmark(robots: int = 5, ticks: int = 300, repeat: int = 3, rate: fl
 def lidar_world_toml(robots: int, discs: int, walls: int, seed: int = 0) -> str:
     """The warehouse map (1000 × 1000 cells) with ``discs`` disc obstacles, ``walls`` wall segments and ``robots``
     360-beam lidar robots (10 m range), placed at seeded random free places."""
-    from swarm.geometry.grid_map import load_occupancy_map
+    from swarm.geometry.map_files import load_occupancy_map
 
     maps = Path(__file__).resolve().parents[2] / "scenarios" / "maps"
     occupancy = load_occupancy_map(maps / "warehouse.yaml")

@@ -22,7 +22,8 @@ from swarm.core.kinematics import HOLONOMIC, KinematicsSpec, kinematics_from_tab
 from swarm.core.motion import Motion, motion_from_table
 from swarm.core.sensors import DISC_SENSOR, SensorSpec, sensor_from_table
 from swarm.core.shapes import ShapeSpec, shape_from_table
-from swarm.geometry.grid_map import MapError, OccupancyMap, load_occupancy_map
+from swarm.geometry.grid_map import OccupancyMap
+from swarm.geometry.map_files import MapError, load_occupancy_map
 from swarm.ids import MAP_ID, is_map_segment_id
 from swarm.planning.planners import planner_class
 

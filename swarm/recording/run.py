@@ -16,7 +16,7 @@ from msgspec import UNSET
 
 from swarm import defaults
 from swarm.core.kinds import EventKind
-from swarm.geometry.grid_map import MAX_SIDE
+from swarm.geometry.map_files import MAX_SIDE
 from swarm.protocol import Error, Info, ProtocolError, RobotState, ShapeState, State, Status
 from swarm.protocol.codec import unpack_f32
 from swarm.protocol.convert import DebugData
