@@ -243,7 +243,7 @@ def test_a_flood_of_bad_commands_is_answered_in_bounded_numbers_and_the_run_goes
     assert any("dropped unread" in r for r in summaries) and any("without an answer" in r for r in summaries)
     report = run.host.report()
     assert report["inputs_dropped_unread"] >= 20_000 - 2 * 2000 and report["rejected_unanswered"] > 0
-    assert run.host.errors_sent >= 2 * 2000 - 40  # every input read was still judged
+    assert run.host.counters.errors_sent >= 2 * 2000 - 40  # every input read was still judged
     assert (token and run.run() == "incomplete") or run.host.outcome is not None
 
 

@@ -18,10 +18,9 @@ import numpy as np
 from msgspec import UNSET
 
 from swarm import defaults
-from swarm.config import to_table
 from swarm.contracts import VelocityCommand
 from swarm.core.kinds import Outcome, RobotStatus
-from swarm.core.report import collision_totals, percentiles, robot_record
+from swarm.core.report import collision_totals
 from swarm.core.scenario import Scenario
 from swarm.core.simulation import World
 from swarm.log import say
@@ -29,17 +28,12 @@ from swarm.protocol import (
     UNKNOWN_ROBOT,
     Error,
     Info,
-    InfoObstacle,
-    InfoRobot,
-    InfoShape,
-    InfoTarget,
     Join,
     JoinOk,
     Keys,
     Mode,
     Phase,
     ProtocolError,
-    RobotConfig,
     Severity,
     Status,
     decode,
@@ -47,11 +41,13 @@ from swarm.protocol import (
     pack_debug_frames,
     too_large,
 )
-from swarm.protocol.convert import info_map, kinematics_message, sensor_message, state_from_world
+from swarm.protocol.convert import state_from_world
 from swarm.protocol.messages import Cmd
 from swarm.protocol.sense_codec import SenseEncoder
 from swarm.session.budget import AnswerBudget, DropCounter
 from swarm.session.events import CommandArrived, InfoAsked, JoinAsked, LivelinessChanged, RecorderSeen, StopAsked
+from swarm.session.run_report import Counters, Timing, run_report
+from swarm.session.world_messages import info_message, join_ok_message
 
 __all__ = ["Driver", "Send", "WorldHost", "WorldSettings"]
 
@@ -95,34 +91,8 @@ def _pid_note(pid: int | None) -> str:
     return "" if pid is None else f" (pid {pid})"
 
 
-@dataclass
-class _Timing:
-    tick_s: list[float] = field(default_factory=list)
-    wait_s: list[float] = field(default_factory=list)
-    step_s: list[float] = field(default_factory=list)
-    publish_s: list[float] = field(default_factory=list)
-    plan_ms: list[float] = field(default_factory=list)
-
-    def summary(self) -> dict[str, Any]:
-        total = sum(self.tick_s)
-        return {
-            "ticks_per_s": len(self.tick_s) / total if total > 0 else None,
-            "tick_ms": percentiles(self.tick_s, 1e3),
-            "wait_ms": percentiles(self.wait_s, 1e3),
-            "step_ms": percentiles(self.step_s, 1e3),
-            "publish_ms": percentiles(self.publish_s, 1e3),
-            "agent_plan_ms": percentiles(self.plan_ms),
-        }
-
-
 def _log_to_stderr(text: str) -> None:
     say(f"[world] {text}")
-
-
-def _planner_table(params: Any) -> dict[str, Any]:
-    """A planner's parameters as JSON values: infinities travel as the strings "inf" / "-inf" (JSON has none)."""
-    table = to_table(params)
-    return {k: (str(v) if isinstance(v, float) and not np.isfinite(v) else v) for k, v in table.items()}
 
 
 class WorldHost:
@@ -144,13 +114,10 @@ class WorldHost:
         self.drivers = {rid: Driver() for rid in self.world.robot_ids}
         self.phase = Phase.WAITING
         self.outcome: Outcome | None = None
-        self.errors_sent = 0
-        self.warnings_sent = 0
-        self.unanswered = 0  # rejections counted but not answered one by one
-        self.dropped_unread = 0  # inputs over the per-second budget, dropped by the loop before decoding
+        self.counters = Counters()
         self.dropped = DropCounter()  # the loop counts what it drops here
         self.recorder_present = False
-        self.timing = _Timing()
+        self.timing = Timing()
         self._send, self._clock, self._log, self._new_token = send, clock, log, new_token
         self._cpu_clock = cpu_clock  # the process's CPU time (every thread): what the ticks cost the world
         self._cpu_at_first_tick: float | None = None
@@ -254,33 +221,11 @@ class WorldHost:
         self._log(f"{robot} rejoined{_pid_note(pid)} at tick {self.world.tick}")
 
     def _join_ok(self, robot: str, token: str) -> JoinOk:
-        i = self.world.index_of(robot)
-        spec = self.scenario.robots[i]
-        return JoinOk(
-            run_id=self.settings.run_id,
-            token=token,
-            seed=self.seed,
-            tick=self.world.tick,
-            dt=self.scenario.dt,
-            bounds=self.scenario.bounds,
-            max_ticks=self.scenario.max_ticks,
-            mode=self.settings.mode,
-            step_timeout=self.settings.step_timeout,
-            tick_period=self.settings.tick_period,
-            robot=RobotConfig(
-                id=spec.id,
-                start=spec.start,
-                radius=spec.radius,
-                sensor_range=spec.sensor_range,
-                moving_step=spec.moving_step,
-                target=spec.target,
-                catch_radius=self.scenario.catch_radius_of(spec),
-                planner={"name": spec.planner, **_planner_table(spec.planner_params)},
-                heading=spec.heading,
-                kinematics=kinematics_message(spec.kinematics, float(self.world.max_speeds[i]), self.scenario.dt),
-                sensor=sensor_message(spec.sensor),
-            ),
-        )
+        settings = self.settings
+        return join_ok_message(
+            self.scenario, self.world, run_id=settings.run_id, seed=self.seed, mode=settings.mode,
+            step_timeout=settings.step_timeout, tick_period=settings.tick_period, robot=robot, token=token,
+        )  # fmt: skip
 
     def _on_liveliness(self, event: LivelinessChanged) -> None:
         robot = self.keys.robot_of(event.key, "alive")
@@ -503,9 +448,9 @@ class WorldHost:
             severity=severity, robot=robot[:64], key=str(key)[:256], tick=self.world.tick, reason=reason[:512]
         )
         if severity == Severity.ERROR:
-            self.errors_sent += 1
+            self.counters.errors_sent += 1
         else:
-            self.warnings_sent += 1
+            self.counters.warnings_sent += 1
         if self._answers.take(robot):
             self._send(self.keys.errors(robot), encode(message), None, True)
         return message
@@ -528,8 +473,8 @@ class WorldHost:
                 reason=reason,
             )
             self._send(self.keys.errors(robot), encode(message), None, True)
-            self.unanswered += unanswered
-            self.dropped_unread += dropped
+            self.counters.unanswered += unanswered
+            self.counters.dropped_unread += dropped
 
     def fail(self) -> Outcome:
         """End the run as an error (the process running it hit a fault of its own)."""
@@ -552,71 +497,29 @@ class WorldHost:
         )
 
     def info_message(self) -> Info:
-        s = self.scenario
-        return Info(
-            run_id=self.settings.run_id,
-            scenario=s.name,
-            seed=self.seed,
-            dt=s.dt,
-            bounds=s.bounds,
-            max_ticks=s.max_ticks,
-            mode=self.settings.mode,
-            robots=[
-                InfoRobot(
-                    id=r.id,
-                    start=r.start,
-                    radius=r.radius,
-                    sensor_range=r.sensor_range,
-                    moving_step=r.moving_step,
-                    target=r.target,
-                    catch_radius=s.catch_radius_of(r),
-                    planner=r.planner,
-                    heading=r.heading,
-                    kinematics=kinematics_message(r.kinematics, float(self.world.max_speeds[k]), s.dt),
-                    sensor=sensor_message(r.sensor),
-                )
-                for k, r in enumerate(s.robots)
-            ],
-            obstacles=[InfoObstacle(id=o.id, radius=o.radius) for o in s.obstacles],
-            targets=[InfoTarget(id=t.id) for t in s.targets],
-            shapes=[
-                InfoShape(id=shape.id, closed=shape.closed, thickness=shape.thickness, moving=shape.moving)
-                for shape in s.shapes
-            ]
-            or UNSET,
-            map=UNSET if s.map is None else info_map(s.map),
+        return info_message(
+            self.scenario, self.world, run_id=self.settings.run_id, seed=self.seed, mode=self.settings.mode
         )
 
     def report(self) -> dict[str, Any]:
         """The run's report (``--report``): outcome, every robot's record and agent, collisions, timing."""
-        w = self.world
-        robots = []
-        for rid in w.robot_ids:
-            d = self.drivers[rid]
-            record = {"id": rid, "pid": d.pid, "agent": d.agent, "joins": d.joins, "lost_at": d.lost_at}
-            robots.append(record | robot_record(w.stats[rid]))
-        report = {
+        head = {
             "scenario": self.scenario.name,
             "source": self.scenario.source,
             "run_id": self.settings.run_id,
             "seed": self.seed,
             "mode": str(self.settings.mode),
-            "ticks": w.tick,
+            "ticks": self.world.tick,
             "outcome": str(self.outcome or Outcome.ERROR),
             "world_pid": os.getpid(),
-            "robots": robots,
-            "collisions": collision_totals(w.stats),
-            "errors_sent": self.errors_sent,
-            "warnings_sent": self.warnings_sent,
-            "rejected_unanswered": self.unanswered,
-            "inputs_dropped_unread": self.dropped_unread,
+        }
+        times = {
             "startup_s": self.first_tick_at,
             "first_tick_epoch": self.first_tick_epoch,
             "wall_s": self._clock() - self.started,
             "ticking_cpu_s": self._ticking_cpu_s,
-            "timing": self.timing.summary(),
         }
-        if self.settings.trajectories:
-            stacked = np.stack(self.trails)
-            report["trajectories"] = {rid: stacked[:, i].tolist() for i, rid in enumerate(w.robot_ids)}
-        return report
+        trails = self.trails if self.settings.trajectories else None
+        return run_report(
+            self.world, self.drivers, head=head, counters=self.counters, timing=self.timing, times=times, trails=trails
+        )
