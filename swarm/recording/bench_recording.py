@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
+from swarm.recording import entities
 from swarm.recording.blueprint import bench_blueprint
 from swarm.recording.run import OBSTACLE, TARGET, _colour
 from swarm.recording.stream import RecordingFile
@@ -30,18 +31,20 @@ def record_bench(
             strips.append(np.asarray(path_xy, dtype=np.float32))
             colours.append(_colour(k))
     if strips:
-        rec.log("bench/trajectories/robots", rr.LineStrips2D(strips, colors=colours, radii=[0.03]), static=True)
+        rec.log(
+            f"{entities.BENCH_TRAJECTORIES}/robots", rr.LineStrips2D(strips, colors=colours, radii=[0.03]), static=True
+        )
     for name, path_xy in (bodies or {}).items():
         colour = TARGET if name.startswith("target") else OBSTACLE
         strip = rr.LineStrips2D([np.asarray(path_xy, dtype=np.float32)], colors=[colour], radii=[0.05], labels=[name])
-        rec.log(f"bench/trajectories/{name.replace(' ', '_')}", strip, static=True)
+        rec.log(f"{entities.BENCH_TRAJECTORIES}/{name.replace(' ', '_')}", strip, static=True)
     records = summary["per_run"]
     steps = np.array([r["steps"] if r["caught"] else 0 for r in records], dtype=np.float64)
     seeds = np.array([r["seed"] for r in records], dtype=np.float64)
-    rec.log("bench/steps", rr.BarChart(steps, abscissa=seeds), static=True)
+    rec.log(entities.BENCH_STEPS, rr.BarChart(steps, abscissa=seeds), static=True)
     text = (
         f"{summary['caught']}/{summary['runs']} caught, median steps {summary['steps']['median']}, "
         f"collisions {summary['collisions']}"
     )
-    rec.log("bench/summary", rr.TextLog(text), static=True)
+    rec.log(entities.BENCH_SUMMARY, rr.TextLog(text), static=True)
     file.close()

@@ -7,9 +7,18 @@ from collections.abc import Sequence
 import numpy as np
 import rerun.blueprint as rrb
 
-__all__ = ["TRAILS", "bench_blueprint", "map_eye", "run_blueprint"]
+from swarm.recording.entities import (
+    BENCH_STEPS,
+    BENCH_TRAJECTORIES,
+    EVENTS,
+    TRAILS,
+    WORLD,
+    imaginary_map,
+    metric,
+    origin,
+)
 
-TRAILS = "world/trails"  # one segment per robot and target and tick: every path, drawn from its moves
+__all__ = ["bench_blueprint", "map_eye", "run_blueprint"]
 
 # The 3-D view's eye: the viewer's own vertical field of view (rerun's default eye, 55°), the elevation it looks down
 # from (high enough that no hill hides the valley behind it, low enough that the heights still read as heights) and a
@@ -58,20 +67,23 @@ def run_blueprint(robots: Sequence[str], map_robot: str | None, map_half_width: 
     tab per time series (their scales differ: metres to the target, centimetres of clearance, milliseconds of
     planning), and the events."""
     series = rrb.Tabs(
-        rrb.TimeSeriesView(origin="/metrics/distance_to_target", name="Distance to target (m)"),
-        rrb.TimeSeriesView(origin="/metrics/clearance", name="Clearance (m)"),
-        rrb.TimeSeriesView(origin="/metrics/plan_ms", name="Plan time (ms)"),
+        rrb.TimeSeriesView(origin=origin(metric("distance_to_target")), name="Distance to target (m)"),
+        rrb.TimeSeriesView(origin=origin(metric("clearance")), name="Clearance (m)"),
+        rrb.TimeSeriesView(origin=origin(metric("plan_ms")), name="Plan time (ms)"),
     )
-    right = [series, rrb.TextLogView(origin="/events", name="Events")]
+    right = [series, rrb.TextLogView(origin=origin(EVENTS), name="Events")]
     shown = map_robot if map_robot is not None else (robots[0] if robots else None)
     if shown is not None:
         eye = map_eye(map_half_width, map_half_width)
-        right.insert(0, rrb.Spatial3DView(origin=f"/map/{shown}", name=f"Imaginary map of {shown}", eye_controls=eye))
+        right.insert(
+            0,
+            rrb.Spatial3DView(origin=origin(imaginary_map(shown)), name=f"Imaginary map of {shown}", eye_controls=eye),
+        )
     # paths are drawn from every move up to the time cursor; everything else as it is at the cursor
     whole_paths = rrb.VisibleTimeRanges(
         timeline="tick", start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
     )
-    top = rrb.Spatial2DView(origin="/world", name="World (top view)", overrides={f"/{TRAILS}": whole_paths})
+    top = rrb.Spatial2DView(origin=origin(WORLD), name="World (top view)", overrides={origin(TRAILS): whole_paths})
     layout = rrb.Horizontal(top, rrb.Vertical(*right), column_shares=[3, 2])
     return rrb.Blueprint(layout, collapse_panels=True)
 
@@ -79,7 +91,7 @@ def run_blueprint(robots: Sequence[str], map_robot: str | None, map_half_width: 
 def bench_blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial2DView(origin="/bench/trajectories", name="All runs (Fig. 7)"),
-            rrb.BarChartView(origin="/bench/steps", name="Steps per run (Fig. 8)"),
+            rrb.Spatial2DView(origin=origin(BENCH_TRAJECTORIES), name="All runs (Fig. 7)"),
+            rrb.BarChartView(origin=origin(BENCH_STEPS), name="Steps per run (Fig. 8)"),
         )
     )

@@ -21,11 +21,12 @@ from swarm.protocol import Error, Info, ProtocolError, RobotState, ShapeState, S
 from swarm.protocol.codec import unpack_f32
 from swarm.protocol.convert import DebugData
 from swarm.protocol.messages import InfoMap
-from swarm.recording.blueprint import TRAILS, run_blueprint
+from swarm.recording import entities
+from swarm.recording.blueprint import run_blueprint
 from swarm.recording.intake import GAP_CAUSE
 from swarm.recording.stream import RecordingFile
 
-__all__ = ["TRAILS", "RunRecorder", "warm_up"]
+__all__ = ["RunRecorder", "warm_up"]
 
 OBSTACLE = (110, 110, 120, 255)
 OBSTACLE_DETECTED = (220, 50, 47, 255)
@@ -225,7 +226,7 @@ class RunRecorder:
     def _log_static(self) -> None:
         xmin, ymin, xmax, ymax = self.info.bounds
         self.rec.log(
-            "world/bounds",
+            entities.BOUNDS,
             rr.Boxes2D(
                 centers=[[(xmin + xmax) / 2, (ymin + ymax) / 2]],
                 half_sizes=[[(xmax - xmin) / 2, (ymax - ymin) / 2]],
@@ -233,12 +234,12 @@ class RunRecorder:
             ),
             static=True,
         )
-        self.rec.log(TRAILS, rr.LineStrips2D.from_fields(radii=[0.05]), static=True)
+        self.rec.log(entities.TRAILS, rr.LineStrips2D.from_fields(radii=[0.05]), static=True)
         if self.info.map is not UNSET:
             self._log_occupancy_map(self.info.map)
         if self.info.obstacles:
             labels = [o.id for o in self.info.obstacles]
-            self.rec.log("world/obstacles", rr.Ellipses2D.from_fields(labels=labels, line_radii=[0.05]), static=True)
+            self.rec.log(entities.OBSTACLES, rr.Ellipses2D.from_fields(labels=labels, line_radii=[0.05]), static=True)
         for robot in self.info.robots:
             rid, colour = robot.id, self.colours[robot.id]
             for metric, name in (
@@ -247,28 +248,28 @@ class RunRecorder:
                 ("plan_ms", "plan time (ms)"),
             ):
                 self.rec.log(
-                    f"metrics/{metric}/{rid}", rr.SeriesLines(colors=[colour], names=[f"{rid} {name}"]), static=True
+                    entities.metric(metric, rid), rr.SeriesLines(colors=[colour], names=[f"{rid} {name}"]), static=True
                 )
             radius, reach = robot.radius, robot.sensor_range
             self.rec.log(
-                f"world/robots/{rid}/body",
+                entities.robot(rid, "body"),
                 rr.Ellipses2D.from_fields(
                     colors=[colour], labels=[rid], line_radii=[0.06], half_sizes=[(radius, radius)]
                 ),
                 static=True,
             )
             self.rec.log(
-                f"world/robots/{rid}/sensor",
+                entities.robot(rid, "sensor"),
                 rr.Ellipses2D.from_fields(colors=[SENSOR], line_radii=[0.02], half_sizes=[(reach, reach)]),
                 static=True,
             )
             self.rec.log(
-                f"world/robots/{rid}/population",
+                entities.robot(rid, "population"),
                 rr.Points2D.from_fields(radii=[0.03], colors=[POPULATION]),
                 static=True,
             )
             self.rec.log(
-                f"world/robots/{rid}/waypoint", rr.Points2D.from_fields(radii=[0.08], colors=[WAYPOINT]), static=True
+                entities.robot(rid, "waypoint"), rr.Points2D.from_fields(radii=[0.08], colors=[WAYPOINT]), static=True
             )
         # At tick 0, not static: a static event log would hide every later event.
         self._time(0)
@@ -294,7 +295,7 @@ class RunRecorder:
             return
         segments = packed.reshape(-1, 2, 2).astype(np.float32)
         self.rec.log(
-            "world/map/surface",
+            entities.MAP_SURFACE,
             rr.LineStrips2D(segments, radii=[MAP_SURFACE_LINE], colors=[MAP_SURFACE], draw_order=MAP_SURFACE_ORDER),
             static=True,
         )
@@ -321,9 +322,9 @@ class RunRecorder:
         # image pixel (u, v) spans [u, u+1] x [v, v+1]: row v of the array is the grid's row v from the bottom
         side = step * float(occupancy.resolution)
         origin = [float(occupancy.origin[0]), float(occupancy.origin[1]), 0.0]
-        self.rec.log("world/map/occupied", rr.Transform3D(translation=origin, scale=[side, side, 1.0]), static=True)
+        self.rec.log(entities.MAP_OCCUPIED, rr.Transform3D(translation=origin, scale=[side, side, 1.0]), static=True)
         self.rec.log(
-            "world/map/occupied",
+            entities.MAP_OCCUPIED,
             rr.Image(pixels, color_model="RGBA", opacity=MAP_FILL_OPACITY, draw_order=MAP_FILL_ORDER),
             static=True,
         )
@@ -336,7 +337,7 @@ class RunRecorder:
         if state.obstacles:
             n = len(state.obstacles)
             add(
-                "world/obstacles",
+                entities.OBSTACLES,
                 rr.Ellipses2D,
                 tick,
                 n,
@@ -349,7 +350,7 @@ class RunRecorder:
         if state.shapes:
             self._shapes(tick, state.shapes)
         for t in state.targets:
-            entity = f"world/targets/{t.id}"
+            entity = entities.target(t.id)
             self._style(entity, lambda t=t: rr.Points2D.from_fields(radii=[0.4], colors=[TARGET], labels=[t.id]))
             add(entity, rr.Points2D, tick, 1, positions=[t.position])
         scanned: list[RobotState] = []
@@ -358,21 +359,21 @@ class RunRecorder:
             if rid not in self.radius:  # a robot the world's info did not list: sized from the state, once
                 self.radius[rid] = float(r.radius)
                 self._style(
-                    f"world/robots/{rid}/body",
+                    entities.robot(rid, "body"),
                     lambda r=r: rr.Ellipses2D.from_fields(
                         half_sizes=[(r.radius,) * 2], line_radii=[0.06], labels=[r.id]
                     ),
                 )
-            add(f"world/robots/{rid}/body", rr.Ellipses2D, tick, 1, centers=here)
-            add(f"world/robots/{rid}/sensor", rr.Ellipses2D, tick, 1, centers=here)
+            add(entities.robot(rid, "body"), rr.Ellipses2D, tick, 1, centers=here)
+            add(entities.robot(rid, "sensor"), rr.Ellipses2D, tick, 1, centers=here)
             if r.heading is not UNSET:
                 self._heading(tick, r)
             if r.scan_f32 is not UNSET:
                 scanned.append(r)
             if r.target_distance is not None:
-                add(f"metrics/distance_to_target/{rid}", rr.Scalars, tick, 1, scalars=[r.target_distance])
+                add(entities.metric("distance_to_target", rid), rr.Scalars, tick, 1, scalars=[r.target_distance])
             if r.clearance is not None:
-                add(f"metrics/clearance/{rid}", rr.Scalars, tick, 1, scalars=[r.clearance])
+                add(entities.metric("clearance", rid), rr.Scalars, tick, 1, scalars=[r.clearance])
         if scanned:
             self._scans(tick, scanned)
         self._trails(tick, state)
@@ -389,7 +390,7 @@ class RunRecorder:
         rid = robot.id
         length = self._heading_length.get(rid) or max(HEADING_LENGTH * float(robot.radius), HEADING_MIN_LENGTH)
         colour = self.colours.get(rid, SENSOR)
-        entity = f"world/robots/{rid}/heading"
+        entity = entities.robot(rid, "heading")
         self._style(entity, lambda: rr.Arrows2D.from_fields(colors=[colour], radii=[HEADING_LINE]))
         vector = [(length * math.cos(robot.heading), length * math.sin(robot.heading))]
         self.buffer.add(entity, rr.Arrows2D, tick, 1, origins=[robot.position], vectors=vector)
@@ -455,7 +456,7 @@ class RunRecorder:
                     tick, robot.id, f"a reading neither within its range of {self._sensor_range[robot.id]:g} m nor +inf"
                 )
                 continue
-            entity = f"world/robots/{robot.id}/scan"
+            entity = entities.robot(robot.id, "scan")
             colour = (*self.colours.get(robot.id, SENSOR)[:3], SCAN_ALPHA)
             self._style(entity, lambda colour=colour: rr.Points2D.from_fields(colors=[colour], radii=[SCAN_POINT]))
             self.buffer.add(entity, rr.Points2D, tick, count, positions=returns[first : first + count])
@@ -481,14 +482,14 @@ class RunRecorder:
             self._scan_warned.add(rid)
             self._time(tick)
             self._text(f"a scan of {rid} is not drawn: {problem} (further ones are skipped silently)", "WARN")
-        self.buffer.add(f"world/robots/{rid}/scan", rr.Points2D, tick, 0, positions=np.zeros((0, 2), np.float32))
+        self.buffer.add(entities.robot(rid, "scan"), rr.Points2D, tick, 0, positions=np.zeros((0, 2), np.float32))
 
     def _shapes(self, tick: int, shapes: Sequence[ShapeState]) -> None:
         """Boxes, polygons and walls as line strips as thick as the wall (closed ones joined up). Those that never
         move are drawn once, static, and only their colour (detected or not) is logged per tick."""
         still = [s for s in shapes if s.id not in self._moving_shapes]
         moving = [s for s in shapes if s.id in self._moving_shapes]
-        for entity, group in (("world/shapes/static", still), ("world/shapes/moving", moving)):
+        for entity, group in ((entities.SHAPES_STATIC, still), (entities.SHAPES_MOVING, moving)):
             if not group:
                 continue
             colours = np.array([OBSTACLE_DETECTED if s.detected_by else OBSTACLE for s in group], dtype=np.uint8)
@@ -520,18 +521,18 @@ class RunRecorder:
         segments = np.array([(self._last.get(name, here), here) for name, here, _ in bodies], dtype=np.float32)
         colours = np.array([colour for _, _, colour in bodies], dtype=np.uint8)
         self._last.update((name, here) for name, here, _ in bodies)
-        self.buffer.add(TRAILS, rr.LineStrips2D, tick, len(bodies), strips=segments, colors=colours)
+        self.buffer.add(entities.TRAILS, rr.LineStrips2D, tick, len(bodies), strips=segments, colors=colours)
 
     def _text(self, text: str, level: str) -> None:
-        self.rec.log("events", rr.TextLog(text, level=level))
+        self.rec.log(entities.EVENTS, rr.TextLog(text, level=level))
 
     def log_debug(self, debug: DebugData) -> None:
         add = self.buffer.add
         rid, tick = debug.robot, debug.tick
         if len(debug.population):
-            add(f"world/robots/{rid}/population", rr.Points2D, tick, len(debug.population), positions=debug.population)
-        add(f"world/robots/{rid}/waypoint", rr.Points2D, tick, 1, positions=[debug.waypoint])
-        add(f"metrics/plan_ms/{rid}", rr.Scalars, tick, 1, scalars=[debug.plan_ms])
+            add(entities.robot(rid, "population"), rr.Points2D, tick, len(debug.population), positions=debug.population)
+        add(entities.robot(rid, "waypoint"), rr.Points2D, tick, 1, positions=[debug.waypoint])
+        add(entities.metric("plan_ms", rid), rr.Scalars, tick, 1, scalars=[debug.plan_ms])
         if debug.trapped:
             self._time(tick)
             self._text(f"{rid} trapped: hills raised (trap escape)", "WARN")
@@ -556,7 +557,9 @@ class RunRecorder:
         colours = np.stack([60 + 195 * flat, 90 + 60 * (1 - flat), 200 * (1 - flat), np.full_like(flat, 255)], axis=1)
         if rid not in self._mesh_cells:  # the grid's triangles are the same every time: static, once per size
             self._mesh_cells[rid] = n
-            self.rec.log(f"map/{rid}", rr.Mesh3D.from_fields(triangle_indices=_triangles(n)), static=True)
+            self.rec.log(
+                entities.imaginary_map(rid), rr.Mesh3D.from_fields(triangle_indices=_triangles(n)), static=True
+            )
         elif self._mesh_cells[rid] != n:  # static triangles of another size would tear the mesh: said once, skipped
             if rid not in self._mesh_warned:
                 self._mesh_warned.add(rid)
@@ -567,12 +570,14 @@ class RunRecorder:
                 )
             return
         self.rec.log(
-            f"map/{rid}", rr.Mesh3D.from_fields(vertex_positions=vertices, vertex_colors=colours.astype(np.uint8))
+            entities.imaginary_map(rid),
+            rr.Mesh3D.from_fields(vertex_positions=vertices, vertex_colors=colours.astype(np.uint8)),
         )
         i = int(np.clip(round(-y0 / surface.cell), 0, n - 1))
         j = int(np.clip(round(-x0 / surface.cell), 0, n - 1))
         self.rec.log(
-            f"map/{rid}/robot", rr.Points3D([[0.0, 0.0, heights[i, j]]], radii=[0.15], colors=[(0, 0, 0, 255)])
+            entities.imaginary_map(rid, "robot"),
+            rr.Points3D([[0.0, 0.0, heights[i, j]]], radii=[0.15], colors=[(0, 0, 0, 255)]),
         )
 
     # -- what else happened ------------------------------------------------------------------------------------------
