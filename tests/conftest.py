@@ -1,10 +1,13 @@
-import sys
+"""Suite-wide set-up. Tests under tests/integration start processes (worlds, agents, the swarm command) and are
+marked ``processes``: ``pytest -m "not processes"`` runs the pure ones alone, in well under a minute."""
+
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-SCENARIOS = ROOT / "scenarios"
+from tests.support.procs import ROOT, SCENARIOS
+
+INTEGRATION = ROOT / "tests" / "integration"
 
 
 def pytest_sessionstart(session):
@@ -15,11 +18,12 @@ def pytest_sessionstart(session):
     warm_up()
 
 
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if INTEGRATION in Path(str(item.path)).parents:
+            item.add_marker(pytest.mark.processes)
+
+
 @pytest.fixture
 def paper_path() -> Path:
     return SCENARIOS / "paper.toml"
-
-
-def swarm_command() -> list[str]:
-    """The CLI as a subprocess, independent of PATH."""
-    return [sys.executable, "-m", "swarm.cli"]

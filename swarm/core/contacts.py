@@ -3,7 +3,7 @@
 Contacts are counted along each tick's motion (a fast robot crossing a thin wall within one tick touches it), and
 detections, clearances and contacts are decided from the same gaps. From a size on, only the pairs that may decide
 something are measured (a grid's neighbours, bounding boxes); the others are +inf, deciding nothing, and every
-result is the same, bit for bit, as from the dense matrices (tests/test_views.py forces both).
+result is the same, bit for bit, as from the dense matrices (tests/unit/core/test_views.py forces both).
 """
 
 from __future__ import annotations
@@ -198,5 +198,6 @@ def _gaps(a: np.ndarray, b: np.ndarray, ra: np.ndarray, rb: np.ndarray) -> np.nd
 
 def _far_room(*coordinates: np.ndarray) -> float:
     """What rounding may take from a distance computed among these coordinates: a few ulps of the largest (far from
-    the origin a box corner rounds by more than 1e-6 of a sub-millimetre gap: tests/test_views.py has the case)."""
+    the origin a box corner rounds by more than 1e-6 of a sub-millimetre gap: tests/unit/core/test_views.py has
+    the case)."""
     return 64 * float(np.spacing(max(float(np.abs(c).max(initial=0.0)) for c in coordinates)))

@@ -27,7 +27,7 @@ MAX_BUCKETS_A_SIDE = 256  # coarser buckets on huge maps, so the index stays sma
 SAMPLE_ERROR = (math.sqrt(2.0) - 1.0) / 2.0  # proven: how much a sample at a cell centre may exceed the exact value
 DISTANCE_ERROR = math.sqrt(2.0) - 0.5  # proven: |distance_at - exact|, a 1-Lipschitz field's interpolation + samples
 # measured: the most distance_at over-states a clearance, on hundreds of random maps: (1 + √2)/8 = 0.302 at convex
-# corners, rounded up; tests/test_grid_map.py checks it on seeded random maps
+# corners, rounded up; tests/unit/geometry/test_grid_map.py checks it on seeded random maps
 OVERSHOOT = 0.31
 
 
