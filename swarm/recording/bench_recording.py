@@ -10,7 +10,6 @@ import rerun as rr
 
 from swarm.recording import entities
 from swarm.recording.blueprint import bench_blueprint
-from swarm.recording.run import OBSTACLE, TARGET, _colour
 from swarm.recording.stream import RecordingFile
 
 __all__ = ["record_bench"]
@@ -29,13 +28,13 @@ def record_bench(
     for k, (_seed, paths) in enumerate(sorted(trajectories.items())):
         for path_xy in paths.values():
             strips.append(np.asarray(path_xy, dtype=np.float32))
-            colours.append(_colour(k))
+            colours.append(entities.robot_colour(k))
     if strips:
         rec.log(
             f"{entities.BENCH_TRAJECTORIES}/robots", rr.LineStrips2D(strips, colors=colours, radii=[0.03]), static=True
         )
     for name, path_xy in (bodies or {}).items():
-        colour = TARGET if name.startswith("target") else OBSTACLE
+        colour = entities.Colour.TARGET if name.startswith("target") else entities.Colour.OBSTACLE
         strip = rr.LineStrips2D([np.asarray(path_xy, dtype=np.float32)], colors=[colour], radii=[0.05], labels=[name])
         rec.log(f"{entities.BENCH_TRAJECTORIES}/{name.replace(' ', '_')}", strip, static=True)
     records = summary["per_run"]

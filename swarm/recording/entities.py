@@ -1,6 +1,6 @@
-"""Every entity path a recording writes, in one place: the recorder logs to these and the blueprint's views point at
-them, so the two cannot drift apart. Paths are relative (``world/...``); a view's origin is the path with a leading
-slash (:func:`origin`).
+"""Every entity path a recording writes, and the colours it draws with, in one place: the recorder logs to these and
+the blueprint's views point at them, so the two cannot drift apart. Paths are relative (``world/...``); a view's
+origin is the path with a leading slash (:func:`origin`).
 
 The tree (``rerun rrd stats FILE`` lists it):
 
@@ -31,14 +31,17 @@ __all__ = [
     "MAP_SURFACE",
     "METRICS",
     "OBSTACLES",
+    "PALETTE",
     "SHAPES_MOVING",
     "SHAPES_STATIC",
     "TRAILS",
     "WORLD",
+    "Colour",
     "imaginary_map",
     "metric",
     "origin",
     "robot",
+    "robot_colour",
     "target",
 ]
 
@@ -79,3 +82,33 @@ def imaginary_map(robot_id: str, part: str | None = None) -> str:
 def origin(path: str) -> str:
     """A view's origin for an entity path."""
     return "/" + path
+
+
+class Colour:
+    """RGBA of what every recording draws the same way (robots take theirs from the palette, by order)."""
+
+    OBSTACLE_DETECTED = (220, 50, 47, 255)
+    OBSTACLE = (110, 110, 120, 255)
+    TARGET = (240, 190, 20, 255)
+    SENSOR = (90, 160, 230, 255)
+    POPULATION = (160, 160, 160, 255)
+    WAYPOINT = (20, 200, 90, 255)
+    MAP_FILL = (85, 85, 95, 255)
+    MAP_SURFACE = (35, 35, 42, 255)
+
+
+PALETTE = [  # robot k has PALETTE[k % 8]
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (23, 190, 207),
+    (188, 189, 34),
+]
+
+
+def robot_colour(k: int) -> tuple[int, int, int, int]:
+    """The k-th robot's colour (in the scenario's order), the same in every view and recording."""
+    return (*PALETTE[k % len(PALETTE)], 255)

@@ -28,21 +28,13 @@ from swarm.recording.stream import RecordingFile
 
 __all__ = ["RunRecorder", "warm_up"]
 
-OBSTACLE = (110, 110, 120, 255)
-OBSTACLE_DETECTED = (220, 50, 47, 255)
-TARGET = (240, 190, 20, 255)
-SENSOR = (90, 160, 230, 255)
 SHAPE_LINE = 0.04  # metres: how thick a polygon's outline is drawn
-POPULATION = (160, 160, 160, 255)
-WAYPOINT = (20, 200, 90, 255)
 HEADING_LENGTH = 1.5  # robot radii: the arrow pokes out of the body, so it shows on small and large robots alike
 HEADING_MIN_LENGTH = 0.3  # metres
 HEADING_LINE = 0.04  # metres: the arrow's half thickness
 SCAN_POINT = -2.0  # UI points (negative radius): a return stays a visible dot at any zoom, from 1 m to a 50 m map
 SCAN_ALPHA = 200  # returns in the robot's colour, a little see-through where 360 beams pile up on a wall
 SCAN_RANGE_SLACK = 1e-5  # relative: a float32 reading at the very end of the range may round just past it
-MAP_FILL = (85, 85, 95, 255)
-MAP_SURFACE = (35, 35, 42, 255)
 MAP_SURFACE_LINE = -0.75  # UI points: the boundary stays a thin line however far the view zooms out
 MAP_FILL_ORDER = -20.0  # beneath everything (images default to -10)
 MAP_SURFACE_ORDER = 5.0  # above the fill, beneath robots, obstacles and shapes (2-D shapes default to 10, lines 20)
@@ -50,16 +42,6 @@ MAP_SURFACE_ORDER = 5.0  # above the fill, beneath robots, obstacles and shapes 
 # transparent pixels black (seen in its web viewer)
 MAP_FILL_OPACITY = 0.9
 MAP_IMAGE_SIDE = 2048  # pixels: a larger grid is drawn coarser (a pixel occupied if any of its cells is)
-PALETTE = [
-    (31, 119, 180),
-    (255, 127, 14),
-    (44, 160, 44),
-    (148, 103, 189),
-    (140, 86, 75),
-    (227, 119, 194),
-    (23, 190, 207),
-    (188, 189, 34),
-]
 EVENT_TEXT = {
     EventKind.DETECT: "{robot} detected obstacle {other}",
     EventKind.COLLISION: "COLLISION: {robot} with {other} ({detail})",
@@ -76,10 +58,6 @@ def warm_up() -> None:
     ~170 ms measured here), done ahead, off the critical path."""
     rr.TimeColumn("tick", sequence=[0])
     run_blueprint(["r"], None, defaults.MAP_HALF_WIDTH)
-
-
-def _colour(k: int) -> tuple[int, int, int, int]:
-    return (*PALETTE[k % len(PALETTE)], 255)
 
 
 class _ColumnBuffer:
@@ -186,7 +164,7 @@ class RunRecorder:
         blueprint = run_blueprint(robots, map_robot, map_half_width)
         self.file = RecordingFile(path, "swarm", info.run_id, blueprint, viewer_port=viewer_port)
         self.rec = self.file.rec
-        self.colours = {rid: _colour(k) for k, rid in enumerate(robots)}
+        self.colours = {rid: entities.robot_colour(k) for k, rid in enumerate(robots)}
         self.radius = {r.id: float(r.radius) for r in info.robots}
         self._last: dict[str, tuple[float, float]] = {}  # robot or target -> where it was at the last state
         self.dt = float(info.dt)
@@ -260,16 +238,20 @@ class RunRecorder:
             )
             self.rec.log(
                 entities.robot(rid, "sensor"),
-                rr.Ellipses2D.from_fields(colors=[SENSOR], line_radii=[0.02], half_sizes=[(reach, reach)]),
+                rr.Ellipses2D.from_fields(
+                    colors=[entities.Colour.SENSOR], line_radii=[0.02], half_sizes=[(reach, reach)]
+                ),
                 static=True,
             )
             self.rec.log(
                 entities.robot(rid, "population"),
-                rr.Points2D.from_fields(radii=[0.03], colors=[POPULATION]),
+                rr.Points2D.from_fields(radii=[0.03], colors=[entities.Colour.POPULATION]),
                 static=True,
             )
             self.rec.log(
-                entities.robot(rid, "waypoint"), rr.Points2D.from_fields(radii=[0.08], colors=[WAYPOINT]), static=True
+                entities.robot(rid, "waypoint"),
+                rr.Points2D.from_fields(radii=[0.08], colors=[entities.Colour.WAYPOINT]),
+                static=True,
             )
         # At tick 0, not static: a static event log would hide every later event.
         self._time(0)
@@ -296,7 +278,9 @@ class RunRecorder:
         segments = packed.reshape(-1, 2, 2).astype(np.float32)
         self.rec.log(
             entities.MAP_SURFACE,
-            rr.LineStrips2D(segments, radii=[MAP_SURFACE_LINE], colors=[MAP_SURFACE], draw_order=MAP_SURFACE_ORDER),
+            rr.LineStrips2D(
+                segments, radii=[MAP_SURFACE_LINE], colors=[entities.Colour.MAP_SURFACE], draw_order=MAP_SURFACE_ORDER
+            ),
             static=True,
         )
         width, height = (int(n) for n in occupancy.size)
@@ -318,7 +302,7 @@ class RunRecorder:
             padded[:height, :width] = occupied
             occupied = padded.reshape(padded.shape[0] // step, step, padded.shape[1] // step, step).any(axis=(1, 3))
         pixels = np.zeros((*occupied.shape, 4), dtype=np.uint8)  # free cells stay transparent
-        pixels[occupied] = MAP_FILL
+        pixels[occupied] = entities.Colour.MAP_FILL
         # image pixel (u, v) spans [u, u+1] x [v, v+1]: row v of the array is the grid's row v from the bottom
         side = step * float(occupancy.resolution)
         origin = [float(occupancy.origin[0]), float(occupancy.origin[1]), 0.0]
@@ -344,14 +328,20 @@ class RunRecorder:
                 centers=[o.position for o in state.obstacles],
                 half_sizes=[(o.radius, o.radius) for o in state.obstacles],
                 colors=np.array(
-                    [OBSTACLE_DETECTED if o.detected_by else OBSTACLE for o in state.obstacles], dtype=np.uint8
+                    [
+                        entities.Colour.OBSTACLE_DETECTED if o.detected_by else entities.Colour.OBSTACLE
+                        for o in state.obstacles
+                    ],
+                    dtype=np.uint8,
                 ),
             )
         if state.shapes:
             self._shapes(tick, state.shapes)
         for t in state.targets:
             entity = entities.target(t.id)
-            self._style(entity, lambda t=t: rr.Points2D.from_fields(radii=[0.4], colors=[TARGET], labels=[t.id]))
+            self._style(
+                entity, lambda t=t: rr.Points2D.from_fields(radii=[0.4], colors=[entities.Colour.TARGET], labels=[t.id])
+            )
             add(entity, rr.Points2D, tick, 1, positions=[t.position])
         scanned: list[RobotState] = []
         for r in state.robots:
@@ -389,7 +379,7 @@ class RunRecorder:
         """An arrow from the robot's centre along its heading, in its colour."""
         rid = robot.id
         length = self._heading_length.get(rid) or max(HEADING_LENGTH * float(robot.radius), HEADING_MIN_LENGTH)
-        colour = self.colours.get(rid, SENSOR)
+        colour = self.colours.get(rid, entities.Colour.SENSOR)
         entity = entities.robot(rid, "heading")
         self._style(entity, lambda: rr.Arrows2D.from_fields(colors=[colour], radii=[HEADING_LINE]))
         vector = [(length * math.cos(robot.heading), length * math.sin(robot.heading))]
@@ -457,7 +447,7 @@ class RunRecorder:
                 )
                 continue
             entity = entities.robot(robot.id, "scan")
-            colour = (*self.colours.get(robot.id, SENSOR)[:3], SCAN_ALPHA)
+            colour = (*self.colours.get(robot.id, entities.Colour.SENSOR)[:3], SCAN_ALPHA)
             self._style(entity, lambda colour=colour: rr.Points2D.from_fields(colors=[colour], radii=[SCAN_POINT]))
             self.buffer.add(entity, rr.Points2D, tick, count, positions=returns[first : first + count])
             first += count
@@ -492,7 +482,10 @@ class RunRecorder:
         for entity, group in ((entities.SHAPES_STATIC, still), (entities.SHAPES_MOVING, moving)):
             if not group:
                 continue
-            colours = np.array([OBSTACLE_DETECTED if s.detected_by else OBSTACLE for s in group], dtype=np.uint8)
+            colours = np.array(
+                [entities.Colour.OBSTACLE_DETECTED if s.detected_by else entities.Colour.OBSTACLE for s in group],
+                dtype=np.uint8,
+            )
             if entity.endswith("moving") or entity not in self._styled:
                 strips = [list(s.points) + ([s.points[0]] if s.closed else []) for s in group]
                 radii = [max(s.thickness / 2, SHAPE_LINE) for s in group]
@@ -514,8 +507,8 @@ class RunRecorder:
         """One segment per body: from where it was at the previous state to where it is (a point at the first).
         The top view draws every row up to the time cursor (a visible time range in the blueprint), so each path
         is its moves; segments of one length convert in one numpy pass (a path per row was 24 times slower)."""
-        bodies = [(f"robot:{r.id}", r.position, self.colours.get(r.id, SENSOR)) for r in state.robots]
-        bodies += [(f"target:{t.id}", t.position, TARGET) for t in state.targets]
+        bodies = [(f"robot:{r.id}", r.position, self.colours.get(r.id, entities.Colour.SENSOR)) for r in state.robots]
+        bodies += [(f"target:{t.id}", t.position, entities.Colour.TARGET) for t in state.targets]
         if not bodies:
             return
         segments = np.array([(self._last.get(name, here), here) for name, here, _ in bodies], dtype=np.float32)

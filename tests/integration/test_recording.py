@@ -533,7 +533,7 @@ def assert_eye_sees_the_whole_map(blueprint, half_width: float, height: float) -
 def test_a_lidar_and_a_unicycle_robot_are_recorded_with_headings_and_scans(tmp_path):
     """A real run: every tick, each robot's heading as an arrow from its centre in its colour, and the lidar robot's
     returns as points, all on the rock's surface and within range (the other robot is out of reach)."""
-    from swarm.recording.run import PALETTE
+    from swarm.recording.entities import PALETTE
 
     scenario, rrd = tmp_path / "lidar.toml", tmp_path / "lidar.rrd"
     scenario.write_text(LIDAR_AND_UNICYCLE)
