@@ -11,7 +11,7 @@ import os
 import secrets
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -44,12 +44,13 @@ from swarm.protocol import (
 from swarm.protocol.convert import state_from_world
 from swarm.protocol.messages import Cmd
 from swarm.protocol.sense_codec import SenseEncoder
+from swarm.session.admission import Admission, Change, pid_note
 from swarm.session.budget import AnswerBudget, DropCounter
 from swarm.session.events import CommandArrived, InfoAsked, JoinAsked, LivelinessChanged, RecorderSeen, StopAsked
 from swarm.session.run_report import Counters, Timing, run_report
 from swarm.session.world_messages import info_message, join_ok_message
 
-__all__ = ["Driver", "Send", "WorldHost", "WorldSettings"]
+__all__ = ["Send", "WorldHost", "WorldSettings"]
 
 Send = Callable[[str, bytes, bytes | None, bool], None]  # key, payload, attachment, reliable
 STEP_TOLERANCE = 1e-6  # relative: a waypoint this little beyond the moving step is rounding, not a request to clip
@@ -72,25 +73,6 @@ class WorldSettings:
         return self.step_timeout if self.mode == Mode.LOCKSTEP else self.tick_period
 
 
-@dataclass
-class Driver:
-    """Who drives a robot: the agent that joined, its token and pid."""
-
-    token: str | None = None
-    pid: int | None = None
-    agent: str = ""
-    nonce: str = ""  # the granted join's nonce: a join repeated with it while the grant is pending gets it again
-    alive: bool = False  # its liveliness token is present
-    joined_at: float = float("-inf")  # clock time its join was granted
-    joins: int = 0
-    lost_at: list[float] = field(default_factory=list)  # wall-clock times (epoch s) the world noticed it gone
-
-
-def _pid_note(pid: int | None) -> str:
-    """`` (pid N)`` for a message about an agent, or nothing when it did not say its pid."""
-    return "" if pid is None else f" (pid {pid})"
-
-
 def _log_to_stderr(text: str) -> None:
     say(f"[world] {text}")
 
@@ -111,14 +93,15 @@ class WorldHost:
         self.scenario, self.seed, self.settings = scenario, seed, settings
         self.keys = Keys(settings.run_id)
         self.world = World(scenario)
-        self.drivers = {rid: Driver() for rid in self.world.robot_ids}
+        self.admission = Admission(self.world.robot_ids, clock, new_token)
+        self.drivers = self.admission.drivers
         self.phase = Phase.WAITING
         self.outcome: Outcome | None = None
         self.counters = Counters()
         self.dropped = DropCounter()  # the loop counts what it drops here
         self.recorder_present = False
         self.timing = Timing()
-        self._send, self._clock, self._log, self._new_token = send, clock, log, new_token
+        self._send, self._clock, self._log = send, clock, log
         self._cpu_clock = cpu_clock  # the process's CPU time (every thread): what the ticks cost the world
         self._cpu_at_first_tick: float | None = None
         self._ticking_cpu_s: float | None = None  # from the first tick to the end
@@ -134,8 +117,6 @@ class WorldHost:
         self._next_progress = self.started + defaults.PROGRESS_EVERY
         self._paused_since: float | None = None
         self._driven = 0  # active robots with a joined agent: the run ticks while there is one
-        self._joined = np.zeros(len(self.world.robot_ids), dtype=bool)  # per robot: its driver holds a token
-        self._alive = np.zeros(len(self.world.robot_ids), dtype=bool)  # per robot: its driver's liveliness token is up
         self._tick_open = False
         self._pending: set[str] = set()  # lockstep: driven robots whose command for the open tick has not come
         self._commands: dict[str, tuple[float, float] | VelocityCommand] = {}
@@ -181,44 +162,20 @@ class WorldHost:
             return encode(self._reject(str(exc), robot=robot, key=event.key))
 
     def _accept_join(self, robot: str, request: Join) -> JoinOk:
-        if robot not in self.drivers:
-            raise ProtocolError(f"no robot {robot!r} in this run (robots: {', '.join(list(self.drivers)[:20])})")
-        if self.phase == Phase.ENDED:
+        if robot in self.drivers and self.phase == Phase.ENDED:
             raise ProtocolError("the run has ended")
-        driver, stats = self.drivers[robot], self.world.stats[robot]
-        if driver.token and driver.alive:
-            raise ProtocolError(f"robot {robot!r} is already driven by an agent{_pid_note(driver.pid)}")
-        waited = self._clock() - driver.joined_at
-        pending = bool(driver.token) and waited < defaults.PENDING_JOIN_GRACE
-        # the agent asked again before our reply reached it (a world slow to answer a burst of joins): the same
-        # grant, not a refusal that would cost the robot its agent
-        repeated = pending and bool(request.nonce) and request.nonce == driver.nonce
-        if pending and not repeated:
-            raise ProtocolError(
-                f"robot {robot!r} has a pending join: an agent joined {waited:.1f} s ago and has not declared its "
-                f"liveliness token yet (a join is void {defaults.PENDING_JOIN_GRACE:g} s after it was granted)"
-            )
-        if stats.status in (RobotStatus.CAUGHT, RobotStatus.DONE):
-            raise ProtocolError(f"robot {robot!r} has finished ({stats.status})")
-        if repeated:
-            return self._join_ok(robot, driver.token)  # an absent robot rejoins when its token comes (_on_liveliness)
-        pid = None if request.pid is None or request.pid is UNSET else int(request.pid)
-        if stats.status in (RobotStatus.LOST, RobotStatus.ABSENT):
-            self._rejoin(robot, pid)
-        driver.token = self._new_token()
-        self._joined[self.world.index_of(robot)] = bool(driver.token)
-        driver.joined_at = self._clock()
-        driver.pid = pid
-        driver.agent = request.agent
-        driver.nonce = request.nonce
-        driver.joins += 1
-        self._recount()
-        return self._join_ok(robot, driver.token)
+        status = self.world.stats[robot].status if robot in self.world.stats else RobotStatus.ACTIVE
+        token, granted, change = self.admission.admit(robot, request, status)
+        if change is Change.REJOINS:
+            self._rejoin(robot, self.drivers[robot].pid)
+        if granted:
+            self._recount()
+        return self._join_ok(robot, token)
 
     def _rejoin(self, robot: str, pid: int | None) -> None:
         """A lost or absent robot's agent is back: the robot continues from where its body is now."""
         self.world.rejoin_robot(robot)
-        self._log(f"{robot} rejoined{_pid_note(pid)} at tick {self.world.tick}")
+        self._log(f"{robot} rejoined{pid_note(pid)} at tick {self.world.tick}")
 
     def _join_ok(self, robot: str, token: str) -> JoinOk:
         settings = self.settings
@@ -229,19 +186,13 @@ class WorldHost:
 
     def _on_liveliness(self, event: LivelinessChanged) -> None:
         robot = self.keys.robot_of(event.key, "alive")
-        driver = self.drivers.get(robot)
-        if driver is None:
+        if robot not in self.drivers:
             return
-        driver.alive = event.present
-        self._alive[self.world.index_of(robot)] = event.present
-        if event.present and driver.token and self.world.stats[robot].status == RobotStatus.ABSENT:
-            # granted, then marked absent by the join deadline before its agent's token came: it joins now
-            self._rejoin(robot, driver.pid)
+        change = self.admission.liveliness(robot, event.present, self.world.stats[robot].status)
+        if change is Change.REJOINS:
+            self._rejoin(robot, self.drivers[robot].pid)
             self._recount()
-        if not event.present and driver.token:
-            driver.token = None  # its commands are no longer accepted; a restarted agent must join again
-            self._joined[self.world.index_of(robot)] = False
-            driver.lost_at.append(time.time())
+        elif change is Change.GONE:
             self._pending.discard(robot)
             if self.world.active[self.world.index_of(robot)]:
                 self.world.remove_robot(robot, RobotStatus.LOST)
@@ -262,8 +213,7 @@ class WorldHost:
             if isinstance(event.payload, int):
                 raise ProtocolError(too_large(event.payload))
             command = decode(event.payload, Cmd)
-            driver = self.drivers[robot]
-            if not driver.token or not secrets.compare_digest(command.token, driver.token):
+            if not self.admission.holds_token(robot, command.token):
                 raise ProtocolError(f"field 'token' is not robot {robot}'s join token: join first")
             i = self.world.index_of(robot)
             if not self.world.active[i]:
@@ -332,11 +282,11 @@ class WorldHost:
 
     def _wait_for_joins(self, now: float) -> float | None:
         recorder_ready = self.recorder_present or not self.settings.wait_for_recorder
-        if recorder_ready and (self._joined & self._alive).all():
+        if recorder_ready and self.admission.all_present():
             self._start()
             return None
         if now >= self._join_deadline:
-            absent = [rid for rid, d in self.drivers.items() if not (d.token and d.alive)]
+            absent = self.admission.missing()
             if len(absent) == len(self.drivers):
                 self._log(f"no agent joined within {self.settings.join_timeout:g} s")
                 for rid in absent:  # the report says what happened to each: nobody drove it
@@ -356,7 +306,7 @@ class WorldHost:
     def _start(self) -> None:
         self.phase = Phase.RUNNING
         self._recount()
-        self._log(f"running: {sum(1 for d in self.drivers.values() if d.token)} of {len(self.drivers)} robot(s) joined")
+        self._log(f"running: {len(self.admission.granted())} of {len(self.drivers)} robot(s) joined")
         self._status_pub(encode(self.status_message()))
         self._publish_state(self.world.events + self.world.take_interim_events())  # tick 0, before any move
 
@@ -392,7 +342,7 @@ class WorldHost:
         self._tick_started = now
         self._commands = {}
         ids = self.world.robot_ids
-        robots = np.flatnonzero(self.world.active & self._joined).tolist()
+        robots = np.flatnonzero(self.world.active & self.admission.joined).tolist()
         senses = self._senses.encode(self.world.views(), robots, self.settings.tick_deadline)
         for i, payload in zip(robots, senses):
             self._send(self._sense_keys[i], payload, None, False)
@@ -424,7 +374,7 @@ class WorldHost:
         self.timing.tick_s.append(self._clock() - self._tick_started)
 
     def _recount(self) -> None:
-        self._driven = int(np.count_nonzero(self.world.active & self._joined))
+        self._driven = int(np.count_nonzero(self.world.active & self.admission.joined))
 
     def _end(self, outcome: Outcome) -> None:
         if self._cpu_at_first_tick is not None:
@@ -491,7 +441,7 @@ class WorldHost:
             phase=self.phase,
             tick=self.world.tick,
             max_ticks=self.scenario.max_ticks,
-            joined=sorted(r for r, d in self.drivers.items() if d.token),
+            joined=self.admission.granted(),
             robots=sorted(self.drivers),
             outcome=self.outcome if self.phase == Phase.ENDED else UNSET,
         )
