@@ -93,7 +93,7 @@ def _warm_up() -> None:
         except ProtocolError:
             pass
     # an agent builds its planner's parameters from the join reply: each planner's field types resolved once here
-    params = {name: build(planner_class(name).params_type, {}, "planner") for name in planner_names()}
+    params = {name: build(planner_class(name).params_type, {}, "planner") for name in planner_names(installed=False)}
     body = RobotBody("warm-up", radius=0.5, moving_step=0.3, dt=1.0, bounds=(-50.0, -50.0, 50.0, 50.0))
     planner = make_planner(body, "soma", params["soma"], robot_rng(0, "warm-up"))
     sensed = Sensed(("o0", "o1"), np.array([[1.5, 0.0], [0.0, 2.0]]), np.array([0.5, 0.4]))

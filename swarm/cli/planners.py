@@ -8,19 +8,20 @@ __all__ = ["one_planner", "resolve_planners"]
 
 
 def resolve_planners(text: str | None) -> list[str]:
-    """The planners ``--planner`` names (one name or a comma-separated list; none without the flag), each checked to
-    be known."""
-    from swarm.planning.planners import planner_names
+    """The planners ``--planner`` names (one name or a comma-separated list; none without the flag): registered
+    names, ``package.module:Class`` or an installed package's entry point, each checked to import."""
+    from swarm.planning.planners import PlannerNotFound, planner_class
 
     if text is None:
         return []
     names = [n.strip() for n in text.split(",") if n.strip()]
-    known = planner_names()
-    for name in names:
-        if name not in known:
-            raise UsageError(f"--planner {name}: unknown planner (known: {', '.join(known)})")
     if not names:
         raise UsageError("--planner: give one name or a comma-separated list")
+    for name in names:
+        try:
+            planner_class(name)
+        except PlannerNotFound as exc:
+            raise UsageError(f"--planner {name}: {exc}") from None
     return names
 
 

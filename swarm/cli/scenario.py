@@ -18,19 +18,18 @@ __all__ = ["load"]
 def load(args: argparse.Namespace, *, warn: bool = False, planner: bool = True) -> Scenario:
     """``args.scenario`` with ``--robots --seed --moving-step --max-ticks`` applied, and ``--planner`` unless
     ``planner`` is False (a verb that resolves it itself); ``warn``: print the scenario's warnings."""
+    from swarm.core.overrides import apply_overrides
     from swarm.core.scenario import load_scenario
     from swarm.core.scenario_checks import scenario_warnings
 
     overrides = ScenarioOverrides.from_args(args)
-    scenario = load_scenario(args.scenario)
-    if planner and overrides.planner is not None:
-        scenario = scenario.with_planner(one_planner(overrides.planner))
-    if overrides.robots is not None:
-        from swarm.core.scaling import scale_robots
-
-        scenario = scale_robots(scenario, overrides.robots)
-    scenario = scenario.with_overrides(
-        seed=overrides.seed, moving_step=overrides.moving_step, max_ticks=overrides.max_ticks
+    scenario = apply_overrides(
+        load_scenario(args.scenario),
+        planner=one_planner(overrides.planner) if planner and overrides.planner is not None else None,
+        robots=overrides.robots,
+        seed=overrides.seed,
+        moving_step=overrides.moving_step,
+        max_ticks=overrides.max_ticks,
     )
     if warn:
         for warning in scenario_warnings(scenario):

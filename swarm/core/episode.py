@@ -68,10 +68,17 @@ def run_episode(
     *,
     keep_trajectories: bool = False,
     on_tick: Callable[[World, dict[str, Plan]], None] | None = None,
+    on_start: Callable[[World], None] | None = None,
 ) -> EpisodeResult:
-    """Run one seeded episode to its end. ``on_tick`` sees the world and the plans after each step."""
+    """Run one seeded episode to its end: ``seed`` (default: the scenario's) seeds the world's noise and every
+    robot's planner. ``on_start`` sees the world before the first step, ``on_tick`` the world and the plans after
+    each step."""
     seed = scenario.seed if seed is None else seed
+    if seed != scenario.seed:
+        scenario = scenario.with_overrides(seed=seed)  # the world draws its noise from the run's seed too
     world = World(scenario)
+    if on_start is not None:
+        on_start(world)
     planners = build_planners(scenario, seed)
     plan_seconds: list[float] = []
     trails = [world.robot_positions.copy()] if keep_trajectories else []

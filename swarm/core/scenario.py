@@ -89,6 +89,10 @@ class Scenario:
     source: str = "<memory>"
     shapes: tuple[ShapeSpec, ...] = ()  # obstacles that are boxes, polygons or walls (``obstacles``: the discs)
     map: OccupancyMap | None = dataclasses.field(default=None, compare=False)  # static obstacles from a map file
+    # where it came from, for a run in other processes: the TOML it was parsed from, and the overrides applied since
+    # (swarm.core.overrides.apply_overrides records them; a process run passes them on as flags)
+    text: str | None = dataclasses.field(default=None, compare=False, repr=False)
+    overrides: tuple[tuple[str, Any], ...] = dataclasses.field(default=(), compare=False, repr=False)
 
     def robot(self, robot_id: str) -> RobotSpec:
         for robot in self.robots:
@@ -185,9 +189,10 @@ def parse_scenario(text: str, source: str = "<memory>") -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
     try:
-        return _scenario_from_table(table, source)
+        scenario = _scenario_from_table(table, source)
     except ConfigError as exc:
         raise ScenarioError(f"{source}: {exc}") from None
+    return dataclasses.replace(scenario, text=text)
 
 
 def _table(value: Any, where: str) -> Mapping[str, Any]:
@@ -389,11 +394,14 @@ def _robot(
     elif target_ids:
         raise ConfigError(f"{where}.target", f"missing: several targets exist ({', '.join(target_ids)}), name one")
 
-    planner_table = {
-        **_table(defaults.get("planner", {}), "robot_defaults.planner"),
-        **_table(table.get("planner", {}), f"{where}.planner"),
-    }
+    inherited = _planner_table(defaults.get("planner", {}), "robot_defaults.planner")
+    own = _planner_table(table.get("planner", {}), f"{where}.planner")
+    if "name" in own and own["name"] != inherited.get("name", "soma"):
+        inherited = {}  # another planner than the defaults': none of their parameters apply to it
+    planner_table = {**inherited, **own}
     planner_name = planner_table.pop("name", "soma")
+    if not isinstance(planner_name, str):
+        raise ConfigError(f"{where}.planner.name", f"expected a planner's name, got {planner_name!r}"[:200])
     try:
         cls = planner_class(planner_name)
     except KeyError as exc:
@@ -413,6 +421,13 @@ def _robot(
     return RobotSpec(
         robot_id, start, radius, sensor_range, moving_step, target, planner_name, params, heading, kinematics, sensor
     )
+
+
+def _planner_table(value: Any, where: str) -> dict[str, Any]:
+    """``planner = "name"`` (that planner, with its defaults) or ``planner = { name = "name", key = value, … }``."""
+    if isinstance(value, str):
+        return {"name": value}
+    return dict(_table(value, where))
 
 
 def _optional_table(merged: Mapping[str, Any], key: str, where: str) -> Mapping[str, Any] | None:

@@ -8,7 +8,8 @@ Conventions (for whoever edits README.md and docs/*.md):
   Zenoh keys (``swarm/run-1/cmd/r0``), as are ``swarm/<run>/…`` and globs. Cite
   a package (``swarm/core/``) or a function rather than a file that may move; history belongs in CHANGELOG.md.
 * **Runnable blocks.** A fenced shell block preceded by the line ``<!-- test -->`` is run here as pasted, with
-  bash (``set -euo pipefail``), in a fresh temporary directory that links to the repository's top-level entries,
+  bash (``set -euo pipefail``; a ``python`` block: fed to this venv's ``python``), in a fresh temporary
+  directory that links to the repository's top-level entries,
   with this interpreter's ``bin`` first on PATH (so ``swarm`` and ``python`` are this venv's); it must exit 0
   within ``BLOCK_TIMEOUT`` seconds. Mark only blocks that are fast and self-contained: no display, no network
   beyond loopback. A block that listens on a fixed loopback port (``tcp/127.0.0.1:7447``) is skipped while
@@ -114,7 +115,10 @@ def runnable() -> list[tuple[str, str]]:
         for line, info, body, marked in blocks(doc.read_text(encoding="utf-8")):
             if marked:
                 shell = info.split()[0] if info else ""
-                assert shell in SHELLS, f"{_name(doc)}:{line}: a block marked {MARKER!r} is not a shell block"
+                if shell == "python":  # run as pasted into this venv's python
+                    body = f"python - <<'PYTHON_BLOCK'\n{body}PYTHON_BLOCK\n"
+                else:
+                    assert shell in SHELLS, f"{_name(doc)}:{line}: a block marked {MARKER!r} is not shell or python"
                 cases.append((f"{_name(doc)}:{line}", body))
     return cases
 

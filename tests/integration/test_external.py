@@ -337,11 +337,12 @@ def test_the_example_agent_avoids_what_a_lidar_or_a_map_shows_it(scenario):
     """The example reads a lidar robot's scan and the shapes (map segments) in sense, not only discs: through the
     paper's world by lidar it catches its target; in the maze it never touches a wall (it is too simple to get out
     of the cul-de-sac, and the run times out)."""
-    from swarm.testing import run_scenario
+    import swarm
 
     command = [sys.executable, EXAMPLE, "--connect", "{connect}", "--run-id", "{run_id}", "--robot", "{robot}"]
     command += ["--credentials", "{credentials}"]
-    result = run_scenario(ROOT / "scenarios" / f"{scenario}.toml", {"r0": command}, max_ticks=400, timeout=240)
+    path = ROOT / "scenarios" / f"{scenario}.toml"
+    result = swarm.run(path, processes=True, agents={"r0": command}, max_ticks=400, timeout=240)
     result.assert_no_collision()
     if scenario == "paper-lidar":
         result.assert_caught()

@@ -1,12 +1,12 @@
-"""swarm.testing, the pytest plugin for people testing their own agents: its example test passes, and a failing
-run says why."""
+"""swarm.testing, the pytest plugin for people testing their own agents, and swarm.run with processes beneath it:
+its example test passes, and a failing run says why."""
 
 import subprocess
 import sys
 
 import pytest
 
-from swarm.testing import SwarmRunError, run_scenario
+from swarm import RunError, run
 from tests.support.procs import ROOT
 
 
@@ -24,7 +24,9 @@ def test_the_plugins_example_test_passes_under_pytest():
 
 def test_an_agent_that_never_joins_fails_the_assertion_with_the_outcome_and_the_logs(tmp_path):
     silent = [sys.executable, "-c", "import sys, time; print('my agent starts', file=sys.stderr); time.sleep(60)"]
-    result = run_scenario(ROOT / "scenarios" / "paper.toml", {"r0": silent}, join_timeout=2.0, workdir=tmp_path)
+    result = run(
+        ROOT / "scenarios" / "paper.toml", processes=True, agents={"r0": silent}, join_timeout=2.0, workdir=tmp_path
+    )
     assert result.outcome == "no_agents" and result.robots["r0"].status == "absent"
     with pytest.raises(AssertionError) as info:
         result.assert_caught()
@@ -33,16 +35,27 @@ def test_an_agent_that_never_joins_fails_the_assertion_with_the_outcome_and_the_
 
 
 def test_bad_requests_are_one_line_errors(tmp_path):
-    with pytest.raises(SwarmRunError, match="no robot zz") as info:
-        run_scenario(ROOT / "scenarios" / "paper.toml", {"zz": ["true"]})
+    with pytest.raises(RunError, match="no robot zz") as info:
+        run(ROOT / "scenarios" / "paper.toml", processes=True, agents={"zz": ["true"]})
     assert "\n" not in str(info.value)
-    with pytest.raises(SwarmRunError, match="cannot start"):
-        run_scenario(ROOT / "scenarios" / "paper.toml", {"r0": ["/no/such/agent"]}, join_timeout=2.0, workdir=tmp_path)
+    with pytest.raises(RunError, match="cannot start"):
+        run(
+            ROOT / "scenarios" / "paper.toml",
+            processes=True,
+            agents={"r0": ["/no/such/agent"]},
+            join_timeout=2.0,
+            workdir=tmp_path,
+        )
 
 
 def test_a_run_that_does_not_end_in_time_is_stopped_and_reported(tmp_path):
     silent = [sys.executable, "-c", "import time; time.sleep(60)"]
-    with pytest.raises(SwarmRunError, match="did not end within 1 s"):
-        run_scenario(
-            ROOT / "scenarios" / "paper.toml", {"r0": silent}, timeout=1.0, join_timeout=30.0, workdir=tmp_path
+    with pytest.raises(RunError, match="did not end within 1 s"):
+        run(
+            ROOT / "scenarios" / "paper.toml",
+            processes=True,
+            agents={"r0": silent},
+            timeout=1.0,
+            join_timeout=30.0,
+            workdir=tmp_path,
         )

@@ -16,14 +16,15 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 LAYERS: list[tuple[str, ...]] = [
-    ("swarm.cli",),  # the command line: composes everything below
-    ("swarm.world", "swarm.agents", "swarm.analysis", "swarm.testing"),  # process shells; benches, perf; pytest plugin
+    ("swarm.cli", "swarm.testing"),  # the command line and the pytest plugin: compose everything below
+    ("swarm.runs",),  # the Python front door (swarm.load / run / bench), which `import swarm` re-exports
+    ("swarm.world", "swarm.agents", "swarm.analysis"),  # process shells; benches, perf
     ("swarm.process", "swarm.recording"),  # child processes and the Zenoh transport; what a recording shows
     ("swarm.session",),  # the rules of a run (joining, commands, deadlines, report) for any transport
     ("swarm.protocol", "swarm.ros2"),  # the wire messages and keys; ROS 2's (rmw_zenoh's) layout
     ("swarm.core",),  # world physics, scenarios, motions, expressions, in-process episodes
     ("swarm.planning",),  # how a robot plans (fitness, SOMA, tracking, planners)
-    ("swarm.contracts",),  # what a robot senses and answers: the world's and the planners' one contract
+    ("swarm.contracts", "swarm.result"),  # what a robot senses and answers; what a run gave
     ("swarm.geometry",),  # distances to shapes, shared by the world and the planners
     (
         "swarm.config",

@@ -1,0 +1,46 @@
+"""``swarm.run(..., processes=True)``: world and agent processes over Zenoh, the same Result as in-process, the same
+trajectories (lockstep), and a planner of one's own imported by every agent process."""
+
+import swarm
+from tests.support.procs import SCENARIOS
+
+
+def test_a_process_run_gives_the_in_process_result(tmp_path):
+    over_zenoh = swarm.run(SCENARIOS / "paper.toml", seed=3, robots=3, processes=True, workdir=tmp_path, timeout=120)
+    in_process = swarm.run(SCENARIOS / "paper.toml", seed=3, robots=3)
+    assert type(over_zenoh) is type(in_process) is swarm.Result
+    assert (over_zenoh.outcome, over_zenoh.ticks, over_zenoh.seed) == (in_process.outcome, in_process.ticks, 3)
+    assert over_zenoh.trajectories.keys() == in_process.trajectories.keys() == {"r0", "r1", "r2"}
+    for robot, path in in_process.trajectories.items():
+        assert over_zenoh.trajectories[robot].tobytes() == path.tobytes(), robot
+    assert over_zenoh.robots == in_process.robots
+    assert over_zenoh.report["mode"] == "lockstep" and "run" in over_zenoh.logs
+
+
+def test_a_loaded_scenario_keeps_its_overrides_in_a_process_run(tmp_path):
+    scenario = swarm.load(SCENARIOS / "paper.toml", robots=2, moving_step=0.4)
+    result = swarm.run(scenario, processes=True, workdir=tmp_path, timeout=120)
+    assert sorted(result.robots) == ["r0", "r1"]
+    assert result.trajectories["r0"].tobytes() == swarm.run(scenario).trajectories["r0"].tobytes()
+
+
+def test_a_plugin_planner_runs_in_every_agent_process(tmp_path):
+    name = "examples.my_planner:Sidestep"
+    result = swarm.run(SCENARIOS / "paper.toml", planner=name, robots=3, processes=True, workdir=tmp_path, timeout=120)
+    result.assert_caught().assert_no_collision()
+    assert result.ticks == swarm.run(SCENARIOS / "paper.toml", planner=name, robots=3).ticks
+    assert len({record["pid"] for record in result.report["robots"]}) == 3  # one process per robot
+
+
+def test_a_scenario_given_as_text_runs_in_processes(tmp_path):
+    text = (SCENARIOS / "paper.toml").read_text()
+    result = swarm.run(text, processes=True, workdir=tmp_path, timeout=120, max_ticks=30)
+    assert result.outcome == "timeout" and result.ticks == 30
+
+
+def test_one_seed_gives_the_same_noisy_run_over_zenoh_as_in_process(tmp_path):
+    noisy = SCENARIOS.parent / "tests" / "scenarios" / "noisy.toml"
+    over_zenoh = swarm.run(noisy, seed=9, max_ticks=40, processes=True, workdir=tmp_path, timeout=120)
+    in_process = swarm.run(noisy, seed=9, max_ticks=40)
+    for robot, path in in_process.trajectories.items():
+        assert over_zenoh.trajectories[robot].tobytes() == path.tobytes(), robot
