@@ -96,9 +96,36 @@ class Result:
             f"collisions {self.collisions}, min clearance {clearance}>"
         )
 
+    def explain(self) -> list[str]:
+        """What the world saw of every robot that did not finish, one line each: its status, the tick of its last
+        accepted command (or that it never sent one), why the world last refused its input, when its agent went;
+        and, for a run that ended while a tick was open, which robots the world was waiting for."""
+        lines = []
+        for record in self.report["robots"]:
+            if record["status"] in ("caught", "done"):
+                continue
+            parts = [f"{record['id']}: {record['status']}"]
+            last = record.get("last_command_tick")
+            if "last_command_tick" in record:
+                parts.append("never sent a command" if last is None else f"last command at tick {last}")
+            if record.get("last_rejection"):
+                parts.append(f"rejected: {record['last_rejection']}")
+            if record.get("lost_at"):
+                parts.append(f"its agent went away {len(record['lost_at'])} time(s)")
+            if record.get("missed_ticks"):
+                parts.append(f"{record['missed_ticks']} tick(s) without a command")
+            lines.append("; ".join(parts))
+        if self.report.get("waiting_for"):
+            lines.append(f"the world was waiting for: {', '.join(self.report['waiting_for'])}")
+        return lines
+
     def _fail(self, what: str) -> None:
+        seen = "\n".join(self.explain())
         tails = "\n".join(f"--- {name} (last lines) ---\n{_tail(text)}" for name, text in self.logs.items())
-        raise AssertionError(f"{what} (outcome {self.outcome} after {self.ticks} ticks)" + (f"\n{tails}" * bool(tails)))
+        raise AssertionError(
+            f"{what} (outcome {self.outcome} after {self.ticks} ticks)" + (f"\n{seen}" * bool(seen))
+            + (f"\n{tails}" * bool(tails))
+        )  # fmt: skip
 
     def assert_caught(self, *robots: str) -> Result:
         """The run ended with every target caught (with robot ids: those robots caught theirs, or a teammate did)."""

@@ -17,6 +17,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from swarm.core.sources import is_path as _is_path
+from swarm.core.sources import load
 from swarm.result import Result
 
 if TYPE_CHECKING:
@@ -28,35 +30,6 @@ __all__ = ["Bench", "RunError", "bench", "load", "run", "run_processes"]
 class RunError(RuntimeError):
     """A run that could not be made or did not end: the message says why (for process runs, with the end of every
     process's log)."""
-
-
-def load(source: str | Path, **overrides: Any) -> Scenario:
-    """A scenario from a file path or from TOML text, with ``planner``, ``robots``, ``seed``, ``moving_step``,
-    ``max_ticks`` applied (any of them; None: the scenario's own). Errors: ``swarm.ScenarioError``, one line."""
-    from swarm.core.overrides import OVERRIDES, apply_overrides
-    from swarm.core.scenario import ScenarioError, load_scenario, parse_scenario
-    from swarm.planning.planners import PlannerNotFound
-
-    unknown = sorted(set(overrides) - set(OVERRIDES))
-    if unknown:
-        raise TypeError(f"unknown override(s) {', '.join(unknown)} (known: {', '.join(OVERRIDES)})")
-    if _is_path(source):
-        scenario = load_scenario(source)
-    elif isinstance(source, str):
-        scenario = parse_scenario(source, source="<text>")
-    else:
-        raise TypeError(f"a scenario is a path or TOML text, not {type(source).__name__}")
-    try:
-        return apply_overrides(scenario, **overrides)
-    except PlannerNotFound as exc:
-        raise ScenarioError(f"{scenario.source}: {exc}") from None
-
-
-def _is_path(source: Any) -> bool:
-    """A scenario given as a file (a Path, or a one-line string naming a file or a .toml) rather than TOML text."""
-    if isinstance(source, Path):
-        return True
-    return isinstance(source, str) and "\n" not in source and (source.endswith(".toml") or Path(source).is_file())
 
 
 def _scenario(source: Any, overrides: dict[str, Any]) -> Scenario:
@@ -257,6 +230,7 @@ def _over_zenoh(
         command += ["--external", robot]
     logs = {"run": folder / "run.log"} | {f"agent {robot}": folder / f"agent-{robot}.log" for robot in agents}
     processes: list[tuple[str, subprocess.Popen]] = []
+    timed_out = False
     try:
         processes.append(("run", _start(command, logs["run"])))
         for robot, agent in agents.items():
@@ -270,12 +244,20 @@ def _over_zenoh(
             processes.append((f"agent {robot}", _start([w.format(**fields) for w in words], logs[f"agent {robot}"])))
         deadline = time.monotonic() + timeout
         launcher = processes[0][1]
-        while launcher.poll() is None:
-            if time.monotonic() > deadline:
-                raise RunError(f"{path}: the run did not end within {timeout:g} s\n{_log_tails(logs)}")
+        while launcher.poll() is None and not timed_out:
+            timed_out = time.monotonic() > deadline
             time.sleep(0.05)
     finally:
         _stop_all(p for _, p in processes)
+    if timed_out:
+        seen = ""
+        try:  # stopped, the world still writes what it saw
+            seen = "\n".join(Result.from_report(json.loads(report_path.read_text())).explain())
+        except (OSError, ValueError, KeyError):
+            pass
+        raise RunError(
+            f"{path}: the run did not end within {timeout:g} s" + (f"\n{seen}" * bool(seen)) + f"\n{_log_tails(logs)}"
+        )
     texts = {name: log.read_text(errors="replace") for name, log in logs.items() if log.exists()}
     try:
         report = json.loads(report_path.read_text())

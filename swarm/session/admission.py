@@ -31,6 +31,8 @@ class Driver:
     joined_at: float = float("-inf")  # clock time its join was granted
     joins: int = 0
     lost_at: list[float] = field(default_factory=list)  # wall-clock times (epoch s) the world noticed it gone
+    last_command_tick: int | None = None  # the tick of its last accepted command
+    last_rejection: str = ""  # why the world last refused one of its inputs
 
 
 class Change(Enum):

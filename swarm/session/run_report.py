@@ -57,6 +57,7 @@ def run_report(
     for rid in world.robot_ids:
         d = drivers[rid]
         record = {"id": rid, "pid": d.pid, "agent": d.agent, "joins": d.joins, "lost_at": d.lost_at}
+        record |= {"last_command_tick": d.last_command_tick, "last_rejection": d.last_rejection}
         robots.append(record | robot_record(world.stats[rid]))
     report = {
         **head,

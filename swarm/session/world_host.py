@@ -119,6 +119,7 @@ class WorldHost:
         self._driven = 0  # active robots with a joined agent: the run ticks while there is one
         self._tick_open = False
         self._pending: set[str] = set()  # lockstep: driven robots whose command for the open tick has not come
+        self._waiting_at_end: list[str] = []  # those of them when the run ended
         self._commands: dict[str, tuple[float, float] | VelocityCommand] = {}
         self._tick_started = self._deadline = self._published_at = 0.0
         self._debug_frames: dict[str, bytes] = {}  # robot -> debug attachment of its accepted command
@@ -241,6 +242,7 @@ class WorldHost:
                     )
                 self._commands[robot] = waypoint
             self._pending.discard(robot)
+            self.drivers[robot].last_command_tick = tick
             if isinstance(command.plan_ms, float | int):
                 self.timing.plan_ms.append(float(command.plan_ms))
             if isinstance(event.attachment, int):
@@ -381,6 +383,7 @@ class WorldHost:
             self._ticking_cpu_s = self._cpu_clock() - self._cpu_at_first_tick
         self.phase = Phase.ENDED
         self.outcome = Outcome(outcome)
+        self._waiting_at_end = sorted(self._pending) if self._tick_open else []
         self._tick_open = False
         self._status_pub(encode(self.status_message()))
 
@@ -399,6 +402,8 @@ class WorldHost:
         )
         if severity == Severity.ERROR:
             self.counters.errors_sent += 1
+            if robot in self.drivers:
+                self.drivers[robot].last_rejection = message.reason
         else:
             self.counters.warnings_sent += 1
         if self._answers.take(robot):
@@ -462,6 +467,8 @@ class WorldHost:
             "ticks": self.world.tick,
             "outcome": str(self.outcome or Outcome.ERROR),
             "world_pid": os.getpid(),
+            # the robots whose command for the open tick had not come when the run ended (lockstep)
+            "waiting_for": self._waiting_at_end,
         }
         times = {
             "startup_s": self.first_tick_at,

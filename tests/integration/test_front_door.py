@@ -44,3 +44,17 @@ def test_one_seed_gives_the_same_noisy_run_over_zenoh_as_in_process(tmp_path):
     in_process = swarm.run(noisy, seed=9, max_ticks=40)
     for robot, path in in_process.trajectories.items():
         assert over_zenoh.trajectories[robot].tobytes() == path.tobytes(), robot
+
+
+def test_a_slow_plan_keeps_its_agents_link_and_join(tmp_path):
+    """A first plan of 3 s, the GIL held all along (longer than Zenoh's 1 s lease), in lockstep with a 5 s step
+    timeout: every agent keeps its session and its join, and no tick is missed."""
+    three = SCENARIOS.parent / "tests" / "scenarios" / "three.toml"
+    result = swarm.run(
+        three, planner="tests.support.slow_planner:Busy", step_timeout=5.0, max_ticks=4, processes=True,
+        workdir=tmp_path, timeout=120,
+    )  # fmt: skip
+    assert result.outcome == "timeout" and result.ticks == 4
+    for record in result.report["robots"]:
+        assert record["joins"] == 1 and record["lost_at"] == [] and record["missed_ticks"] == 0, record
+    assert result.report["timing"]["tick_ms"]["p99"] > 2500  # the slow plan was waited for, not skipped

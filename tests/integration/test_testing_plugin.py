@@ -59,3 +59,29 @@ def test_a_run_that_does_not_end_in_time_is_stopped_and_reported(tmp_path):
             join_timeout=30.0,
             workdir=tmp_path,
         )
+
+
+def test_a_failing_run_says_what_the_world_saw_of_each_robot(tmp_path):
+    silent = [sys.executable, "-c", "import time; time.sleep(60)"]
+    result = run(
+        ROOT / "scenarios" / "paper.toml", processes=True, agents={"r0": silent}, join_timeout=2.0, workdir=tmp_path
+    )
+    assert result.explain() == ["r0: absent; never sent a command"]
+    with pytest.raises(AssertionError, match="r0: absent; never sent a command"):
+        result.assert_caught()
+
+
+def test_a_run_that_hangs_says_which_robots_the_world_was_waiting_for(tmp_path):
+    three = ROOT / "tests" / "scenarios" / "three.toml"
+    with pytest.raises(RunError) as info:
+        run(
+            three,
+            planner="tests.support.slow_planner:Hang",
+            step_timeout=60.0,
+            timeout=8.0,
+            processes=True,
+            workdir=tmp_path,
+        )
+    message = str(info.value)
+    assert "did not end within 8 s" in message and "the world was waiting for: a, b, c" in message, message
+    assert "a: active; last command at tick 0" in message

@@ -18,7 +18,8 @@ ROOT = Path(__file__).resolve().parents[2]
 LAYERS: list[tuple[str, ...]] = [
     ("swarm.cli", "swarm.testing"),  # the command line and the pytest plugin: compose everything below
     ("swarm.runs",),  # the Python front door (swarm.load / run / bench), which `import swarm` re-exports
-    ("swarm.world", "swarm.agents", "swarm.analysis"),  # process shells; benches, perf
+    ("swarm.pettingzoo",),  # PettingZoo's conventional name for the parallel environment
+    ("swarm.world", "swarm.agents", "swarm.analysis", "swarm.rl"),  # process shells; benches, perf; learning
     ("swarm.process", "swarm.recording"),  # child processes and the Zenoh transport; what a recording shows
     ("swarm.session",),  # the rules of a run (joining, commands, deadlines, report) for any transport
     ("swarm.protocol", "swarm.ros2"),  # the wire messages and keys; ROS 2's (rmw_zenoh's) layout
@@ -48,6 +49,8 @@ PURE = (
 ONLY_IN = {
     "zenoh": ("swarm.process", "swarm.world", "swarm.agents"),
     "rerun": ("swarm.recording",),
+    "gymnasium": ("swarm.rl",),
+    "pettingzoo": ("swarm.rl", "swarm.pettingzoo"),
     "pyarrow": (),
 }
 
