@@ -23,6 +23,7 @@ except PackageNotFoundError:  # a source tree that was never installed
 
 # name -> the module that defines it
 _EXPORTS = {
+    "Agent": "swarm.cli.custom_agent",
     "load": "swarm.runs",
     "run": "swarm.runs",
     "bench": "swarm.runs",
@@ -45,6 +46,7 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "Agent",
     "Bench",
     "Observation",
     "Plan",
@@ -68,6 +70,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
+    from swarm.cli.custom_agent import Agent
     from swarm.contracts import Observation, Plan, RobotBody, Scan, Sensed, SensedShapes, VelocityCommand
     from swarm.core.scenario import Scenario, ScenarioError
     from swarm.core.simulation import World

@@ -9,7 +9,7 @@ from swarm.cli.common import UsageError, endpoint, non_negative_int, positive_fl
 from swarm.cli.login import login
 from swarm.cli.options import add_login_flags
 
-__all__ = ["register"]
+__all__ = ["add_agent_flags", "agent_verb", "register"]
 
 
 def register(verbs: argparse._SubParsersAction) -> None:
@@ -18,6 +18,12 @@ def register(verbs: argparse._SubParsersAction) -> None:
         help="one robot's agent process",
         description="Join a run as one robot and drive it with its planner until the run ends.",
     )
+    add_agent_flags(agent)
+    agent.set_defaults(func=agent_verb)
+
+
+def add_agent_flags(agent: argparse.ArgumentParser) -> None:
+    """The flags of an agent process: ``swarm agent``'s, and every ``swarm.Agent``'s."""
     agent.add_argument("--connect", type=endpoint, default=defaults.ENDPOINT, help="the world's endpoint")
     agent.add_argument("--run-id", type=run_id, default=defaults.RUN_ID)
     agent.add_argument("--robot", required=True, help="robot id to drive")
@@ -44,10 +50,11 @@ def register(verbs: argparse._SubParsersAction) -> None:
         default=None,
         help=f"with --debug: send the imaginary map every K ticks (0: never; default {defaults.MAP_EVERY})",
     )
-    agent.set_defaults(func=agent_verb)
 
 
-def agent_verb(args: argparse.Namespace) -> int:
+def agent_verb(args: argparse.Namespace, *, driver=None, name: str | None = None) -> int:
+    """Run the agent the flags say; ``driver`` (from the join reply, what answers each observation) and ``name``
+    (how the report names the agent) for an agent of one's own (``swarm.Agent``)."""
     from swarm.agents.robot import AgentOptions, run_agent_process
     from swarm.session.agent import AgentSettings
 
@@ -58,10 +65,12 @@ def agent_verb(args: argparse.Namespace) -> int:
         robot=args.robot,
         debug=args.debug,
         map_every=defaults.MAP_EVERY if args.map_every is None else args.map_every,
+        **({} if name is None else {"name": name}),
     )
     from swarm.protocol.access import robot_user
 
     credentials = login(args, robot_user(args.robot), wait=args.join_timeout)  # swarm run & may be making it
-    return run_agent_process(
-        AgentOptions(args.connect, settings, args.join_timeout, zenoh_config=args.zenoh_config, credentials=credentials)
+    options = AgentOptions(
+        args.connect, settings, args.join_timeout, zenoh_config=args.zenoh_config, credentials=credentials
     )
+    return run_agent_process(options, driver=driver)

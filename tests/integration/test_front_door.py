@@ -1,6 +1,8 @@
 """``swarm.run(..., processes=True)``: world and agent processes over Zenoh, the same Result as in-process, the same
 trajectories (lockstep), and a planner of one's own imported by every agent process."""
 
+import numpy as np
+
 import swarm
 from tests.support.procs import SCENARIOS
 
@@ -44,3 +46,19 @@ def test_one_seed_gives_the_same_noisy_run_over_zenoh_as_in_process(tmp_path):
     in_process = swarm.run(noisy, seed=9, max_ticks=40)
     for robot, path in in_process.trajectories.items():
         assert over_zenoh.trajectories[robot].tobytes() == path.tobytes(), robot
+
+
+def test_a_swarm_agent_of_ones_own_drives_its_robot_over_zenoh(tmp_path):
+    import sys
+
+    command = [sys.executable, "tests/support/straight_agent.py", "--connect", "{connect}", "--run-id", "{run_id}"]
+    command += ["--robot", "{robot}", "--credentials", "{credentials}", "--debug"]
+    three = SCENARIOS.parent / "tests" / "scenarios" / "three.toml"
+    result = swarm.run(three, processes=True, agents={"b": command}, workdir=tmp_path, timeout=120)
+    result.assert_caught("b")
+    b = next(r for r in result.report["robots"] if r["id"] == "b")
+    assert b["agent"] == "StraightAgent" and b["joins"] == 1 and b["missed_ticks"] == 0
+    # straight for the target at a full step a tick, as written (b's way is clear)
+    step = swarm.load(three).robot("b").moving_step
+    moves = np.hypot(*np.diff(result.trajectories["b"][: result.robots["b"].catch_tick], axis=0).T)
+    assert np.allclose(moves[:-1], step)

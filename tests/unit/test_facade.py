@@ -16,6 +16,7 @@ PAPER = SCENARIOS / "paper.toml"
 
 def test_the_facade_is_pinned():
     assert swarm.__all__ == [
+        "Agent",
         "Bench",
         "Observation",
         "Plan",
