@@ -1,11 +1,12 @@
-"""``swarm perf planner|swap|lidar``: benchmarks of the pure core, in this process."""
+"""``swarm perf planner|swap|lidar|env``: benchmarks of the pure core and the learning environments, in this
+process."""
 
 from __future__ import annotations
 
 import argparse
 import json
 
-from swarm.cli.common import non_negative_int, positive_int
+from swarm.cli.common import UsageError, non_negative_int, positive_int
 from swarm.cli.planners import resolve_planners
 
 __all__ = ["register"]
@@ -45,6 +46,20 @@ def register(perf_verbs: argparse._SubParsersAction) -> None:
     lidar.add_argument("--seed", type=non_negative_int, default=0)
     lidar.add_argument("--json", action="store_true", help="print JSON")
     lidar.set_defaults(func=perf_lidar)
+    env = perf_verbs.add_parser(
+        "env",
+        help="agent-steps per second of the PettingZoo environment (needs the rl extra)",
+        description="Every robot an agent of swarm.pettingzoo.parallel_env, uniform random actions: agent-steps per "
+        "second (median of --repeat runs) on a circle swap with disc sensors, or with --lidar in the paper's world "
+        "with 360-beam lidars.",
+    )
+    env.add_argument("--robots", type=positive_int, default=16, help="robots, each an agent (default 16)")
+    env.add_argument("--steps", type=positive_int, default=2000, help="environment steps per run (default 2000)")
+    env.add_argument("--repeat", type=positive_int, default=3, help="runs (default 3)")
+    env.add_argument("--lidar", action="store_true", help="360-beam lidars instead of disc sensors")
+    env.add_argument("--seed", type=non_negative_int, default=0)
+    env.add_argument("--json", action="store_true", help="print JSON")
+    env.set_defaults(func=perf_env)
 
 
 def perf_planner(args: argparse.Namespace) -> int:
@@ -94,5 +109,22 @@ def perf_lidar(args: argparse.Namespace) -> int:
             f"one world step with {result['robots']} lidar robots: p50 {step['p50']:.1f} ms, p99 {step['p99']:.1f} ms\n"
             f"one SOMA plan from a 360-beam scan ({result['plans']} plans of paper-lidar): p50 {plan['p50']:.3f} ms, "
             f"p99 {plan['p99']:.3f} ms"
+        )
+    return 0
+
+
+def perf_env(args: argparse.Namespace) -> int:
+    try:
+        from swarm.rl.bench import env_benchmark
+    except ImportError as exc:
+        raise UsageError(f"swarm perf env needs the rl extra (pip install -e '.[rl]'): {exc}") from None
+    result = env_benchmark(args.robots, args.steps, args.repeat, lidar=args.lidar, seed=args.seed)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        runs = ", ".join(f"{r:.0f}" for r in result["agent_steps_per_s_runs"])
+        print(
+            f"PettingZoo parallel env, {result['robots']} robots ({result['sensor']}) on {result['scenario']}, random "
+            f"actions: {result['agent_steps_per_s']:.0f} agent-steps/s (median of {runs})"
         )
     return 0

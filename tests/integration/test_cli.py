@@ -232,3 +232,13 @@ def test_the_console_script_and_python_m_end_a_verb_the_same_way(tmp_path):
     theirs = subprocess.run([str(script), *args], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert (ours.returncode, ours.stdout, ours.stderr) == (theirs.returncode, theirs.stdout, theirs.stderr)
     assert ours.returncode == 2
+
+
+@pytest.mark.parametrize("lidar", [False, True])
+def test_perf_env_json(lidar):
+    pytest.importorskip("pettingzoo")
+    result = run("perf", "env", "--robots", "4", "--steps", "30", "--repeat", "2", "--json", *(["--lidar"] * lidar))
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["robots"] == 4 and data["steps"] == 30 and len(data["agent_steps_per_s_runs"]) == 2
+    assert data["agent_steps_per_s"] > 0 and data["sensor"] == ("lidar (360 beams)" if lidar else "disc")
