@@ -111,7 +111,7 @@ class _InProcessRecorder:
     def __init__(self, scenario: Scenario, path: str):
         from swarm.core.simulation import World
         from swarm.protocol import Mode
-        from swarm.recording.run import RunRecorder
+        from swarm.recording.run_recording import RunRecorder
         from swarm.session.world_messages import info_message
 
         info = info_message(scenario, World(scenario), run_id="in-process", seed=scenario.seed, mode=Mode.LOCKSTEP)

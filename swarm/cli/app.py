@@ -7,7 +7,18 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 
-from swarm.cli import agent, bench, floor, perf, record, ros2, router, run, validate, world
+from swarm.cli import (
+    agent_verb,
+    bench_verb,
+    floor_verb,
+    perf_verb,
+    record_verb,
+    ros2_verb,
+    router_verb,
+    run_verb,
+    validate_verb,
+    world_verb,
+)
 from swarm.cli.common import Parser, UsageError
 from swarm.defaults import Exit
 
@@ -28,11 +39,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="swarm", description="Swarm robots that flow like water: SOMA on an imaginary map.")
     verbs = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=Parser)
     verbs.required = True
-    for module in (bench, validate, run, record, world, router, ros2, agent):
+    for module in (bench_verb, validate_verb, run_verb, record_verb, world_verb, router_verb, ros2_verb, agent_verb):
         module.register(verbs)
     _register_template(verbs)
-    floor.register(verbs)
-    perf.register(verbs)
+    floor_verb.register(verbs)
+    perf_verb.register(verbs)
     # help=SUPPRESS alone still lists a verb (as "==SUPPRESS==") before Python 3.14
     verbs._choices_actions = [a for a in verbs._choices_actions if a.dest not in HIDDEN]
     verbs.choices = _Verbs(verbs.choices)

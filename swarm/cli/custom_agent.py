@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from swarm.cli.agent import add_agent_flags, agent_verb
+from swarm.cli.agent_verb import add_agent_flags, agent_verb
 from swarm.cli.common import Parser, UsageError
 from swarm.contracts import Observation, Plan, RobotBody
 from swarm.core.seeding import robot_rng

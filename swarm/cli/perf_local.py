@@ -115,7 +115,7 @@ def perf_lidar(args: argparse.Namespace) -> int:
 
 def perf_env(args: argparse.Namespace) -> int:
     try:
-        from swarm.rl.bench import env_benchmark
+        from swarm.rl.env_bench import env_benchmark
     except ImportError as exc:
         raise UsageError(f"swarm perf env needs the rl extra (pip install -e '.[rl]'): {exc}") from None
     result = env_benchmark(args.robots, args.steps, args.repeat, lidar=args.lidar, seed=args.seed)

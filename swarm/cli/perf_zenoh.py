@@ -7,7 +7,7 @@ import json
 
 from swarm import defaults
 from swarm.cli.common import UsageError, non_negative_int, positive_float, positive_int
-from swarm.cli.options import add_load_flags
+from swarm.cli.flags import add_load_flags
 from swarm.cli.planners import one_planner
 
 __all__ = ["register"]

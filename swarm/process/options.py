@@ -1,6 +1,6 @@
 """The options of a run, one type per group of flags that several processes share: each is built from a parsed
 command line (``from_args``) and turned back into the flags a child process is started with (``to_argv``), so a
-flag's name and its value's spelling live here alone. The flags themselves are declared once, in swarm.cli.options.
+flag's name and its value's spelling live here alone. The flags themselves are declared once, in swarm.cli.flags.
 """
 
 from __future__ import annotations

@@ -79,7 +79,7 @@ def run_recorder(options: RecorderOptions) -> int:
 
 
 def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop: dict) -> int:
-    preload("swarm.recording.run", "warm_up")  # if the CLI has not started it yet
+    preload("swarm.recording.run_recording", "warm_up")  # if the CLI has not started it yet
     transport = None
     recorder = intake = None
     try:
@@ -115,7 +115,7 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         # ready to log: the imports run at full priority while the world and agents start, instead of crawling,
         # niced, under the run and leaving their work to its end (measured both ways: docs/recording.md).
         transport.declare_token(keys.recorder_alive)
-        RunRecorder = wait_for("swarm.recording.run").RunRecorder
+        RunRecorder = wait_for("swarm.recording.run_recording").RunRecorder
 
         viewer = options.viewer and _display_available()
         if options.viewer and not viewer:

@@ -141,7 +141,7 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
 def test_a_long_path_is_drawn_from_its_moves_at_every_tick(tmp_path):
     """Each tick's row holds one move per body (the data grows with the run, not its square); at any tick the moves
     shown (every row up to the cursor: the blueprint's visible time range) are exactly the path so far."""
-    from swarm.recording.run import RunRecorder
+    from swarm.recording.run_recording import RunRecorder
 
     info = make_info("long", (0, 0, 300, 10), targets=("t",))
     ticks = 150
@@ -163,7 +163,7 @@ def test_a_long_path_is_drawn_from_its_moves_at_every_tick(tmp_path):
 
 def test_map_triangles_are_static_and_a_changed_grid_is_said_not_torn(tmp_path):
     from swarm.protocol.convert import DebugData, DebugMapData
-    from swarm.recording.run import RunRecorder
+    from swarm.recording.run_recording import RunRecorder
 
     info = make_info("m", (0, 0, 10, 10))
     recorder = RunRecorder(str(tmp_path / "m.rrd"), info)
@@ -188,7 +188,7 @@ def blueprint_of(path) -> dict[str, list]:
 
 @pytest.mark.parametrize("map_robot, shown", [(None, "a"), ("b", "b")])
 def test_the_blueprint_has_every_view_and_the_3d_one_shows_the_chosen_robots_map(tmp_path, map_robot, shown):
-    from swarm.recording.run import RunRecorder
+    from swarm.recording.run_recording import RunRecorder
 
     RunRecorder(
         str(tmp_path / "bp.rrd"), make_info("bp", (0, 0, 10, 10), robots=("a", "b")), map_robot=map_robot
@@ -310,7 +310,7 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
 
     from swarm.protocol import Keys, encode, pack_debug_frames
     from swarm.recording.intake import Intake
-    from swarm.recording.run import RunRecorder
+    from swarm.recording.run_recording import RunRecorder
     from swarm.session.transport import Sample
 
     info = make_info("fuzz", (0, 0, 10, 10), targets=("t",))
@@ -583,7 +583,7 @@ def test_each_tick_draws_exactly_the_scans_finite_returns(tmp_path):
     from swarm.core.scenario import parse_scenario
     from swarm.protocol import State, decode, encode
     from swarm.protocol.convert import state_from_world
-    from swarm.recording.run import RunRecorder
+    from swarm.recording.run_recording import RunRecorder
     from swarm.session.world_host import WorldHost, WorldSettings
 
     host = WorldHost(parse_scenario(LIDAR_AND_UNICYCLE), 0, WorldSettings("scan"), lambda *args, **kwargs: None)
@@ -617,7 +617,7 @@ def test_scans_that_do_not_fit_the_info_are_skipped_and_said_once(tmp_path):
     from swarm.protocol import RobotState, State
     from swarm.protocol.codec import pack_f32
     from swarm.protocol.messages import Sensor
-    from swarm.recording.run import RunRecorder
+    from swarm.recording.run_recording import RunRecorder
 
     robots = ("a", "later", "wrong", "nan", "far", "blind", "disc")
     info = make_info("bad-scans", (-5, -5, 5, 5), robots=robots)
@@ -724,7 +724,7 @@ def test_the_occupied_cells_follow_from_the_boundary_alone():
     """The recorder fills a map from its boundary segments (no image is sent): exact on random grids, including
     cells on the grid's edge, holes, and cells touching only at a corner."""
     from swarm.geometry.grid_map import OccupancyMap
-    from swarm.recording.run import occupied_cells
+    from swarm.recording.run_recording import occupied_cells
 
     rng = np.random.default_rng(7)
     for _ in range(40):
@@ -743,7 +743,7 @@ def test_a_large_map_is_drawn_coarser_and_a_broken_one_is_said_not_drawn(tmp_pat
     from swarm.geometry.grid_map import OccupancyMap
     from swarm.protocol.codec import pack_f32
     from swarm.protocol.convert import info_map
-    from swarm.recording.run import MAP_IMAGE_SIDE, RunRecorder
+    from swarm.recording.run_recording import MAP_IMAGE_SIDE, RunRecorder
 
     wide = np.zeros((3, MAP_IMAGE_SIDE + 10), dtype=bool)
     wide[1, 5] = True  # one thin cell: still a wall when two cells share a pixel

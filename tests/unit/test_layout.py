@@ -213,3 +213,13 @@ def test_the_tests_are_laid_out_like_the_package():
     folders = {p.name for p in (tests / "unit").iterdir() if p.is_dir() and p.name != "__pycache__"}
     assert folders <= packages, f"tests/unit folders that are no package of swarm/: {sorted(folders - packages)}"
     assert not list((tests / "support").glob("test_*.py"))
+
+
+def test_every_module_has_a_name_of_its_own():
+    """No two modules share a file name (a package's __init__ aside): a name found in a traceback, a profile or a
+    grep says which module it is."""
+    names: dict[str, list[str]] = {}
+    for path in sources():
+        if path.name != "__init__.py":
+            names.setdefault(path.name, []).append(str(path.relative_to(ROOT)))
+    assert {name: paths for name, paths in names.items() if len(paths) > 1} == {}

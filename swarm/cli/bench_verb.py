@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from swarm.cli import scenario as scenarios
+from swarm.cli import scenario_args as scenarios
 from swarm.cli.common import UsageError, check_writable, positive_int, write_json
-from swarm.cli.options import add_scenario_flags
+from swarm.cli.flags import add_scenario_flags
 from swarm.cli.planners import resolve_planners
 
 __all__ = ["register"]

@@ -6,8 +6,8 @@ import argparse
 
 from swarm import defaults
 from swarm.cli.common import UsageError, endpoint, non_negative_int, positive_float, run_id
+from swarm.cli.flags import add_login_flags
 from swarm.cli.login import login
-from swarm.cli.options import add_login_flags
 
 __all__ = ["add_agent_flags", "agent_verb", "register"]
 

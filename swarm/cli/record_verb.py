@@ -6,8 +6,8 @@ import argparse
 
 from swarm import defaults
 from swarm.cli.common import check_writable, endpoint, positive_float, robot_id, run_id
+from swarm.cli.flags import add_login_flags
 from swarm.cli.login import login
-from swarm.cli.options import add_login_flags
 
 __all__ = ["register"]
 
@@ -41,7 +41,9 @@ def register(verbs: argparse._SubParsersAction) -> None:
 def record_verb(args: argparse.Namespace) -> int:
     from swarm.process.preload import preload
 
-    preload("swarm.recording.run", "warm_up")  # rerun loads while the recorder connects and waits for the world
+    preload(
+        "swarm.recording.run_recording", "warm_up"
+    )  # rerun loads while the recorder connects and waits for the world
     from swarm.world.recorder import RecorderOptions, run_recorder
 
     check_writable(args.out, "recording")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from swarm.cli import scenario as scenarios
+from swarm.cli import scenario_args as scenarios
 from swarm.cli.common import UsageError, positive_float, write_json
-from swarm.cli.options import add_scenario_flags
+from swarm.cli.flags import add_scenario_flags
 
 __all__ = ["register"]
 

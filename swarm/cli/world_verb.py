@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 
 from swarm import defaults
-from swarm.cli import scenario as scenarios
+from swarm.cli import scenario_args as scenarios
 from swarm.cli.common import UsageError, check_writable, endpoint, run_id
+from swarm.cli.flags import add_login_flags, add_scenario_flags, add_timing_flags
 from swarm.cli.login import world_login
-from swarm.cli.options import add_login_flags, add_scenario_flags, add_timing_flags
 
 __all__ = ["register"]
 
