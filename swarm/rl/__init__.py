@@ -4,7 +4,11 @@ PettingZoo parallel environment (every robot, or a named subset, an agent). Need
 
 from __future__ import annotations
 
-import gymnasium
+try:
+    import gymnasium
+    import pettingzoo  # noqa: F401  (swarm.rl.parallel's)
+except ImportError as exc:  # said once, with the fix, instead of a bare "No module named ..."
+    raise ImportError(f"swarm.rl needs the rl extra: pip install -e '.[rl]' (gymnasium, pettingzoo): {exc}") from None
 
 __all__ = ["ENV_ID"]
 
