@@ -76,3 +76,24 @@ def test_a_swarm_agent_of_ones_own_drives_its_robot_over_zenoh(tmp_path):
     step = swarm.load(three).robot("b").moving_step
     moves = np.hypot(*np.diff(result.trajectories["b"][: result.robots["b"].catch_tick], axis=0).T)
     assert np.allclose(moves[:-1], step)
+
+
+def test_an_in_process_run_records_what_swarm_record_would(tmp_path):
+    import os
+    import subprocess
+
+    from swarm.recording.stream import rerun_executable
+
+    rrd = tmp_path / "paper.rrd"
+    result = swarm.run(SCENARIOS / "paper.toml", max_ticks=40, record=rrd)
+    assert result.ticks == 40 and rrd.stat().st_size > 10_000
+    env = {**os.environ, "HOME": str(tmp_path), "XDG_CONFIG_HOME": str(tmp_path), "XDG_DATA_HOME": str(tmp_path)}
+    run = [rerun_executable(), "rrd", "stats", str(rrd)]
+    stats = subprocess.run(run, capture_output=True, text=True, timeout=60, env=env)
+    assert stats.returncode == 0, stats.stderr
+    for entity in ("/world/obstacles", "/world/robots/r0/body", "/world/trails", "/events"):
+        assert entity in stats.stdout, (entity, stats.stdout[-2000:])
+    verify = subprocess.run(
+        [rerun_executable(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60, env=env
+    )
+    assert verify.returncode == 0, verify.stderr

@@ -205,3 +205,28 @@ start = [20.0, 20.0]
     assert (b.planner, b.planner_params.margin) == ("examples.my_planner:Sidestep", 0.5)
     assert (c.planner, c.planner_params.pop_size) == ("soma", 30)
     swarm.run(scenario).assert_caught().assert_no_collision()
+
+
+def test_an_installed_packages_planner_is_found_by_its_entry_point(tmp_path, monkeypatch):
+    """A package declaring ``[project.entry-points."swarm.planners"] straight-ep = "ep_planner:Straight"``: its
+    name works as any planner's (an installed distribution is a .dist-info folder on the path)."""
+    import swarm.planning.planners.base as registry
+
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))
+    (tmp_path / "ep_planner.py").write_text(
+        "import numpy as np\nimport swarm\n\n\nclass Straight(swarm.Planner):\n"
+        "    def plan(self, observation):\n        here = observation.position\n"
+        "        if observation.target is None:\n            return swarm.Plan(waypoint=here.copy())\n"
+        "        offset = observation.target - here\n"
+        "        return swarm.Plan(waypoint=here + offset * min(1.0, self.body.moving_step / np.hypot(*offset)))\n"
+    )
+    info = tmp_path / "ep_planner-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ep-planner\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[swarm.planners]\nstraight-ep = ep_planner:Straight\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert "straight-ep" in registry.planner_names()
+    result = swarm.run(PAPER, planner="straight-ep", max_ticks=30)
+    assert result.ticks == 30 and {r.planner for r in swarm.load(PAPER, planner="straight-ep").robots} == {
+        "straight-ep"
+    }
