@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Result", "RobotResult"]
+__all__ = ["Result", "RobotResult", "log_tails"]
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,7 @@ class Result:
 
     def _fail(self, what: str) -> None:
         seen = "\n".join(self.explain())
-        tails = "\n".join(f"--- {name} (last lines) ---\n{_tail(text)}" for name, text in self.logs.items())
+        tails = log_tails(self.logs)
         raise AssertionError(
             f"{what} (outcome {self.outcome} after {self.ticks} ticks)" + (f"\n{seen}" * bool(seen))
             + (f"\n{tails}" * bool(tails))
@@ -168,5 +168,8 @@ class Result:
         return self.robots[robot]
 
 
-def _tail(text: str, lines: int = 15) -> str:
-    return "\n".join(text.strip().splitlines()[-lines:])
+def log_tails(logs: dict[str, str], lines: int = 15) -> str:
+    """The last ``lines`` lines of each process's log, under its name."""
+    return "\n".join(
+        f"--- {name} (last lines) ---\n" + "\n".join(text.strip().splitlines()[-lines:]) for name, text in logs.items()
+    )

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 from swarm.core.sources import is_path as _is_path
 from swarm.core.sources import load
-from swarm.result import Result
+from swarm.result import Result, log_tails
 
 if TYPE_CHECKING:
     from swarm.core.scenario import Scenario
@@ -81,7 +81,7 @@ def _in_process(scenario: Scenario, record: str | Path | None) -> Result:
     from swarm.core.episode import run_episode
     from swarm.core.report import collision_totals, robot_record
 
-    recorder = None if record is None else _InProcessRecorder(scenario, str(record))
+    recorder = None if record is None else _InProcessRecorder(str(record))
     hooks = {} if recorder is None else {"on_start": recorder.on_start, "on_tick": recorder.on_tick}
     try:
         episode = run_episode(scenario, keep_trajectories=True, **hooks)
@@ -106,19 +106,21 @@ def _in_process(scenario: Scenario, record: str | Path | None) -> Result:
 
 class _InProcessRecorder:
     """The recorder of an in-process run: the same entities as ``swarm record`` makes of a process run (without
-    the planners' populations and maps, which only agents attach)."""
+    the planners' populations and maps, which only agents attach), opened on the run's world before its first
+    step."""
 
-    def __init__(self, scenario: Scenario, path: str):
-        from swarm.core.simulation import World
+    def __init__(self, path: str):
+        self.path = path
+        self.recorder = None
+
+    def on_start(self, world) -> None:
         from swarm.protocol import Mode
         from swarm.recording.run_recording import RunRecorder
         from swarm.session.world_messages import info_message
 
-        info = info_message(scenario, World(scenario), run_id="in-process", seed=scenario.seed, mode=Mode.LOCKSTEP)
-        self.recorder = RunRecorder(path, info)
-        self.max_ticks = scenario.max_ticks
-
-    def on_start(self, world) -> None:
+        info = info_message(world.scenario, world, run_id="in-process", seed=world.scenario.seed, mode=Mode.LOCKSTEP)
+        self.recorder = RunRecorder(self.path, info)
+        self.max_ticks = world.scenario.max_ticks
         self.on_tick(world, {})
 
     def on_tick(self, world, plans) -> None:
@@ -137,7 +139,8 @@ class _InProcessRecorder:
         self.recorder.log_end(status)
 
     def close(self) -> None:
-        self.recorder.close()
+        if self.recorder is not None:
+            self.recorder.close()
 
 
 def run_processes(
@@ -164,23 +167,12 @@ def run_processes(
     with tempfile.TemporaryDirectory(prefix="swarm-run-") as scratch:
         folder = Path(workdir) if workdir is not None else Path(scratch)
         folder.mkdir(parents=True, exist_ok=True)
-        if isinstance(scenario, Scenario):
-            loaded = scenario
-            file, given = _file_of(scenario, folder), dict(scenario.overrides)
-        elif _is_path(scenario):
-            file, given = Path(scenario), {}
-            loaded = load(file)
-        else:
-            loaded = load(scenario)
-            file, given = _file_of(loaded, folder), {}
-        given.update(
-            (k, v)
-            for k, v in dict(
-                seed=seed, planner=planner, robots=robots, moving_step=moving_step, max_ticks=max_ticks
-            ).items()
-            if v is not None
-        )
-        robot_ids = [r.id for r in _scenario(loaded, {k: v for k, v in given.items() if k == "robots"}).robots]
+        loaded = scenario if isinstance(scenario, Scenario) else load(scenario)
+        file = Path(scenario) if _is_path(scenario) else _file_of(loaded, folder)
+        # the world makes every change again from the file: those the scenario was loaded with, then this run's
+        changes = dict(seed=seed, planner=planner, robots=robots, moving_step=moving_step, max_ticks=max_ticks)
+        given = dict(loaded.overrides) | {k: v for k, v in changes.items() if v is not None}
+        robot_ids = [r.id for r in _scenario(loaded, {"robots": given.get("robots")}).robots]
         unknown = sorted(set(agents) - set(robot_ids))
         if unknown:
             raise RunError(f"{loaded.source}: no robot {', '.join(unknown)} (robots: {', '.join(robot_ids)})")
@@ -209,8 +201,10 @@ def _over_zenoh(
     limits: tuple[float, float, float],
     folder: Path,
 ) -> Result:
+    from swarm.process.children import stop_all
     from swarm.process.credentials import ensure_credentials, role_file, run_users
     from swarm.process.endpoints import free_port
+    from swarm.process.options import ScenarioOverrides, Timing
     from swarm.protocol.access import robot_user
 
     timeout, step_timeout, join_timeout = limits
@@ -221,9 +215,8 @@ def _over_zenoh(
     report_path = folder / "report.json"
     command = [sys.executable, "-m", "swarm.cli", "run", str(path), "--listen", connect, "--run-id", run_id]
     command += ["--credentials", str(keys), "--report", str(report_path), "--trajectories"]
-    command += ["--step-timeout", repr(step_timeout), "--join-timeout", repr(join_timeout)]
-    for name, value in given.items():
-        command += [f"--{name.replace('_', '-')}", str(value)]
+    command += Timing(step_timeout=step_timeout, join_timeout=join_timeout).to_argv()
+    command += ScenarioOverrides(**given).to_argv()
     if record is not None:
         command += ["--record", str(record)]
     for robot in agents:
@@ -248,7 +241,7 @@ def _over_zenoh(
             timed_out = time.monotonic() > deadline
             time.sleep(0.05)
     finally:
-        _stop_all(p for _, p in processes)
+        stop_all([p for _, p in processes], grace=5.0)
     if timed_out:
         seen = ""
         try:  # stopped, the world still writes what it saw
@@ -276,29 +269,8 @@ def _start(command: list[str], log: Path) -> subprocess.Popen:
             raise RunError(f"cannot start {shlex.join(command)}: {exc.strerror or exc}") from None
 
 
-def _stop_all(processes) -> None:
-    """Every process gets SIGTERM, then SIGKILL after a grace: nothing a run started outlives it."""
-    alive = [p for p in processes if p.poll() is None]
-    for p in alive:
-        p.terminate()
-    deadline = time.monotonic() + 5.0
-    for p in alive:
-        try:
-            p.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(timeout=5.0)
-
-
 def _log_tails(logs: dict[str, Path]) -> str:
-    def tail(text: str, lines: int = 15) -> str:
-        return "\n".join(text.strip().splitlines()[-lines:])
-
-    return "\n".join(
-        f"--- {name} (last lines) ---\n{tail(log.read_text(errors='replace'))}"
-        for name, log in logs.items()
-        if log.exists()
-    )
+    return log_tails({name: log.read_text(errors="replace") for name, log in logs.items() if log.exists()})
 
 
 class Bench(list):

@@ -78,6 +78,7 @@ class World:
         self._steering = np.array([r.kinematics.kind != "holonomic" for r in scenario.robots], dtype=bool)
         self._fov_limited = np.array([not r.sensor.full_circle for r in scenario.robots], dtype=bool)
         self._half_fov = np.array([r.sensor.fov / 2 for r in scenario.robots], dtype=float)
+        self._sensors = tuple(r.sensor for r in scenario.robots)
         self._lidar = np.array([r.sensor.is_lidar for r in scenario.robots], dtype=bool)
         self.map = scenario.map
         self.catch_radii = np.array([scenario.catch_radius_of(r) for r in scenario.robots], dtype=float)
@@ -433,10 +434,9 @@ class World:
             origins.append(surface[:, 0]), edges.append(surface[:, 1] - surface[:, 0])
             thickness.append(np.zeros(len(surface)))
         segments = np.vstack(origins), np.vstack(edges), np.concatenate(thickness)
-        sensors = [r.sensor for r in self.scenario.robots]
         return lidar_scans(
-            robots, self.robot_positions, self.robot_headings, sensors, self.sensor_ranges, self._lidar_rngs, discs,
-            len(obstacles), segments,
+            robots, self.robot_positions, self.robot_headings, self._sensors, self.sensor_ranges, self._lidar_rngs,
+            discs, len(obstacles), segments,
         )  # fmt: skip
 
     def scan_of(self, i: int) -> Scan | None:

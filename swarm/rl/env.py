@@ -60,32 +60,20 @@ class NavigateEnv(gymnasium.Env):
         observation = self.sim.observe(self.robot)
         return encode(observation, self.sim.velocity[self.robot], self.spec_robot, self.sim.scenario, self.layout)
 
-    def _info(self) -> dict[str, Any]:
-        world = self.sim.world
-        stats = world.stats[self.robot]
-        return {
-            "tick": world.tick,
-            "status": str(stats.status),
-            "collisions": stats.collisions_obstacle + stats.collisions_robot,
-        }
-
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         run_seed = seed if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
         self.sim.reset(run_seed)
-        return self._observation(), self._info()
+        return self._observation(), self.sim.info(self.robot)
 
     def step(self, action):
         world = self.sim.world
-        i = world.index_of(self.robot)
         commands = {}
-        if world.active[i]:
-            commands[self.robot] = command_of(
-                action, world.robot_positions[i], self.spec_robot, self.sim.scenario, float(world.max_speeds[i])
-            )
+        if world.active[world.index_of(self.robot)]:
+            commands[self.robot] = command_of(action, world, self.spec_robot)
         reward = self.sim.step(commands)[self.robot]
         terminated, truncated = self.sim.terminated(self.robot), self.sim.truncated(self.robot)
-        return self._observation(), reward, terminated, truncated, self._info()
+        return self._observation(), reward, terminated, truncated, self.sim.info(self.robot)
 
     def render(self):
         if self.render_mode == "rgb_array":

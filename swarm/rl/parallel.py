@@ -67,36 +67,25 @@ class SwarmParallelEnv(ParallelEnv):
             self.layout,
         )  # fmt: skip
 
-    def _info(self, agent: str) -> dict[str, Any]:
-        stats = self.sim.world.stats[agent]
-        return {
-            "tick": self.sim.world.tick,
-            "status": str(stats.status),
-            "collisions": stats.collisions_obstacle + stats.collisions_robot,
-        }
-
     def reset(self, seed: int | None = None, options: dict | None = None):
         if seed is None:
             seed = int(np.random.default_rng(self._seeds.spawn(1)[0]).integers(0, 2**31 - 1))
         self.sim.reset(seed)
         self.agents = list(self.possible_agents)
-        return {a: self._observation(a) for a in self.agents}, {a: self._info(a) for a in self.agents}
+        return {a: self._observation(a) for a in self.agents}, {a: self.sim.info(a) for a in self.agents}
 
     def step(self, actions: dict[str, Any]):
         world = self.sim.world
         commands = {}
         for agent in self.agents:
-            i = world.index_of(agent)
-            if agent in actions and world.active[i]:
-                robot = self.scenario.robot(agent)
-                position, top = world.robot_positions[i], float(world.max_speeds[i])
-                commands[agent] = command_of(actions[agent], position, robot, self.sim.scenario, top)
+            if agent in actions and world.active[world.index_of(agent)]:
+                commands[agent] = command_of(actions[agent], world, self.scenario.robot(agent))
         rewards = self.sim.step(commands)
         stepped = list(self.agents)
         observations = {a: self._observation(a) for a in stepped}
         terminations = {a: self.sim.terminated(a) for a in stepped}
         truncations = {a: self.sim.truncated(a) for a in stepped}
-        infos = {a: self._info(a) for a in stepped}
+        infos = {a: self.sim.info(a) for a in stepped}
         self.agents = [a for a in stepped if not (terminations[a] or truncations[a])]
         return observations, {a: rewards[a] for a in stepped}, terminations, truncations, infos
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -91,6 +92,15 @@ class Sim:
         )
         caught = any(e.kind == EventKind.CATCH and e.robot == robot for e in events)
         return Tick(robot, before, float(world.target_distance_now[world.index_of(robot)]), contacts, caught)
+
+    def info(self, robot: str) -> dict[str, Any]:
+        """The environments' ``info`` of a robot: the tick, its status, its contacts so far."""
+        stats = self.world.stats[robot]
+        return {
+            "tick": self.world.tick,
+            "status": str(stats.status),
+            "collisions": stats.collisions_obstacle + stats.collisions_robot,
+        }
 
     def terminated(self, robot: str) -> bool:
         """The robot is out of the run: its target caught (by itself or a teammate), its agent gone, or the run

@@ -134,17 +134,18 @@ def _segment_distances(rows: np.ndarray) -> np.ndarray:
     return np.hypot(closest[:, 0], closest[:, 1])
 
 
-def command_of(action: np.ndarray, position: np.ndarray, robot: RobotSpec, scenario: Scenario, max_speed: float):
-    """The world's command for an action: a waypoint (holonomic) or a :class:`VelocityCommand`."""
+def command_of(action: np.ndarray, world, robot: RobotSpec):
+    """The world's command for a learner's action: a waypoint (holonomic) or a :class:`VelocityCommand`."""
+    i = world.index_of(robot.id)
     a = np.clip(np.asarray(action, dtype=float).reshape(2), -1.0, 1.0)
     if robot.kinematics.kind == "holonomic":
         length = float(np.hypot(*a))
         if length > 1.0:
             a = a / length
-        return np.asarray(position, float) + a * robot.moving_step
-    spec = robot.kinematics
+        return np.asarray(world.robot_positions[i], float) + a * robot.moving_step
+    spec, max_speed = robot.kinematics, float(world.max_speeds[i])
     if spec.kind == "unicycle":
-        turn = spec.max_angular_speed if spec.max_angular_speed is not None else math.pi / scenario.dt
+        turn = spec.max_angular_speed if spec.max_angular_speed is not None else math.pi / world.scenario.dt
     else:  # a car: the tightest turn at top speed
         lock = spec.max_steering if spec.max_steering is not None else math.radians(30.0)
         turn = max_speed * math.tan(lock) / float(spec.wheelbase)

@@ -42,18 +42,25 @@ def join_ok_message(
         step_timeout=step_timeout,
         tick_period=tick_period,
         robot=RobotConfig(
-            id=spec.id,
-            start=spec.start,
-            radius=spec.radius,
-            sensor_range=spec.sensor_range,
-            moving_step=spec.moving_step,
-            target=spec.target,
-            catch_radius=scenario.catch_radius_of(spec),
-            planner={"name": spec.planner, **planner_table(spec.planner_params)},
-            heading=spec.heading,
-            kinematics=kinematics_message(spec.kinematics, float(world.max_speeds[i]), scenario.dt),
-            sensor=sensor_message(spec.sensor),
+            **_robot_fields(scenario, world, i), planner={"name": spec.planner, **planner_table(spec.planner_params)}
         ),
+    )
+
+
+def _robot_fields(scenario: Scenario, world: World, i: int) -> dict[str, Any]:
+    """Robot i's configuration as both the join reply and the info message carry it (each adds its planner)."""
+    spec = scenario.robots[i]
+    return dict(
+        id=spec.id,
+        start=spec.start,
+        radius=spec.radius,
+        sensor_range=spec.sensor_range,
+        moving_step=spec.moving_step,
+        target=spec.target,
+        catch_radius=scenario.catch_radius_of(spec),
+        heading=spec.heading,
+        kinematics=kinematics_message(spec.kinematics, float(world.max_speeds[i]), scenario.dt),
+        sensor=sensor_message(spec.sensor),
     )
 
 
@@ -68,22 +75,7 @@ def info_message(scenario: Scenario, world: World, *, run_id: str, seed: int, mo
         bounds=s.bounds,
         max_ticks=s.max_ticks,
         mode=mode,
-        robots=[
-            InfoRobot(
-                id=r.id,
-                start=r.start,
-                radius=r.radius,
-                sensor_range=r.sensor_range,
-                moving_step=r.moving_step,
-                target=r.target,
-                catch_radius=s.catch_radius_of(r),
-                planner=r.planner,
-                heading=r.heading,
-                kinematics=kinematics_message(r.kinematics, float(world.max_speeds[k]), s.dt),
-                sensor=sensor_message(r.sensor),
-            )
-            for k, r in enumerate(s.robots)
-        ],
+        robots=[InfoRobot(**_robot_fields(s, world, k), planner=r.planner) for k, r in enumerate(s.robots)],
         obstacles=[InfoObstacle(id=o.id, radius=o.radius) for o in s.obstacles],
         targets=[InfoTarget(id=t.id) for t in s.targets],
         shapes=[

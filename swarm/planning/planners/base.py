@@ -72,8 +72,6 @@ def register_planner(name: str) -> Callable[[type[Planner]], type[Planner]]:
                 f"{cls.__module__}.{cls.__qualname__})"
             )
         _check(cls, name)
-        if "params_type" not in vars(cls) and not hasattr(cls, "params_type"):
-            cls.params_type = NoParams
         cls.name = name
         _REGISTRY[name] = cls
         return cls
@@ -95,8 +93,6 @@ def planner_class(name: str) -> type[Planner]:
                                   "package.module:Class)")  # fmt: skip
         cls = _import_planner(found[0].value, f"entry point {name!r} ({ENTRY_POINTS})")
     _check(cls, name)
-    if not hasattr(cls, "params_type"):
-        cls.params_type = NoParams
     if cls.name == Planner.name:
         cls.name = name
     _REGISTRY[name] = cls
@@ -133,10 +129,13 @@ def _import_planner(target: str, what: str | None = None) -> type[Planner]:
 
 
 def _check(cls: Any, name: str) -> None:
+    """A planner class, or PlannerNotFound saying why not; one that declares no parameters takes none."""
     if not (isinstance(cls, type) and issubclass(cls, Planner)):
         raise PlannerNotFound(f"planner {name!r}: {cls!r} is not a swarm.Planner subclass")
     if cls.plan is Planner.plan:
         raise PlannerNotFound(f"planner {name!r}: {cls.__qualname__} does not implement plan(observation)")
+    if not hasattr(cls, "params_type"):
+        cls.params_type = NoParams
 
 
 def _same_class(a: type, b: type) -> bool:
