@@ -22,7 +22,7 @@ from swarm.core.scenario import Scenario
 from swarm.core.sources import load
 from swarm.rl.render import top_view
 from swarm.rl.sim import Reward, Sim
-from swarm.rl.spaces import DEFAULT_LAYOUT, Layout, action_space, command_of, encode, observation_space
+from swarm.rl.spaces import DEFAULT_LAYOUT, Layout, action_command, action_space, encode, observation_space
 
 __all__ = ["NavigateEnv"]
 
@@ -70,7 +70,7 @@ class NavigateEnv(gymnasium.Env):
         world = self.sim.world
         commands = {}
         if world.active[world.index_of(self.robot)]:
-            commands[self.robot] = command_of(action, world, self.spec_robot)
+            commands[self.robot] = action_command(action, world, self.spec_robot)
         reward = self.sim.step(commands)[self.robot]
         terminated, truncated = self.sim.terminated(self.robot), self.sim.truncated(self.robot)
         return self._observation(), reward, terminated, truncated, self.sim.info(self.robot)

@@ -26,7 +26,7 @@ from swarm.core.scenario import Scenario
 from swarm.rl.env import _scenario
 from swarm.rl.render import top_view
 from swarm.rl.sim import Reward, Sim
-from swarm.rl.spaces import DEFAULT_LAYOUT, Layout, action_space, command_of, encode, observation_space
+from swarm.rl.spaces import DEFAULT_LAYOUT, Layout, action_command, action_space, encode, observation_space
 
 __all__ = ["SwarmParallelEnv", "parallel_env"]
 
@@ -79,7 +79,7 @@ class SwarmParallelEnv(ParallelEnv):
         commands = {}
         for agent in self.agents:
             if agent in actions and world.active[world.index_of(agent)]:
-                commands[agent] = command_of(actions[agent], world, self.scenario.robot(agent))
+                commands[agent] = action_command(actions[agent], world, self.scenario.robot(agent))
         rewards = self.sim.step(commands)
         stepped = list(self.agents)
         observations = {a: self._observation(a) for a in stepped}

@@ -26,7 +26,7 @@ from gymnasium import spaces
 from swarm.contracts import Observation, VelocityCommand
 from swarm.core.scenario import RobotSpec, Scenario
 
-__all__ = ["DEFAULT_LAYOUT", "Layout", "action_space", "command_of", "encode", "observation_space"]
+__all__ = ["DEFAULT_LAYOUT", "Layout", "action_command", "action_space", "encode", "observation_space"]
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ def _segment_distances(rows: np.ndarray) -> np.ndarray:
     return np.hypot(closest[:, 0], closest[:, 1])
 
 
-def command_of(action: np.ndarray, world, robot: RobotSpec):
+def action_command(action: np.ndarray, world, robot: RobotSpec):
     """The world's command for a learner's action: a waypoint (holonomic) or a :class:`VelocityCommand`."""
     i = world.index_of(robot.id)
     a = np.clip(np.asarray(action, dtype=float).reshape(2), -1.0, 1.0)
