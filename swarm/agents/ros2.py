@@ -1,6 +1,7 @@
-"""The ROS 2 bridge process (``swarm ros2``): it joins a run as one robot's agent and exposes that robot to ROS 2
-nodes on rmw_zenoh, laid out exactly as rmw_zenoh lays its topics out (swarm.ros2.wire: keys, CDR, attachments,
-liveliness tokens), so a node with ``RMW_IMPLEMENTATION=rmw_zenoh_cpp`` drives the simulated robot unchanged.
+"""The ROS 2 side of the bridge (``swarm ros2``, a :class:`swarm.Agent`: swarm/cli/ros2_verb.py), which joins a run
+as one robot's agent and exposes that robot to ROS 2 nodes on rmw_zenoh, laid out exactly as rmw_zenoh lays its
+topics out (swarm.ros2.wire: keys, CDR, attachments, liveliness tokens), so a node with
+``RMW_IMPLEMENTATION=rmw_zenoh_cpp`` drives the simulated robot unchanged.
 
 Each tick, on the robot's ``sense``: it publishes ``/clock`` (the run's time: nodes with ``use_sim_time`` follow
 it), ``/tf`` (``odom`` → ``base_link``), ``<ns>/odom``, ``<ns>/goal_pose`` (the target), ``<ns>/obstacles`` (what
@@ -21,47 +22,33 @@ import numpy as np
 import zenoh
 from msgspec import UNSET
 
-from swarm import defaults
 from swarm import ros2 as rmw
-from swarm.agents.robot import AgentOptions, run_agent_process
 from swarm.contracts import Observation, Plan
-from swarm.defaults import Exit
-from swarm.log import line_logger
-from swarm.process.credentials import Credentials
 from swarm.process.zenoh_transport import ros_config
 from swarm.protocol import JoinOk, Mode
-from swarm.session.agent import AgentSettings
 
-__all__ = ["Ros2Options", "run_ros2_bridge"]
+__all__ = ["RosNode", "RosSettings", "RosTopics"]
 
 SECOND = 1_000_000_000
 
 
 @dataclass(frozen=True)
-class Ros2Options:
-    connect: str  # the run's world (or router)
-    run_id: str
-    robot: str
-    credentials: Credentials | None
+class RosSettings:
+    """The ROS 2 side of a bridge: where its nodes are, and how to speak to them."""
+
     ros_connect: str = "tcp/127.0.0.1:7447"  # the ROS 2 side's Zenoh router (rmw_zenoh's default)
     namespace: str = ""  # default: /<robot>
     distro: str = "jazzy"
     domain: int = 0
     stamped_cmd_vel: bool = False  # geometry_msgs/TwistStamped instead of Twist
     wait: float = 0.5  # share of the step timeout to wait for a cmd_vel
-    join_timeout: float = defaults.JOIN_TIMEOUT
-    zenoh_config: str | None = None
-
-
-def _log(robot: str):
-    return line_logger(f"ros2 {robot}")
 
 
 class _Endpoint:
     """One rmw_zenoh publisher (``on_sample`` None) or subscription of the bridge's node: its liveliness token (so
     ``ros2 topic list`` sees it), its data key and, for a publisher, its attachment's sequence numbers and gid."""
 
-    def __init__(self, node: _Node, topic: str, msgtype: str, on_sample=None, depth: int = 10):
+    def __init__(self, node: RosNode, topic: str, msgtype: str, on_sample=None, depth: int = 10):
         kind = "MP" if on_sample is None else "MS"
         self.node, self.topic, self.msgtype = node, topic, msgtype
         entity = node.next_id()
@@ -87,8 +74,24 @@ class _Endpoint:
         self.token.undeclare()
 
 
-class _Node:
-    """The bridge's ROS 2 node (``<ns>/swarm_bridge``) on the ROS side's Zenoh session."""
+class RosNode:
+    """The bridge's ROS 2 node (``<ns>/swarm_bridge``) on a Zenoh session of its own, a client of the ROS side's
+    router; closing the node closes the session."""
+
+    @classmethod
+    def open(cls, settings: RosSettings, robot: str) -> RosNode:
+        """The node of ``robot``'s bridge; ConnectionError (one line) when the ROS side's router is not there."""
+        try:
+            session = zenoh.open(ros_config(settings.ros_connect))
+        except zenoh.ZError as exc:
+            raise ConnectionError(
+                f"cannot reach the ROS 2 side's router at {settings.ros_connect}: {str(exc).split(' at ')[0]}"
+            ) from None
+        try:
+            return cls(session, settings.domain, settings.distro, settings.namespace or f"/{robot}")
+        except BaseException:
+            session.close()
+            raise
 
     def __init__(self, session: zenoh.Session, domain: int, distro: str, namespace: str, name: str = "swarm_bridge"):
         self.session, self.domain, self.distro, self.namespace, self.name = session, domain, distro, namespace, name
@@ -107,16 +110,19 @@ class _Node:
         return self.endpoints[-1]
 
     def close(self) -> None:
-        for endpoint in self.endpoints:
-            endpoint.close()
-        self.token.undeclare()
+        try:
+            for endpoint in self.endpoints:
+                endpoint.close()
+            self.token.undeclare()
+        finally:
+            self.session.close()
 
 
-class RosDriver:
-    """The robot's driver for the agent's rules (swarm.session.agent): each observation goes out to ROS 2, and the
-    answer is the newest ``cmd_vel`` (a velocity command)."""
+class RosTopics:
+    """The robot's topics: each observation goes out to ROS 2, and the answer is the newest ``cmd_vel`` (a velocity
+    command)."""
 
-    def __init__(self, join: JoinOk, node: _Node, options: Ros2Options, log):
+    def __init__(self, join: JoinOk, node: RosNode, options: RosSettings, log):
         self.join, self.node, self.options, self.log = join, node, options, log
         ns = node.namespace.rstrip("/")
         prefix = ns.strip("/")  # tf frames have no leading '/': "r0/odom", or "odom" without a namespace
@@ -195,38 +201,3 @@ class RosDriver:
             for k, (v, closed) in enumerate(zip(shapes.vertices, shapes.closed))
         ]
         return rmw.marker_array(stamp, self.frame_odom, discs, lines, distro=self.options.distro)
-
-
-def run_ros2_bridge(options: Ros2Options) -> int:
-    """Join the run as the robot's agent (the agent process's own loop) with a driver that speaks ROS 2."""
-    log = _log(options.robot)
-    try:
-        ros = zenoh.open(ros_config(options.ros_connect))
-    except zenoh.ZError as exc:
-        log(f"cannot reach the ROS 2 side's router at {options.ros_connect}: {str(exc).split(' at ')[0]}")
-        return Exit.UNREACHABLE
-    node = None
-    try:
-        namespace = options.namespace or f"/{options.robot}"
-        node = _Node(ros, options.domain, options.distro, namespace)
-
-        def driver(join: JoinOk) -> RosDriver:
-            log(
-                f"robot {options.robot} of run {options.run_id} on ROS 2 ({options.distro}, domain "
-                f"{options.domain}) as {namespace}: odom, goal_pose, obstacles, scan, tf, clock; cmd_vel in"
-            )
-            return RosDriver(join, node, options, log)
-
-        settings = AgentSettings(run_id=options.run_id, robot=options.robot, name="swarm-ros2-bridge")
-        agent = AgentOptions(
-            options.connect,
-            settings,
-            options.join_timeout,
-            zenoh_config=options.zenoh_config,
-            credentials=options.credentials,
-        )
-        return run_agent_process(agent, driver=driver, log=log)
-    finally:
-        if node is not None:
-            node.close()
-        ros.close()

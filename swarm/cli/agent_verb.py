@@ -52,9 +52,9 @@ def add_agent_flags(agent: argparse.ArgumentParser) -> None:
     )
 
 
-def agent_verb(args: argparse.Namespace, *, driver=None, name: str | None = None) -> int:
-    """Run the agent the flags say; ``driver`` (from the join reply, what answers each observation) and ``name``
-    (how the report names the agent) for an agent of one's own (``swarm.Agent``)."""
+def agent_verb(args: argparse.Namespace, *, driver=None, name: str | None = None, log=None) -> int:
+    """Run the agent the flags say; ``driver`` (from the join reply, what answers each observation), ``name`` (how
+    the report names the agent) and ``log`` (where its lines go) for an agent of one's own (``swarm.Agent``)."""
     from swarm.agents.robot import AgentOptions, run_agent_process
     from swarm.session.agent import AgentSettings
 
@@ -73,4 +73,4 @@ def agent_verb(args: argparse.Namespace, *, driver=None, name: str | None = None
     options = AgentOptions(
         args.connect, settings, args.join_timeout, zenoh_config=args.zenoh_config, credentials=credentials
     )
-    return run_agent_process(options, driver=driver)
+    return run_agent_process(options, driver=driver, log=log)

@@ -12,11 +12,14 @@
         raise SystemExit(Straight().main())   # --connect --run-id --robot --credentials (or --insecure) ...
 
 It follows every rule our agents follow (the join with its nonce, the token, rejoining, liveliness, the debug
-attachment with ``--debug``), because it is our agent process with your ``plan`` in place of the planner.
+attachment with ``--debug``), because it is our agent process with your ``plan`` in place of the planner. The ROS 2
+bridge (``swarm ros2``, swarm/cli/ros2_verb.py) is one: its own flags, a second session opened in ``start``, a
+velocity from ROS 2 in ``plan``, closed in ``close``.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections.abc import Sequence
 
@@ -27,6 +30,7 @@ from swarm.cli.common import Parser, UsageError
 from swarm.contracts import Observation, Plan, RobotBody
 from swarm.core.seeding import robot_rng
 from swarm.defaults import Exit
+from swarm.log import line_logger
 from swarm.planning.planners.base import Planner
 from swarm.protocol import JoinOk
 
@@ -34,13 +38,30 @@ __all__ = ["Agent"]
 
 
 class Agent:
-    """One robot's agent. ``plan`` is called once per tick with what the robot senses; ``setup`` (optional) once
-    the world has granted the robot, with its body and the join reply. ``self.body`` (:class:`swarm.RobotBody`),
-    ``self.rng`` (a generator seeded from the run's seed and the robot's id) and ``self.join`` (the world's
-    ``join_ok``: dt, bounds, the run's settings) are set before either is called. ``name``: how the world's report
-    names this agent (default: the class's name)."""
+    """One robot's agent. The hooks, in the order they are called:
+
+    - ``add_arguments(parser)``: flags of its own, besides the standard ones (read them in ``self.args``);
+    - ``start()``: once, after the flags are parsed and before the world is looked for: open what the agent needs
+      (a device, a second session); return an exit code to end there (after saying why with ``self.log``);
+    - ``setup()``: once the world has granted the robot, before its first plan (and again after a rejoin);
+    - ``plan(observation) -> Plan``: once per tick, with what the robot senses (the one hook to implement);
+    - ``close()``: once at the end, whatever the outcome (also after ``start`` returned a code).
+
+    Set before ``setup`` and ``plan``: ``self.body`` (:class:`swarm.RobotBody`), ``self.rng`` (a generator seeded
+    from the run's seed and the robot's id) and ``self.join`` (the world's ``join_ok``: dt, bounds, mode, the run's
+    settings). ``name``: how the world's report names this agent (default: the class's name)."""
 
     name: str | None = None
+    description: str | None = None  # the --help text (default: one line naming the class)
+
+    args: argparse.Namespace
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        """Add flags of the agent's own to ``parser`` (it already has ``--connect --run-id --robot ...``)."""
+
+    def start(self) -> int | None:
+        """Called once before the agent looks for the world; an exit code ends the agent there."""
+        return None
 
     def setup(self) -> None:
         """Called once the robot is granted, before its first plan (and again if the agent rejoins)."""
@@ -48,15 +69,38 @@ class Agent:
     def plan(self, observation: Observation) -> Plan:
         raise NotImplementedError(f"{type(self).__name__}.plan(observation) -> swarm.Plan")
 
+    def close(self) -> None:
+        """Called once when the agent ends, however it ends."""
+
+    def log(self, text: str) -> None:
+        """One line on standard error, ``[<name> <robot>] text``, as every agent process writes them."""
+        self._log(text)
+
+    def add_flags(self, parser: argparse.ArgumentParser) -> None:
+        """The standard agent flags and the agent's own (``add_arguments``) on ``parser``."""
+        add_agent_flags(parser)
+        self.add_arguments(parser)
+
     def main(self, argv: Sequence[str] | None = None) -> int:
         """Run as the command line says (``--connect --run-id --robot --credentials | --insecure --join-timeout
-        --zenoh-config --debug``) until the run ends; the exit code (as ``swarm agent``'s)."""
-        prog = type(self).__name__
-        parser = Parser(prog=prog, description=f"{prog}: drive one robot of a swarm run (swarm.Agent).")
-        add_agent_flags(parser)
-        args = parser.parse_args(argv)
+        --zenoh-config --debug`` and the agent's own flags) until the run ends; the exit code (as ``swarm
+        agent``'s)."""
+        prog = self._name()
+        parser = Parser(prog=prog, description=self.description or f"{prog}: drive one robot of a swarm run.")
+        self.add_flags(parser)
+        return self.run(parser.parse_args(argv))
+
+    def run(self, args: argparse.Namespace, *, prog: str | None = None) -> int:
+        """Run with flags already parsed (by ``main``, or by a command line of which this agent is one verb: ``prog``
+        names it in error lines)."""
+        self.args = args
+        self._log = line_logger(f"{self._name()} {args.robot}")
+        prog = prog or self._name()
         try:
-            return agent_verb(args, driver=self._driver, name=self.name or prog)
+            code = self.start()
+            if code is not None:
+                return int(code)
+            return agent_verb(args, driver=self._driver, name=self._name(), log=self._log)
         except UsageError as exc:
             print(f"{prog}: error: {exc}", file=sys.stderr)
             return Exit.USAGE
@@ -65,6 +109,11 @@ class Agent:
             return Exit.FAILED
         except KeyboardInterrupt:
             return Exit.INTERRUPTED
+        finally:
+            self.close()
+
+    def _name(self) -> str:
+        return self.name or type(self).__name__
 
     def _driver(self, join: JoinOk) -> Planner:
         robot = join.robot

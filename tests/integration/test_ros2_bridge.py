@@ -188,3 +188,13 @@ print(json.dumps({"beams": len(m.ranges), "frame": m.header.frame_id, "angle_min
                   "infinite": sum(math.isinf(r) for r in m.ranges)}))
 sub.close()
 """
+
+
+def test_a_bridge_whose_ros_side_is_not_there_says_so_in_one_line():
+    from tests.support.procs import swarm_command
+
+    args = ["ros2", "--robot", "r0", "--insecure", "--ros-connect", endpoint(), "--join-timeout", "5"]
+    ended = subprocess.run([*swarm_command(), *args], capture_output=True, text=True, timeout=60)
+    assert ended.returncode == 3, ended.stderr
+    assert ended.stderr.strip().splitlines() == [ended.stderr.strip()]
+    assert "cannot reach the ROS 2 side's router at tcp/127.0.0.1:" in ended.stderr
