@@ -123,8 +123,10 @@ def perf_env(args: argparse.Namespace) -> int:
         print(json.dumps(result))
     else:
         runs = ", ".join(f"{r:.0f}" for r in result["agent_steps_per_s_runs"])
+        cpu_runs = ", ".join(f"{r:.0f}" for r in result["agent_steps_per_cpu_s_runs"])
         print(
             f"PettingZoo parallel env, {result['robots']} robots ({result['sensor']}) on {result['scenario']}, random "
-            f"actions: {result['agent_steps_per_s']:.0f} agent-steps/s (median of {runs})"
+            f"actions: {result['agent_steps_per_s']:.0f} agent-steps/s (median of {runs}); "
+            f"{result['agent_steps_per_cpu_s']:.0f} per CPU-second (median of {cpu_runs})"
         )
     return 0

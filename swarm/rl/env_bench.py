@@ -23,15 +23,15 @@ def env_benchmark(
 ) -> dict[str, Any]:
     """``robots`` robots on a circle swap (disc sensors) or in the paper's world with 360-beam lidars, each an
     agent taking uniform random actions; ``steps`` environment steps per run (resetting when every agent is
-    done), ``repeat`` runs: agent-steps per second, median and each run."""
+    done), ``repeat`` runs: agent-steps per second of wall time and of CPU time, median and each run."""
     source = SCENARIOS / ("paper-lidar.toml" if lidar else "circle-swap-16.toml")
     scenario = load(source, robots=robots)
     env = parallel_env(scenario=scenario)
     rng = np.random.default_rng(seed)
-    rates = []
+    rates, cpu_rates = [], []
     for run in range(repeat):
         env.reset(seed=seed + run)
-        agent_steps, started = 0, time.perf_counter()
+        agent_steps, started, cpu_started = 0, time.perf_counter(), time.process_time()
         for _ in range(steps):
             if not env.agents:
                 env.reset(seed=seed + run)
@@ -39,6 +39,7 @@ def env_benchmark(
             env.step(actions)
             agent_steps += len(actions)
         rates.append(agent_steps / (time.perf_counter() - started))
+        cpu_rates.append(agent_steps / max(time.process_time() - cpu_started, 1e-9))
     return {
         "scenario": scenario.name,
         "robots": robots,
@@ -46,4 +47,7 @@ def env_benchmark(
         "steps": steps,
         "agent_steps_per_s": median(rates),
         "agent_steps_per_s_runs": rates,
+        # per second of this process's CPU time: what a core of its own gives, where the machine is shared
+        "agent_steps_per_cpu_s": median(cpu_rates),
+        "agent_steps_per_cpu_s_runs": cpu_rates,
     }

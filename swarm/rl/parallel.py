@@ -26,7 +26,7 @@ from swarm.core.scenario import Scenario
 from swarm.rl.env import _scenario
 from swarm.rl.render import top_view
 from swarm.rl.sim import Reward, Sim
-from swarm.rl.spaces import DEFAULT_LAYOUT, Layout, action_command, action_space, encode, observation_space
+from swarm.rl.spaces import DEFAULT_LAYOUT, Layout, action_commands, action_space, encode_views, observation_space
 
 __all__ = ["SwarmParallelEnv", "parallel_env"]
 
@@ -61,30 +61,32 @@ class SwarmParallelEnv(ParallelEnv):
     def action_space(self, agent: str):
         return action_space()
 
-    def _observation(self, agent: str) -> dict[str, np.ndarray]:
-        return encode(
-            self.sim.observe(agent), self.sim.velocity[agent], self.scenario.robot(agent), self.sim.scenario,
-            self.layout,
+    def _observations(self, agents: list[str]) -> dict[str, dict[str, np.ndarray]]:
+        """Every agent's observation at once, from the world's views (as each agent's Observation would encode)."""
+        world = self.sim.world
+        velocities = np.array([self.sim.velocity[a] for a in agents], dtype=float).reshape(-1, 2)
+        encoded = encode_views(
+            world.views(), [world.index_of(a) for a in agents], velocities, [self.scenario.robot(a) for a in agents],
+            self.sim.scenario, self.layout,
         )  # fmt: skip
+        return dict(zip(agents, encoded))
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         if seed is None:
             seed = int(np.random.default_rng(self._seeds.spawn(1)[0]).integers(0, 2**31 - 1))
         self.sim.reset(seed)
         self.agents = list(self.possible_agents)
-        return {a: self._observation(a) for a in self.agents}, {a: self.sim.info(a) for a in self.agents}
+        return self._observations(self.agents), {a: self.sim.info(a) for a in self.agents}
 
     def step(self, actions: dict[str, Any]):
         world = self.sim.world
-        commands = {}
-        for agent in self.agents:
-            if agent in actions and world.active[world.index_of(agent)]:
-                commands[agent] = action_command(actions[agent], world, self.scenario.robot(agent))
+        acting = [a for a in self.agents if a in actions and world.active[world.index_of(a)]]
+        robots = [self.scenario.robot(a) for a in acting]
+        commands = dict(zip(acting, action_commands([actions[a] for a in acting], world, robots)))
         rewards = self.sim.step(commands)
         stepped = list(self.agents)
-        observations = {a: self._observation(a) for a in stepped}
-        terminations = {a: self.sim.terminated(a) for a in stepped}
-        truncations = {a: self.sim.truncated(a) for a in stepped}
+        observations = self._observations(stepped)
+        terminations, truncations = self.sim.ends(stepped)
         infos = {a: self.sim.info(a) for a in stepped}
         self.agents = [a for a in stepped if not (terminations[a] or truncations[a])]
         return observations, {a: rewards[a] for a in stepped}, terminations, truncations, infos

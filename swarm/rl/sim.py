@@ -105,9 +105,16 @@ class Sim:
     def terminated(self, robot: str) -> bool:
         """The robot is out of the run: its target caught (by itself or a teammate), its agent gone, or the run
         over for every robot (the end rule met, or nobody left)."""
-        status = self.world.stats[robot].status
-        return status != RobotStatus.ACTIVE or self.world.outcome in (Outcome.CAUGHT, Outcome.INCOMPLETE)
+        return self.ends([robot])[0][robot]
 
     def truncated(self, robot: str) -> bool:
         """The run hit its time limit with the robot still in it."""
-        return self.world.outcome == Outcome.TIMEOUT and not self.terminated(robot)
+        return self.ends([robot])[1][robot]
+
+    def ends(self, robots: Sequence[str]) -> tuple[dict[str, bool], dict[str, bool]]:
+        """``terminated`` and ``truncated`` of several robots, the run's outcome evaluated once."""
+        outcome, stats = self.world.outcome, self.world.stats
+        over = outcome in (Outcome.CAUGHT, Outcome.INCOMPLETE)
+        terminated = {r: over or stats[r].status != RobotStatus.ACTIVE for r in robots}
+        timeout = outcome == Outcome.TIMEOUT
+        return terminated, {r: timeout and not terminated[r] for r in robots}
