@@ -9,11 +9,12 @@ from typing import Any
 import numpy as np
 
 from swarm.contracts import Observation, RobotBody, Sensed
+from swarm.core.circle_swap import ring_swap_toml
 from swarm.core.seeding import robot_rng
 from swarm.planning.planners import make_planner
 from swarm.planning.planners.soma import SomaParams
 
-__all__ = ["circle_swap_toml", "percentiles_ms", "planner_benchmark", "ring_swap_toml"]
+__all__ = ["circle_swap_toml", "percentiles_ms", "planner_benchmark"]
 
 
 def percentiles_ms(seconds: list[float] | np.ndarray) -> dict[str, float]:
@@ -78,28 +79,6 @@ def circle_swap_toml(
         ends = [[float(r * np.cos(angle)), float(r * np.sin(angle))] for r in (off - 0.75, off + 0.75)]
         text += f'[[obstacles]]\nid = "w{k}"\nshape = "wall"\npoints = {ends!r}\nthickness = 0.1\n'
     return text
-
-
-def ring_swap_toml(
-    name: str, robots: int, ring: float, max_ticks: int, *, radius_m: float, step: float, sensor_range: float = 3.0
-) -> str:
-    """The scenario text of N robots evenly on a circle of radius ``ring``, each with its target at the antipode."""
-    edge = ring + 5.0
-    lines = [
-        f'name = "{name}"',
-        f"max_ticks = {max_ticks}",
-        f"bounds = [{-edge}, {-edge}, {edge}, {edge}]",
-        "[robot_defaults]",
-        f"radius = {radius_m}",
-        f"sensor_range = {sensor_range}",
-        f"moving_step = {step}",
-    ]
-    for k in range(robots):
-        a = 2 * np.pi * k / robots
-        x, y = float(ring * np.cos(a)), float(ring * np.sin(a))
-        lines += ["[[robots]]", f'id = "r{k}"', f"start = [{x!r}, {y!r}]", f'target = "t{k}"']
-        lines += ["[[targets]]", f'id = "t{k}"', f"start = [{-x!r}, {-y!r}]"]
-    return "\n".join(lines) + "\n"
 
 
 PSS_EVERY = 5.0  # seconds between two PSS sweeps of a tick benchmark's agents

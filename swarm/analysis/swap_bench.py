@@ -15,19 +15,15 @@ from typing import Any
 
 import numpy as np
 
-from swarm.analysis.perf import ring_swap_toml
+from swarm.core.circle_swap import circle_swap_toml
 
 __all__ = ["swap_benchmark", "swap_toml"]
 
 
 def swap_toml(robots: int, radius_m: float = 0.5, step: float = 0.3, sensor_range: float = 3.0) -> str:
-    """N robots on a circle (2.5 diameters apart, at least 8 m radius), each with its target at the antipode, and
-    time enough for all to cross (three times the straight crossing)."""
-    ring = max(8.0, robots * (5.0 * radius_m) / (2 * np.pi))
-    max_ticks = int(3 * 2 * ring / step) + 50
-    return ring_swap_toml(
-        f"swap-{robots}", robots, ring, max_ticks, radius_m=radius_m, step=step, sensor_range=sensor_range
-    )
+    """N robots on a circle (swarm scenario circle-swap's rule: 2.5 diameters apart, at least 8 m radius), each with
+    its target at the antipode, and time enough for all to cross (three times the straight crossing)."""
+    return circle_swap_toml(robots, radius=radius_m, moving_step=step, sensor_range=sensor_range, name=f"swap-{robots}")
 
 
 def swap_benchmark(robots: int = 100, planner: str = "soma", repeat: int = 3, seed: int = 0) -> dict[str, Any]:

@@ -16,6 +16,7 @@ from swarm.cli import (
     ros2_verb,
     router_verb,
     run_verb,
+    scenario_verb,
     validate_verb,
     world_verb,
 )
@@ -39,7 +40,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="swarm", description="Swarm robots that flow like water: SOMA on an imaginary map.")
     verbs = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=Parser)
     verbs.required = True
-    for module in (bench_verb, validate_verb, run_verb, record_verb, world_verb, router_verb, ros2_verb, agent_verb):
+    for module in (
+        bench_verb,
+        validate_verb,
+        scenario_verb,
+        run_verb,
+        record_verb,
+        world_verb,
+        router_verb,
+        ros2_verb,
+        agent_verb,
+    ):
         module.register(verbs)
     _register_template(verbs)
     floor_verb.register(verbs)

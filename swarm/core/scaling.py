@@ -1,4 +1,5 @@
-"""``--robots N``: scale a scenario's swarm to N robots by a documented, deterministic rule.
+"""``--robots N``: scale a scenario's swarm to N robots by a documented, deterministic rule (this one; a scenario
+with ``scale = "circle"`` is re-laid as a wider circle swap instead: swarm.core.circle_swap).
 
 - N ≤ the robots declared: the first N robots are kept as they are.
 - N > declared: the declared robots are kept and robots are added, each a copy of the *first* robot (radius,
@@ -17,6 +18,7 @@ import math
 
 import numpy as np
 
+from swarm.core.circle_swap import scale_circle
 from swarm.core.scenario import RobotSpec, Scenario, ScenarioError
 from swarm.core.shapes import ShapeSet
 from swarm.geometry.outline import signed_distances
@@ -27,6 +29,8 @@ GAP = 1.0  # metres of free space kept around every generated start
 
 
 def scale_robots(scenario: Scenario, count: int) -> Scenario:
+    if scenario.scale == "circle":
+        return scale_circle(scenario, count)
     if count < 1:
         raise ScenarioError(f"--robots must be >= 1, got {count}")
     declared = list(scenario.robots)

@@ -89,6 +89,7 @@ class Scenario:
     source: str = "<memory>"
     shapes: tuple[ShapeSpec, ...] = ()  # obstacles that are boxes, polygons or walls (``obstacles``: the discs)
     map: OccupancyMap | None = dataclasses.field(default=None, compare=False)  # static obstacles from a map file
+    scale: str = "grid"  # how --robots N changes the swarm: copies on a grid, or re-laid on a circle (circle swaps)
     # where it came from, for a run in other processes: the TOML it was parsed from, and the overrides applied since
     # (swarm.core.overrides.apply_overrides records them; a process run passes them on as flags)
     text: str | None = dataclasses.field(default=None, compare=False, repr=False)
@@ -146,6 +147,7 @@ _TOP_KEYS = (
     "enclosed",
     "map",
     "map_unknown",
+    "scale",
     "robot_defaults",
     "robots",
     "obstacles",
@@ -236,6 +238,12 @@ def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
     if end not in ("all", "any"):
         raise ConfigError("end", f"expected 'all' (every target caught) or 'any' (one catch ends the run), got {end!r}")
     catch_radius = None if "catch_radius" not in table else _positive(table["catch_radius"], "catch_radius")
+    scale = table.get("scale", "grid")
+    if scale not in ("grid", "circle"):
+        raise ConfigError(
+            "scale",
+            f"expected 'grid' (--robots adds copies on a grid) or 'circle' (re-lays a circle swap), got {scale!r}",
+        )
     occupancy = _map(table, source)
     if "bounds" not in table and occupancy is not None:
         bounds_value = list(occupancy.bounds)
@@ -292,6 +300,7 @@ def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
         source=source,
         shapes=shapes,
         map=occupancy,
+        scale=scale,
     )
     _check_motions(scenario, bodies)
     return scenario

@@ -46,3 +46,40 @@ def test_bad_flags_one_line(flags):
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1, result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_swarm_scenario_writes_a_circle_swap_that_validates_and_scales(tmp_path):
+    out = tmp_path / "swap-40.toml"
+    made = subprocess.run(
+        swarm_command() + ["scenario", "circle-swap", "--robots", "40", "--planner", "orca", "-o", str(out)],
+        capture_output=True, text=True, timeout=60, cwd=ROOT,
+    )  # fmt: skip
+    assert made.returncode == 0, made.stderr
+    checked = subprocess.run(
+        swarm_command() + ["validate", str(out)], capture_output=True, text=True, timeout=60, cwd=ROOT
+    )
+    assert checked.returncode == 0 and "40 robot(s)" in checked.stdout and "40 target(s)" in checked.stdout
+    printed = subprocess.run(
+        swarm_command() + ["scenario", "circle-swap", "--robots", "40", "--planner", "orca"],
+        capture_output=True, text=True, timeout=60, cwd=ROOT,
+    )  # fmt: skip
+    assert printed.stdout == out.read_text()
+
+
+@pytest.mark.parametrize(
+    ("flags", "says"),
+    [
+        (["circle-swap", "--robots", "1"], "--robots 1: a circle swap needs at least 2 robots"),
+        (["circle-swap", "--robots", "4", "--planner", "nope"], "unknown planner 'nope'"),
+        (["circle-swap", "--robots", "4", "--radius", "0"], "--radius: must be a finite number > 0"),
+        (["circle-swap"], "--robots"),
+        (["square", "--robots", "4"], "invalid choice: 'square'"),
+        (["circle-swap", "--robots", "4", "-o", "/nonexistent/dir/x.toml"], "cannot write"),
+    ],
+)
+def test_swarm_scenarios_refusals_are_one_line(flags, says):
+    result = subprocess.run(
+        swarm_command() + ["scenario", *flags], capture_output=True, text=True, timeout=60, cwd=ROOT
+    )
+    assert result.returncode == 2 and result.stdout == ""
+    assert len(result.stderr.strip().splitlines()) == 1 and says in result.stderr, result.stderr
