@@ -33,6 +33,8 @@ def episode_record(result: EpisodeResult) -> dict[str, Any]:
         "collisions_robot": collisions["robot"],
         "min_clearance": finite_or_none(result.min_clearance),
         "path_length": float(sum(s.path_length for s in stats)),
+        "discomfort_ticks": sum(s.discomfort_ticks for s in stats),
+        "robot_steps": sum(s.steps for s in stats),
         "detected": sorted(set().union(*(s.detected for s in stats)), key=natural_order),
         "robots": {rid: robot_record(s) for rid, s in result.stats.items()},
     }
@@ -88,7 +90,9 @@ def run_bench(
                 if progress:
                     progress(done, runs)
     summary = summarise(
-        [r for r in records if r is not None], np.concatenate(plan_times) if plan_times else np.zeros(0)
+        [r for r in records if r is not None],
+        np.concatenate(plan_times) if plan_times else np.zeros(0),
+        dt=scenario.dt,
     )
     summary.update(
         scenario=scenario.name,
@@ -103,8 +107,14 @@ def run_bench(
     return summary
 
 
-def summarise(records: list[dict[str, Any]], plan_seconds: np.ndarray) -> dict[str, Any]:
+def summarise(records: list[dict[str, Any]], plan_seconds: np.ndarray, dt: float = 1.0) -> dict[str, Any]:
+    """The bench report. Besides the paper's measures, CrowdNav's (Chen et al. 2019): ``success`` (caught without a
+    contact), ``collision`` (a contact), ``timeout`` (neither) as shares of the runs, ``time_to_goal`` (seconds,
+    over successes) and ``discomfort_frequency`` (the share of robot-ticks that came closer than 0.2 m to a body)."""
     caught_steps = [r["steps"] for r in records if r["caught"]]
+    clean = [r for r in records if r["caught"] and r["collisions"] == 0]
+    touched = sum(1 for r in records if r["collisions"] > 0)
+    robot_steps = sum(r["robot_steps"] for r in records)
     clearances = [r["min_clearance"] for r in records if r["min_clearance"] is not None]
     plan_ms = plan_seconds * 1e3
 
@@ -128,7 +138,18 @@ def summarise(records: list[dict[str, Any]], plan_seconds: np.ndarray) -> dict[s
             "max": stat(caught_steps, np.max),
         },
         "min_clearance": stat(clearances, np.min),
-        "path_length": {"median": stat([r["path_length"] for r in records], np.median)},
+        "path_length": {
+            "median": stat([r["path_length"] for r in records], np.median),
+            "mean": stat([r["path_length"] for r in records], np.mean),
+        },
+        "success": len(clean) / len(records) if records else 0.0,
+        "collision": touched / len(records) if records else 0.0,
+        "timeout": (len(records) - len(clean) - touched) / len(records) if records else 0.0,
+        "time_to_goal": {
+            "mean": stat([r["steps"] * dt for r in clean], np.mean),
+            "median": stat([r["steps"] * dt for r in clean], np.median),
+        },
+        "discomfort_frequency": sum(r["discomfort_ticks"] for r in records) / robot_steps if robot_steps else 0.0,
         "plan_ms": {
             "p50": float(np.percentile(plan_ms, 50)) if plan_ms.size else None,
             "p99": float(np.percentile(plan_ms, 99)) if plan_ms.size else None,
@@ -155,6 +176,11 @@ def format_summary(summary: dict[str, Any]) -> str:
         ),
         ("steps min/median/max", f"{num(steps['min'])} / {num(steps['median'], '{:g}')} / {num(steps['max'])}"),
         ("min clearance", f"{num(summary['min_clearance'], '{:.3f}')} m"),
+        (
+            "success/collision/timeout",
+            f"{summary['success']:.2f} / {summary['collision']:.2f} / {summary['timeout']:.2f}; time to goal "
+            f"{num(summary['time_to_goal']['mean'], '{:.2f}')} s; discomfort {summary['discomfort_frequency']:.2f}",
+        ),
         ("plan ms p50/p99", f"{num(plan['p50'], '{:.3f}')} / {num(plan['p99'], '{:.3f}')}"),
         ("detected (runs)", ", ".join(f"{k}:{v}" for k, v in summary["detected_in_runs"].items()) or "none"),
         ("wall time", f"{summary['wall_s']:.1f} s"),

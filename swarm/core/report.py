@@ -35,6 +35,7 @@ def robot_record(stats: RobotStats) -> dict[str, Any]:
         "collisions_robot": stats.collisions_robot,
         "min_clearance": finite_or_none(stats.min_clearance),
         "missed_ticks": stats.missed_ticks,
+        "discomfort_ticks": stats.discomfort_ticks,
         "status": str(stats.status),
         "detected": sorted(stats.detected, key=natural_order),
     }

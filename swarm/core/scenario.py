@@ -18,6 +18,7 @@ import numpy as np
 
 from swarm.config import ConfigError, as_identifier, as_number, as_point, build, check_keys
 from swarm.contracts import RobotBody
+from swarm.core.crowd import GENERATED_PREFIX, CrowdMotion, CrowdSpec
 from swarm.core.kinematics import HOLONOMIC, KinematicsSpec, kinematics_from_table
 from swarm.core.motion import Motion, motion_from_table
 from swarm.core.sensors import DISC_SENSOR, SensorSpec, sensor_from_table
@@ -89,6 +90,7 @@ class Scenario:
     source: str = "<memory>"
     shapes: tuple[ShapeSpec, ...] = ()  # obstacles that are boxes, polygons or walls (``obstacles``: the discs)
     map: OccupancyMap | None = dataclasses.field(default=None, compare=False)  # static obstacles from a map file
+    crowd: CrowdSpec | None = None  # how the obstacles of motion "crowd" walk (swarm.core.crowd)
     scale: str = "grid"  # how --robots N changes the swarm: copies on a grid, or re-laid on a circle (circle swaps)
     # where it came from, for a run in other processes: the TOML it was parsed from, and the overrides applied since
     # (swarm.core.overrides.apply_overrides records them; a process run passes them on as flags)
@@ -148,6 +150,7 @@ _TOP_KEYS = (
     "map",
     "map_unknown",
     "scale",
+    "crowd",
     "robot_defaults",
     "robots",
     "obstacles",
@@ -272,6 +275,8 @@ def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
         _check_free_starts(robots, occupancy)
 
     bodies = [_obstacle(o, f"obstacles[{i}]") for i, o in enumerate(_array_of_tables(table, "obstacles"))]
+    crowd, members = _crowd(table, bodies)
+    bodies += members
     enclosed = table.get("enclosed", False)
     if not isinstance(enclosed, bool):
         raise ConfigError("enclosed", f"expected true or false, got {enclosed!r}"[:200])
@@ -301,6 +306,7 @@ def _scenario_from_table(table: Mapping[str, Any], source: str) -> Scenario:
         shapes=shapes,
         map=occupancy,
         scale=scale,
+        crowd=crowd,
     )
     _check_motions(scenario, bodies)
     return scenario
@@ -459,6 +465,22 @@ def _obstacle(table: Mapping[str, Any], where: str) -> ObstacleSpec | ShapeSpec:
     start = as_point(table["start"], f"{where}.start")
     radius = _positive(table["radius"], f"{where}.radius")
     return ObstacleSpec(obstacle_id, radius, _motion(table.get("motion"), start, f"{where}.motion"))
+
+
+def _crowd(table: Mapping[str, Any], bodies: list) -> tuple[CrowdSpec | None, list[ObstacleSpec]]:
+    """``[crowd]``: how the crowd walks, and the members its layout generates (ids h0, h1, ...)."""
+    walking = any(isinstance(b, ObstacleSpec) and isinstance(b.motion, CrowdMotion) for b in bodies)
+    if "crowd" not in table and not walking:
+        return None, []
+    crowd = build(CrowdSpec, _table(table.get("crowd", {}), "crowd"), "crowd")
+    for i, body in enumerate(bodies):  # a member without a speed of its own walks at the crowd's
+        if isinstance(body, ObstacleSpec) and isinstance(body.motion, CrowdMotion) and body.motion.speed is None:
+            bodies[i] = dataclasses.replace(body, motion=dataclasses.replace(body.motion, speed=crowd.speed))
+    members = [
+        ObstacleSpec(f"{GENERATED_PREFIX}{k}", crowd.radius, CrowdMotion(crowd.centre, speed=crowd.speed, placed=True))
+        for k in range(crowd.humans)
+    ]
+    return crowd, members
 
 
 def _target(table: Mapping[str, Any], where: str) -> TargetSpec:

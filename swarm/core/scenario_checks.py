@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarm.core.crowd import CrowdMotion
 from swarm.core.kinds import EventKind
 from swarm.core.motion import Motion
 from swarm.core.scenario import Scenario
@@ -33,13 +34,26 @@ def scenario_warnings(scenario: Scenario) -> list[str]:
         path = motion.positions(times)
         return float(np.hypot(*np.diff(path, axis=0).T).max() / scenario.dt) if len(path) > 1 else 0.0
 
+    outrun = "the method assumes robots outrun obstacles (paper, Sect. 2.1)"
+    fast_walkers = []
     for obstacle in scenario.obstacles:
         speed = top_speed(obstacle.motion)
-        if speed >= slowest:
-            warnings.append(
-                f"{scenario.source}: obstacle {obstacle.id} reaches {speed:.3g} m/s, not slower than the slowest "
-                f"robot ({slowest:.3g} m/s): the method assumes robots outrun obstacles (paper, Sect. 2.1)"
-            )
+        if speed < slowest:
+            continue
+        if isinstance(obstacle.motion, CrowdMotion):  # one line for the crowd, not one per member
+            fast_walkers.append((obstacle.id, speed))
+            continue
+        warnings.append(
+            f"{scenario.source}: obstacle {obstacle.id} reaches {speed:.3g} m/s, not slower than the slowest "
+            f"robot ({slowest:.3g} m/s): {outrun}"
+        )
+    if fast_walkers:
+        ids = ", ".join(i for i, _ in fast_walkers[:5]) + (", ..." if len(fast_walkers) > 5 else "")
+        top = max(speed for _, speed in fast_walkers)
+        warnings.append(
+            f"{scenario.source}: {len(fast_walkers)} crowd member(s) ({ids}) walk at up to {top:.3g} m/s, not slower "
+            f"than the slowest robot ({slowest:.3g} m/s): {outrun}"
+        )
     for target in scenario.targets:
         chasers = [r for r in scenario.robots if r.target == target.id]
         if not chasers:

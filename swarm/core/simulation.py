@@ -16,6 +16,7 @@ import numpy as np
 
 from swarm.contracts import Observation, Scan, VelocityCommand
 from swarm.core.contacts import PeerPairs, disc_gaps, peer_pairs, shape_surface, swept_still_shapes
+from swarm.core.crowd import Crowd, CrowdMotion, CrowdSpec
 from swarm.core.kinds import EventKind, Outcome, RobotStatus
 from swarm.core.kinematics import DriveState, advance, holonomic_heading, toward_waypoint
 from swarm.core.scenario import Scenario
@@ -43,6 +44,9 @@ class Event:
     detail: str = ""
 
 
+DISCOMFORT = 0.2  # metres: a move closer than this to a body is uncomfortable (CrowdNav's discomfort distance)
+
+
 @dataclass
 class RobotStats:
     steps: int = 0  # ticks in which the robot was active and moved (or held)
@@ -53,6 +57,7 @@ class RobotStats:
     min_clearance_obstacle: float = float("inf")
     min_clearance_robot: float = float("inf")
     missed_ticks: int = 0
+    discomfort_ticks: int = 0  # ticks whose move came closer than DISCOMFORT to a body (CrowdNav's "danger")
     caught: bool = False
     catch_tick: int | None = None
     detected: set[str] = field(default_factory=set)
@@ -92,6 +97,10 @@ class World:
             [self.target_ids.index(r.target) if r.target is not None else -1 for r in scenario.robots], dtype=int
         )
         self._index = {rid: i for i, rid in enumerate(self.robot_ids)}
+        # obstacles that walk with the crowd: stepped each tick from the run's state (swarm.core.crowd)
+        self._crowd_members = np.array(
+            [k for k, o in enumerate(scenario.obstacles) if isinstance(o.motion, CrowdMotion)], dtype=np.int64
+        )
         self.reset()
 
     # -- state -------------------------------------------------------------------------------------------------
@@ -123,10 +132,23 @@ class World:
         self._stateful_targets = {
             k: np.array(t.motion.start, dtype=float) for k, t in enumerate(self.scenario.targets) if t.motion.stateful
         }
+        self.crowd = self._start_crowd(seed)
+        self._robots_before = self.robot_positions.copy()  # a tick ago: the robots' velocities, for the crowd
         self._overlap_obstacle = np.zeros((len(self.robot_ids), len(self.body_ids)), dtype=bool)
         self._overlap_pairs = np.zeros(0, dtype=np.int64)  # i·n + j of the robot pairs (i, j) overlapping now
         self._known = np.zeros((len(self.robot_ids), len(self.body_ids)), dtype=bool)  # ever detected, per robot
         self._evaluate()
+
+    def _start_crowd(self, seed: int) -> Crowd | None:
+        if not len(self._crowd_members):
+            return None
+        obstacles = self.scenario.obstacles
+        members = [(obstacles[k].radius, obstacles[k].motion) for k in self._crowd_members.tolist()]
+        targets = _positions(self.scenario.targets, np.zeros(1))[0]
+        goals = np.full((len(self.robot_ids), 2), np.nan)
+        goals[self.robot_target >= 0] = targets[self.robot_target[self.robot_target >= 0]]
+        spec = self.scenario.crowd or CrowdSpec()
+        return Crowd(spec, members, self.robot_positions, goals, self.robot_radii, robot_rng(seed, "crowd"))
 
     @property
     def time(self) -> float:
@@ -187,11 +209,15 @@ class World:
                 self._shape_chunk = _positions(self.scenario.shapes, times)
             self._chunk_start = start
         targets = self._target_chunk[tick - start]
+        obstacles = self._obstacle_chunk[tick - start]
+        if self.crowd is not None:
+            obstacles = obstacles.copy()
+            obstacles[self._crowd_members] = self.crowd.positions
         if self._stateful_targets:
             targets = targets.copy()
             for k, position in self._stateful_targets.items():
                 targets[k] = position
-        return self._obstacle_chunk[tick - start], targets
+        return obstacles, targets
 
     def shape_outline(self) -> tuple[Outline, list[np.ndarray]]:
         """Every shape as it is now: their outline and each one's vertices."""
@@ -321,6 +347,10 @@ class World:
                 self._stateful_targets[k] = motion.step(
                     position, self.robot_positions, self.scenario.dt, self.scenario.bounds
                 )
+        if self.crowd is not None:  # from the robots where they were: everybody moves at once
+            velocities = (previous - self._robots_before) / self.scenario.dt
+            self.crowd.step(previous, velocities, self.robot_radii, self.scenario.dt)
+        self._robots_before = previous
         self.tick += 1
         self._evaluate((previous, *before))
         return self.events
@@ -552,6 +582,14 @@ class World:
                 stats.min_clearance_robot = min(stats.min_clearance_robot, value)
         for stats in self._stats:
             stats.min_clearance = min(stats.min_clearance_obstacle, stats.min_clearance_robot)
+        if before is not None:
+            closest = np.full(n, np.inf)
+            if gap_obstacle.shape[1]:
+                closest = np.minimum(closest, swept_obstacle.min(axis=1))
+            if n > 1:
+                closest = np.minimum(closest, peers.row_min(peers.swept))
+            for i in np.flatnonzero(self.active & (closest < DISCOMFORT)).tolist():
+                self._stats[i].discomfort_ticks += 1
 
         aimed = self.active & has_target
         if len(self.target_ids):

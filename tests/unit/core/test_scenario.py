@@ -167,7 +167,11 @@ def test_warnings_when_the_papers_speed_assumption_is_broken():
     from swarm.core.scenario_checks import scenario_warnings
 
     for path in sorted(SCENARIOS.glob("*.toml")):
-        assert scenario_warnings(load_scenario(path)) == [], path  # the library respects it
+        warnings = scenario_warnings(load_scenario(path))
+        if path.stem.startswith("crowdnav-"):  # CrowdNav's humans walk as fast as its robot, on purpose: one line
+            assert len(warnings) == 1 and "5 crowd member(s) (h0, h1, h2, h3, h4) walk at up to 1 m/s" in warnings[0]
+            continue
+        assert warnings == [], path  # the library respects it
     slow = load_scenario(SCENARIOS / "paper.toml").with_overrides(moving_step=0.05)
     warned = {w.split(": ")[1].split(" reaches")[0] for w in scenario_warnings(slow)}
     assert {"obstacle 1", "obstacle 2"} <= warned and "obstacle 7" not in warned  # 7 is static
