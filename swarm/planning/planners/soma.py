@@ -87,6 +87,14 @@ class SomaParams:
         doc="a peer may move this many of its observed or our own moving steps this tick; the guard keeps the "
         "margin beyond",
     )
+    foresight: int = spec(
+        0,
+        min=0,
+        max=100,
+        doc="ticks ahead that a moving obstacle's path raises hills (at its position after 2, 3, ... ticks at its "
+        "velocity; not guarded): the map slopes away from where it is going; 0 or 1: the next tick only",
+    )
+    foresight_weight: float = spec(1.0, min=0.0, doc="factor on c of those hills ahead")
     yield_weight: float = spec(
         0.1,
         exclusive_min=0.0,
@@ -184,12 +192,17 @@ class SomaPlanner(Planner):
             )
             predicted = np.where(is_peer[:, None], positions, predicted)
         c = params.c * self._trap.gains(ids)
+        centres, hill_radii, keeps_right = predicted, radii, is_peer
+        if params.foresight > 1 and len(ids):
+            centres, hill_radii, c, reserve, weights, keeps_right = self._paths_ahead(
+                known, predicted, radii, c, reserve, weights, is_peer
+            )
 
         terms = MapTerms.relative_to(
             here,
             target=predicted_target,
-            centres=predicted,
-            radii=radii,
+            centres=centres,
+            radii=hill_radii,
             c=c,
             robot_radius=body.radius,
             alpha=params.alpha,
@@ -202,7 +215,7 @@ class SomaPlanner(Planner):
             keep_right=params.keep_right,
             reserve=reserve,
             guard_weights=weights,
-            keeps_right=is_peer,
+            keeps_right=keeps_right,
             smooth_beyond=params.smooth_beyond,
             lean_right=params.trap_lean if self._trap.escaping else 0.0,
             last_move=self._last_move(observation.tick, here),
@@ -213,8 +226,8 @@ class SomaPlanner(Planner):
         )
         self._map_inputs = {
             "target": predicted_target,
-            "centres": predicted,
-            "radii": radii,
+            "centres": centres,
+            "radii": hill_radii,
             "c": c,
             "shapes": piece_outline,
             "shape_heights": piece_c if piece_outline is not None else None,
@@ -224,6 +237,30 @@ class SomaPlanner(Planner):
         self._last = (observation.tick, here)
         population = here + result.population.view(result.population.real.dtype).reshape(-1, 2)
         return Plan(waypoint=waypoint, fitness=result.best_cost, population=population, trapped=trapped)
+
+    def _paths_ahead(self, known, predicted, radii, c, reserve, weights, is_peer):
+        """Hills where each moving obstacle will be 2 … foresight ticks ahead at its velocity, unguarded (the guard
+        stays on the next tick's position): bodies, their radii, c, reserve, guard weights and keep-right flags."""
+        params, dt = self.params, self.body.dt
+        speed = np.hypot(known.velocities[:, 0], known.velocities[:, 1])
+        moving = np.flatnonzero(~is_peer & (speed * dt > 1e-3))
+        if not len(moving):
+            return predicted, radii, c, reserve, weights, is_peer
+        ahead = np.arange(2, params.foresight + 1, dtype=float)
+        ghosts = known.positions[moving, None, :] + known.velocities[moving, None, :] * dt * ahead[None, :, None]
+        count = len(moving) * len(ahead)
+        n = len(radii)
+        c = np.broadcast_to(np.asarray(c, dtype=float), (n,))
+        reserve = np.zeros(n) if reserve is None else reserve
+        weights = np.ones(n) if weights is None else weights
+        return (
+            np.vstack([predicted, ghosts.reshape(-1, 2)]),
+            np.concatenate([radii, np.repeat(radii[moving], len(ahead))]),
+            np.concatenate([c, np.repeat(c[moving], len(ahead)) * params.foresight_weight]),
+            np.concatenate([reserve, np.zeros(count)]),
+            np.concatenate([weights, np.zeros(count)]),
+            np.concatenate([is_peer, np.zeros(count, dtype=bool)]),
+        )
 
     def _with_markers(
         self, tick: int, here: np.ndarray, trapped: bool, pieces: SurfacePieces

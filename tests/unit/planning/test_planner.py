@@ -225,3 +225,17 @@ def test_the_guard_of_a_smaller_id_peers_reach_is_soft_only_while_boxed_in():
     assert weights(open_arena, peers_and([(0.0, -2.3, 1.0)])) == [1.0, 1.0]
     # the arena's bounds box us in like an obstacle
     assert weights((-50.0, -0.9, 50.0, 50.0), peers_and([])) == pytest.approx([0.1, 1.0])
+
+
+def test_foresight_raises_hills_along_where_a_moving_obstacle_is_going():
+    """A body walking down at 0.5 m/tick from (5, 5): with foresight 4 the map rises where it will be in 2-4 ticks
+    (on x = 5, y = 4 … 3) far more than where it came from (hills have long tails)."""
+    ahead, behind = np.array([[5.0, 3.5]]), np.array([[5.0, 6.5]])
+    values = {}
+    for foresight in (0, 4):
+        soma = planner(foresight=foresight)
+        for tick, y in ((0, 5.5), (1, 5.0)):
+            soma.plan(observation(tick, obstacles=[("walker", (5.0, y), 0.4)]))
+        values[foresight] = (float(soma.map_values(ahead)[0]), float(soma.map_values(behind)[0]))
+    rise_ahead, rise_behind = values[4][0] - values[0][0], values[4][1] - values[0][1]
+    assert rise_ahead > 2 * rise_behind > 0, values
