@@ -58,7 +58,13 @@ def run_agent_process(
     """Drive one robot until the run ends; the exit code. ``driver`` builds what answers each observation from the
     join reply (default: the scenario's planner; the ROS 2 bridge passes its own); ``log`` writes one line."""
     # Zenoh only here: the agent template imports this module before it forks, and must never load Zenoh
-    from swarm.process.zenoh_transport import ZenohTransport, agent_config, use_one_runtime_thread
+    from swarm.process.zenoh_transport import (
+        SessionRefused,
+        ZenohTransport,
+        agent_config,
+        refusal,
+        use_one_runtime_thread,
+    )
 
     inbox = ThreadInbox()
     stopping: list[int] = []
@@ -82,7 +88,11 @@ def run_agent_process(
                 lambda: agent_config(options.connect, options.zenoh_config, options.credentials),
                 retry_for=options.join_timeout,
                 should_stop=lambda: bool(stopping),
+                probe=options.connect,
             )
+        except SessionRefused:
+            log(refusal(options.connect, options.credentials))
+            return Exit.REFUSED
         except ConnectionError as exc:
             refused = f" (or it refused {options.credentials.user}'s credentials)" if options.credentials else ""
             log(f"cannot reach {options.connect}{refused}: {exc}")

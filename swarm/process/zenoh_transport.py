@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -18,7 +19,16 @@ from swarm.protocol import MAX_PAYLOAD
 from swarm.protocol.access import access_control, input_limits
 from swarm.session.transport import Query, Sample
 
-__all__ = ["ZenohTransport", "agent_config", "ros_config", "router_config", "use_one_runtime_thread", "world_config"]
+__all__ = [
+    "SessionRefused",
+    "ZenohTransport",
+    "agent_config",
+    "refusal",
+    "ros_config",
+    "router_config",
+    "use_one_runtime_thread",
+    "world_config",
+]
 
 # Every Zenoh runtime of the process handed over to the application runtime (one worker thread): receiving,
 # sending and the network tasks share one thread, so a message does not wake a thread that wakes another.
@@ -103,6 +113,40 @@ def router_config(
     return config
 
 
+REFUSALS = 3  # sessions refused in a row by a listening endpoint before we say it refused us
+
+
+class SessionRefused(ConnectionError):
+    """The endpoint accepts connections but refused the Zenoh session: most likely the login (the credentials are
+    another run's, a stale password, or none where the run has credentials), or it is not a Zenoh endpoint."""
+
+
+def _answers(connect: str, timeout: float = 0.5) -> bool:
+    """Something accepts TCP connections at a ``tcp/`` or ``tls/`` endpoint (a Zenoh listener does)."""
+    protocol, _, address = connect.partition("/")
+    host, _, port = address.rpartition(":")
+    if protocol not in ("tcp", "tls") or not port.isdigit():
+        return False
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            return True
+    except OSError:
+        return False
+
+
+def refusal(connect: str, credentials: Credentials | None) -> str:
+    """The one line for a :class:`SessionRefused`."""
+    if credentials is None:
+        return (
+            f"{connect} refused a session without credentials: the run has credentials (give --credentials), "
+            "or it is not a Zenoh endpoint"
+        )
+    return (
+        f"{connect} refused {credentials.user}'s credentials: it answers, but not to them (credentials of another "
+        "run or an old password? the run's credentials directory has the current ones), or it is not a Zenoh endpoint"
+    )
+
+
 def ros_config(connect: str) -> zenoh.Config:
     """The ROS 2 side's session of a bridge: a client of the rmw_zenoh router that ROS 2 nodes use."""
     return _config("client", connect=[connect])
@@ -140,16 +184,26 @@ class ZenohTransport:
         *,
         retry_for: float = 0.0,
         should_stop: Callable[[], bool] = lambda: False,
+        probe: str | None = None,
     ) -> ZenohTransport:
-        """Open a session; a client whose endpoint is not up yet fails at once, so retry for ``retry_for`` s."""
+        """Open a session; a client whose endpoint is not up yet fails at once, so retry for ``retry_for`` s.
+        ``probe``: the endpoint a client connects to; when it accepts TCP connections yet refuses the session
+        ``REFUSALS`` times in a row (or at the deadline, the last time), :class:`SessionRefused` rather than retrying
+        until the deadline (Zenoh gives the same error for a refused login as for nobody listening)."""
         deadline = time.monotonic() + retry_for
         delay = 0.05
+        refusals = 0
         while True:
             try:
                 return cls(zenoh.open(config_factory()))
             except zenoh.ZError as exc:
-                if time.monotonic() >= deadline or should_stop():
-                    raise ConnectionError(str(exc).split(" at ")[0]) from None
+                message = str(exc).split(" at ")[0]
+                refusals = refusals + 1 if probe is not None and _answers(probe) else 0
+                out_of_time = time.monotonic() >= deadline or should_stop()
+                if refusals >= REFUSALS or (refusals and out_of_time):
+                    raise SessionRefused(message) from None
+                if out_of_time:
+                    raise ConnectionError(message) from None
                 time.sleep(delay)
                 delay = min(delay * 2, 0.5)
 

@@ -22,7 +22,7 @@ from swarm.log import say
 from swarm.process.credentials import Credentials
 from swarm.process.preload import preload, wait_for
 from swarm.process.signals import stop_signals
-from swarm.process.zenoh_transport import ZenohTransport, agent_config
+from swarm.process.zenoh_transport import SessionRefused, ZenohTransport, agent_config, refusal
 from swarm.protocol import Info, Keys, Phase, ProtocolError, decode
 from swarm.protocol.codec import MAX_WORLD_PAYLOAD
 from swarm.recording.intake import GAP_CAUSE, Intake
@@ -88,7 +88,11 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
                 lambda: agent_config(options.connect, options.zenoh_config, options.credentials),
                 retry_for=options.join_timeout,
                 should_stop=lambda: stop["signal"],
+                probe=options.connect,
             )
+        except SessionRefused:
+            _log(refusal(options.connect, options.credentials))
+            return Exit.REFUSED
         except ConnectionError as exc:
             refused = f" (or it refused {options.credentials.user}'s credentials)" if options.credentials else ""
             _log(f"cannot reach {options.connect}{refused}: {exc}")

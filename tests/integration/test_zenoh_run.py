@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.support.procs import ROOT, alive, children_of, endpoint, spawn, stop, wait_for_text
+from tests.support.procs import ROOT, alive, children_of, credentials_of, endpoint, spawn, stop, wait_for_text
 
 PAPER = str(ROOT / "scenarios" / "paper.toml")
 THREE = str(ROOT / "tests" / "scenarios" / "three.toml")
@@ -102,19 +102,54 @@ def test_an_unknown_robot_is_refused_with_a_reason(tmp_path):
 
 
 def test_an_agent_whose_credentials_the_world_does_not_know_cannot_connect(tmp_path):
+    import json
+
     where = endpoint()
     world = spawn(["world", PAPER, "--listen", where, "--run-id", "y", "--join-timeout", "5"])
     log = tmp_path / "agent.log"
+    # a login the world's users never hold (written apart from the run's directory, which the world reads)
+    forged = tmp_path / "robot-nobody.json"
+    login = json.loads(credentials_of("y", "robot-r0", ["r0"]).read_text())
+    forged.write_text(json.dumps({**login, "user": "robot-nobody", "password": "made-up"}))
     try:
-        time.sleep(1.0)  # the world has read its users: robot-nobody is not one of them
         agent = spawn(
-            ["agent", "--connect", where, "--run-id", "y", "--robot", "nobody", "--join-timeout", "2"], log=log
-        )
-        assert agent.wait(timeout=30) == 3
+            ["agent", "--connect", where, "--run-id", "y", "--robot", "nobody", "--credentials", str(forged),
+             "--join-timeout", "10"], log=log,
+        )  # fmt: skip
+        assert agent.wait(timeout=30) == 4  # refused, not unreachable: the world's listener answers
         text = log.read_text()
-        assert f"cannot reach {where} (or it refused robot-nobody's credentials)" in text and "Traceback" not in text
+        assert f"{where} refused robot-nobody's credentials" in text and "Traceback" not in text
     finally:
         stop(world)
+
+
+def test_an_agent_with_a_stale_password_is_told_at_once_that_the_world_refused_it(tmp_path):
+    """The right robot, a password of an earlier run's credentials: refused within seconds, not after the join
+    timeout, with a line that says so (exit code 4); no world at all is still 'cannot reach' (exit code 3)."""
+    import json
+
+    where = endpoint()
+    world = spawn(["world", PAPER, "--listen", where, "--run-id", "stale", "--join-timeout", "20"])
+    stale = tmp_path / "robot-r0.json"
+    login = json.loads(credentials_of("stale", "robot-r0", ["r0"]).read_text())
+    stale.write_text(json.dumps({**login, "password": "an-old-password"}))
+    log = tmp_path / "agent.log"
+    try:
+        time.sleep(1.0)  # the world listens
+        started = time.monotonic()
+        agent = spawn(["agent", "--connect", where, "--run-id", "stale", "--robot", "r0", "--credentials", str(stale),
+                       "--join-timeout", "30"], log=log)  # fmt: skip
+        assert agent.wait(timeout=30) == 4
+        assert time.monotonic() - started < 10, "waited for the join timeout instead"
+        text = log.read_text()
+        assert f"{where} refused robot-r0's credentials: it answers, but not to them" in text, text
+        assert "Traceback" not in text
+    finally:
+        stop(world)
+    nobody = endpoint()
+    agent = spawn(["agent", "--connect", nobody, "--run-id", "stale", "--robot", "r0", "--credentials", str(stale),
+                   "--join-timeout", "2"], log=log)  # fmt: skip
+    assert agent.wait(timeout=30) == 3 and f"cannot reach {nobody}" in log.read_text()
 
 
 @pytest.mark.parametrize(
