@@ -336,9 +336,10 @@ class WorldHost:
         if now >= self._next_progress:
             self._next_progress = now + defaults.PROGRESS_EVERY
             caught = sum(1 for s in self.world.stats.values() if s.caught)
+            contacts = collision_totals(self.world.stats)
             self._log(
                 f"tick {self.world.tick}/{self.scenario.max_ticks}: {caught} of {len(self.drivers)} robot(s) caught, "
-                f"{collision_totals(self.world.stats)['obstacle']} obstacle collision(s)"
+                f"collisions: {contacts['obstacle']} with obstacles, {contacts['robot']} between robots"
             )
         self._tick_open = True
         self._tick_started = now

@@ -340,3 +340,18 @@ def test_a_world_does_not_start_where_one_for_its_run_id_is_alive():
     run = MemoryRun(PAPER, settings())  # its loop holds the run's world token
     with pytest.raises(WorldConflict, match="a world for run 'mem' is already alive"):
         WorldLoop(run.host, run.network.transport(), run.network.inbox(), run.logs.append)
+
+
+def test_the_progress_line_counts_collisions_with_obstacles_and_between_robots(monkeypatch):
+    """Robot-robot contacts appear in the progress lines, not only obstacle contacts: greedy robots on a circle
+    swap collide in the centre."""
+    from swarm import defaults
+
+    monkeypatch.setattr(defaults, "PROGRESS_EVERY", 0.0)  # a line every tick
+    scenario = load_scenario(ROOT / "scenarios" / "circle-swap-8.toml").with_planner("greedy")
+    run = MemoryRun(scenario, settings())
+    run.agents(*(r.id for r in scenario.robots))
+    run.run()
+    lines = [line for line in run.logs if "robot(s) caught" in line]
+    assert lines and all(re.search(r"collisions: \d+ with obstacles, \d+ between robots$", line) for line in lines)
+    assert int(re.search(r"(\d+) between robots$", lines[-1]).group(1)) > 0, lines[-1]
