@@ -28,6 +28,7 @@ TX_QUEUE_BATCHES = 16  # the world's send queue per link, in batches of 64 KiB (
 # recording
 MAP_EVERY = 20  # ticks between two imaginary maps of a robot in its debug data
 MAP_HALF_WIDTH = 6.0  # metres around the robot that its debug map covers
+MAPS_RECORDED = 8  # robots whose imaginary maps a recording holds without --maps (the first ones; one 3-D view each)
 MAP_CELLS = 25  # grid cells per side of a debug map
 FLUSH_EVERY = 1.0  # seconds between flushes of the recording file (a killed recorder loses at most this)
 LIVE_FLUSH_EVERY = 0.2  # the same with a live viewer attached

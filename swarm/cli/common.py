@@ -19,6 +19,7 @@ __all__ = [
     "non_negative_int",
     "positive_float",
     "positive_int",
+    "robot_choice",
     "robot_id",
     "run_id",
     "some",
@@ -84,6 +85,18 @@ def _identifier(what: str) -> Callable[[str], str]:
 
 run_id = _identifier("run id")
 robot_id = _identifier("robot id")
+
+
+def robot_choice(text: str) -> str:
+    """``all``, or robot ids separated by commas (``--maps r0,r3``): checked as ids here, against the run's robots
+    where they are known."""
+    from swarm.ids import ALL
+
+    if text == ALL:
+        return text
+    for name in text.split(","):
+        robot_id(name)
+    return text
 
 
 def check_writable(path: str | None, what: str) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from swarm import defaults
-from swarm.cli.common import check_writable, endpoint, positive_float, robot_id, run_id
+from swarm.cli.common import check_writable, endpoint, positive_float, robot_choice, run_id
 from swarm.cli.flags import add_login_flags
 from swarm.cli.login import login
 
@@ -25,11 +25,12 @@ def register(verbs: argparse._SubParsersAction) -> None:
     record.add_argument("--join-timeout", type=positive_float, default=defaults.JOIN_TIMEOUT)
     record.add_argument("--viewer", action="store_true", help="also stream live to a spawned viewer")
     record.add_argument(
-        "--map-robot",
-        metavar="ID",
-        type=robot_id,
+        "--maps",
+        metavar="IDS",
+        type=robot_choice,
         default=None,
-        help="the robot whose imaginary map the 3-D view shows (default: the first)",
+        help="whose imaginary maps to record and show, robot ids separated by commas or 'all' "
+        f"(default: the first {defaults.MAPS_RECORDED})",
     )
     record.add_argument("--zenoh-config", metavar="FILE", default=None)
     add_login_flags(record, "the recorder's credentials file (recorder.json of the run's credentials)")
@@ -55,7 +56,7 @@ def record_verb(args: argparse.Namespace) -> int:
             join_timeout=args.join_timeout,
             viewer=args.viewer,
             zenoh_config=args.zenoh_config,
-            map_robot=args.map_robot,
+            maps=args.maps,
             credentials=login(args, "recorder"),
         )
     )

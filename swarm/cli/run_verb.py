@@ -6,8 +6,9 @@ import argparse
 
 from swarm import defaults
 from swarm.cli import scenario_args as scenarios
-from swarm.cli.common import UsageError, check_writable, endpoint, non_negative_int, robot_id, run_id, some
+from swarm.cli.common import UsageError, check_writable, endpoint, non_negative_int, robot_choice, run_id, some
 from swarm.cli.flags import add_login_flags, add_scenario_flags, add_timing_flags
+from swarm.ids import chosen
 
 __all__ = ["register"]
 
@@ -41,11 +42,12 @@ def register(verbs: argparse._SubParsersAction) -> None:
         help=f"with --record: log each robot's imaginary map every K ticks (0: never; default {defaults.MAP_EVERY})",
     )
     run.add_argument(
-        "--map-robot",
-        metavar="ID",
-        type=robot_id,
+        "--maps",
+        metavar="IDS",
+        type=robot_choice,
         default=None,
-        help="with --record: the robot whose imaginary map the 3-D view shows (default: the first)",
+        help="with --record: whose imaginary maps to record and show, robot ids separated by commas or 'all' "
+        f"(default: the first {defaults.MAPS_RECORDED})",
     )
     add_login_flags(run, "keep the run's credentials in this directory (default: a private one, removed at the end)")
     add_timing_flags(run)
@@ -59,15 +61,19 @@ def run_verb(args: argparse.Namespace) -> int:
     scenario = scenarios.load(args, warn=True)
     recording_flags = [
         flag
-        for flag, value in (("--viewer", args.viewer), ("--map-every", args.map_every), ("--map-robot", args.map_robot))
+        for flag, value in (("--viewer", args.viewer), ("--map-every", args.map_every), ("--maps", args.maps))
         if value not in (None, False)
     ]
     if args.record is None and recording_flags:
         raise UsageError(f"{recording_flags[0]} applies to a recording: add --record PATH")
     check_writable(args.record, "recording")
     check_writable(args.report, "report")
-    robots = {x.id for x in scenario.robots}
-    for flag, named in [("--external", r) for r in args.external] + [("--map-robot", args.map_robot)]:
-        if named is not None and named not in robots:
-            raise UsageError(f"{flag} {named}: no such robot (robots: {some(r.id for r in scenario.robots)})")
+    robots = [x.id for x in scenario.robots]
+    for named in args.external:
+        if named not in robots:
+            raise UsageError(f"--external {named}: no such robot (robots: {some(robots)})")
+    try:
+        chosen(robots, args.maps, defaults.MAPS_RECORDED)
+    except ValueError as exc:
+        raise UsageError(f"--maps {args.maps}: {exc} (robots: {some(robots)})") from None
     return launch(RunOptions.from_args(args), ScenarioFacts.of(scenario))

@@ -24,6 +24,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from swarm import defaults
+from swarm.ids import chosen
 from swarm.log import say
 from swarm.process.children import spawn_child, stop_all
 from swarm.process.credentials import ensure_credentials, role_file, run_users
@@ -42,6 +44,8 @@ class Run:
 
     def __init__(self, options: RunOptions, scenario: ScenarioFacts):
         self.options, self.scenario = options, scenario
+        # the robots whose imaginary maps the recording keeps (ValueError for an id the scenario lacks)
+        self.mapped = set(chosen(list(scenario.robot_ids), options.maps, defaults.MAPS_RECORDED))
         self.endpoint = options.listen or f"tcp/127.0.0.1:{free_port()}"
         self.run_id = options.run_id or f"run-{secrets.token_hex(4)}"
         self.python = [sys.executable, "-m", "swarm.cli"]
@@ -96,12 +100,14 @@ class Run:
             ]
             + login
             + (["--viewer"] if o.viewer else [])
-            + (["--map-robot", o.map_robot] if o.map_robot else [])
+            + (["--maps", o.maps] if o.maps else [])
         )
 
     def _agent_argv(self, robot: str, login: list[str]) -> list[str]:
         o = self.options
-        debug = ["--debug", "--map-every", str(o.map_every)] if o.record else []
+        # only the robots whose maps are recorded compute and send them
+        map_every = o.map_every if robot in self.mapped else 0
+        debug = ["--debug", "--map-every", str(map_every)] if o.record else []
         argv = ["agent", "--connect", self.endpoint, "--run-id", self.run_id, "--robot", robot]
         return argv + ["--join-timeout", repr(o.timing.join_timeout), *login] + debug + list(o.extra_agent_args)
 

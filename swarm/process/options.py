@@ -92,7 +92,7 @@ class RunOptions:
     run_id: str | None = None
     viewer: bool = False
     map_every: int = defaults.MAP_EVERY
-    map_robot: str | None = None
+    maps: str | None = None  # whose imaginary maps to record (swarm.ids.chosen; None: the first few)
     extra_world_args: tuple[str, ...] = ()
     extra_agent_args: tuple[str, ...] = ()
     credentials: str | None = None  # a directory to keep the run's credentials in (default: a private one, removed)
@@ -114,7 +114,7 @@ class RunOptions:
             run_id=args.run_id,
             viewer=args.viewer,
             map_every=defaults.MAP_EVERY if args.map_every is None else args.map_every,
-            map_robot=args.map_robot,
+            maps=args.maps,
             credentials=args.credentials,
             insecure=args.insecure,
         )

@@ -30,13 +30,19 @@ def record_bench(
             strips.append(np.asarray(path_xy, dtype=np.float32))
             colours.append(entities.robot_colour(k))
     if strips:
+        rec.log(entities.BENCH_ROBOTS, rr.LineStrips2D(strips, colors=colours, radii=[0.03]), static=True)
+    if bodies:  # the obstacles' and targets' paths: one batch, each strip labelled (one entity each would not scale)
+        names = list(bodies)
         rec.log(
-            f"{entities.BENCH_TRAJECTORIES}/robots", rr.LineStrips2D(strips, colors=colours, radii=[0.03]), static=True
+            entities.BENCH_BODIES,
+            rr.LineStrips2D(
+                [np.asarray(bodies[name], dtype=np.float32) for name in names],
+                colors=[entities.Colour.TARGET if n.startswith("target") else entities.Colour.OBSTACLE for n in names],
+                radii=[0.05],
+                labels=names,
+            ),
+            static=True,
         )
-    for name, path_xy in (bodies or {}).items():
-        colour = entities.Colour.TARGET if name.startswith("target") else entities.Colour.OBSTACLE
-        strip = rr.LineStrips2D([np.asarray(path_xy, dtype=np.float32)], colors=[colour], radii=[0.05], labels=[name])
-        rec.log(f"{entities.BENCH_TRAJECTORIES}/{name.replace(' ', '_')}", strip, static=True)
     records = summary["per_run"]
     steps = np.array([r["steps"] if r["caught"] else 0 for r in records], dtype=np.float64)
     seeds = np.array([r["seed"] for r in records], dtype=np.float64)

@@ -5,7 +5,6 @@ costs little CPU next to the robots it records."""
 from __future__ import annotations
 
 import binascii
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -17,12 +16,13 @@ from msgspec import UNSET
 from swarm import defaults
 from swarm.core.kinds import EventKind
 from swarm.geometry.map_files import MAX_SIDE
+from swarm.ids import chosen
 from swarm.protocol import Error, Info, ProtocolError, RobotState, ShapeState, State, Status
 from swarm.protocol.codec import unpack_f32
 from swarm.protocol.convert import DebugData
 from swarm.protocol.messages import InfoMap
 from swarm.recording import entities
-from swarm.recording.blueprint import run_blueprint
+from swarm.recording.blueprint import map_places, run_blueprint
 from swarm.recording.intake import GAP_CAUSE
 from swarm.recording.stream import RecordingFile
 
@@ -57,7 +57,7 @@ def warm_up() -> None:
     """What rerun and pyarrow defer to their first use (pyarrow imports pandas, when installed, on its first array:
     ~170 ms measured here), done ahead, off the critical path."""
     rr.TimeColumn("tick", sequence=[0])
-    run_blueprint(["r"], None, defaults.MAP_HALF_WIDTH)
+    run_blueprint(["r"], defaults.MAP_HALF_WIDTH)
 
 
 class _ColumnBuffer:
@@ -93,6 +93,7 @@ class _ColumnBuffer:
 
 
 _TRIANGLES: dict[int, np.ndarray] = {}
+_NO_CLASSES = np.zeros(0, dtype=np.uint16)
 
 
 def _triangles(n: int) -> np.ndarray:
@@ -146,6 +147,83 @@ class _ScanLayout:
     owner: np.ndarray
     angles: np.ndarray
     reach: np.ndarray
+    classes: np.ndarray  # each robot's class id (its instance)
+
+
+def _robot_classes(ids: Sequence[str], alpha: int) -> rr.AnnotationContext:
+    """Class id k: the k-th robot, its id as the label and its colour (with ``alpha``)."""
+    return rr.AnnotationContext(
+        [rr.AnnotationInfo(id=k, label=rid, color=(*entities.robot_colour(k)[:3], alpha)) for k, rid in enumerate(ids)]
+    )
+
+
+class _Instances:
+    """The ids of one kind of body in instance order: the info's first, then any that a state brings and the info
+    did not list. Instance k of a batch (``world/robots/bodies``...) is ``ids[k]`` at every tick, so selecting an
+    instance in the viewer selects one robot for the whole run."""
+
+    def __init__(self, ids: Sequence[str]):
+        self.ids: list[str] = []
+        self.slot: dict[str, int] = {}
+        self.add(ids)
+
+    def add(self, ids: Sequence[str]) -> bool:
+        """Whether any of ``ids`` was new (and is now the last instance)."""
+        new = [i for i in dict.fromkeys(ids) if i not in self.slot]
+        for i in new:
+            self.slot[i] = len(self.ids)
+            self.ids.append(i)
+        return bool(new)
+
+    def slots(self, ids: Sequence[str]) -> np.ndarray:
+        return np.fromiter((self.slot[i] for i in ids), dtype=np.int64, count=len(ids))
+
+    def spread(self, ids: Sequence[str], values: Any, dtype: Any = np.float32) -> np.ndarray:
+        """``values`` (one row each of ``ids``) laid out in instance order; instances missing from ``ids`` get
+        NaN. A state of our world lists every body in the info's order, so that case is a plain copy."""
+        values = np.asarray(values, dtype=dtype)
+        if len(ids) == len(self.ids) and list(ids) == self.ids:
+            return values
+        out = np.full((len(self.ids), *values.shape[1:]), np.nan, dtype=dtype)
+        out[self.slots(ids)] = values
+        return out
+
+
+class _PlanningRows:
+    """The robots' planning data, one row per tick for all robots. Each robot's data of a tick arrives on its own
+    (attached to the next state, or a later one when its command was late), so a tick's row is sent once the
+    state ``SETTLE`` ticks later has arrived; a robot's data that comes later still is added to its tick's row,
+    and the whole row is sent again (the later row at a time is the one the viewer shows), for ``RECALL`` ticks."""
+
+    SETTLE = 2
+    RECALL = 64
+
+    def __init__(self) -> None:
+        self.ticks: dict[int, dict[int, DebugData]] = {}  # tick -> robot's instance -> its data
+        self.unsent: set[int] = set()
+        self.newest = -1  # the newest state's tick
+
+    def add(self, slot: int, debug: DebugData) -> None:
+        if debug.tick < self.newest - self.RECALL:
+            return  # its tick's row is long sent and forgotten: the robot's data is missing there
+        self.ticks.setdefault(debug.tick, {})[slot] = debug
+        self.unsent.add(debug.tick)
+
+    def ready(self, newest: int) -> list[tuple[int, dict[int, DebugData]]]:
+        """The rows to send now that the state of tick ``newest`` is in (and the oldest ones are forgotten)."""
+        self.newest = max(self.newest, newest)
+        due = sorted(t for t in self.unsent if t <= self.newest - self.SETTLE)
+        return self._take(due)
+
+    def rest(self) -> list[tuple[int, dict[int, DebugData]]]:
+        return self._take(sorted(self.unsent))
+
+    def _take(self, due: list[int]) -> list[tuple[int, dict[int, DebugData]]]:
+        self.unsent.difference_update(due)
+        rows = [(t, self.ticks[t]) for t in due]
+        for t in [t for t in self.ticks if t < self.newest - self.RECALL]:
+            del self.ticks[t]
+        return rows
 
 
 class RunRecorder:
@@ -155,32 +233,38 @@ class RunRecorder:
         info: Info,
         *,
         viewer_port: int | None = None,
-        map_robot: str | None = None,
+        maps: str | None = None,
         map_half_width: float = defaults.MAP_HALF_WIDTH,
     ):
-        robots = [r.id for r in info.robots]
+        """``maps`` chooses whose imaginary maps are recorded (``all``, ``a,b``; None: the first
+        ``defaults.MAPS_RECORDED``); ValueError if it names a robot the info lacks."""
         self.info = info
+        self.robots = _Instances([r.id for r in info.robots])
+        self.targets = _Instances([t.id for t in info.targets])
+        mapped = chosen(self.robots.ids, maps, defaults.MAPS_RECORDED)
+        self.mapped = set(mapped)
         self.map_half_width = map_half_width
-        blueprint = run_blueprint(robots, map_robot, map_half_width)
+        blueprint = run_blueprint(mapped, map_half_width)
         self.file = RecordingFile(path, "swarm", info.run_id, blueprint, viewer_port=viewer_port)
         self.rec = self.file.rec
-        self.colours = {rid: entities.robot_colour(k) for k, rid in enumerate(robots)}
+        for rid, (x, y) in map_places(mapped, map_half_width).items():
+            self.rec.log(entities.imaginary_map(rid), rr.Transform3D(translation=[x, y, 0.0]), static=True)
         self.radius = {r.id: float(r.radius) for r in info.robots}
+        self._sensor_range = {r.id: float(r.sensor_range) for r in info.robots}
         self._last: dict[str, tuple[float, float]] = {}  # robot or target -> where it was at the last state
         self.dt = float(info.dt)
         self.buffer = _ColumnBuffer()
+        self.planning = _PlanningRows()
         self._styled: set[str] = set()
         self._mesh_cells: dict[str, int] = {}  # robot -> the grid size its static triangles are for
         self._mesh_warned: set[str] = set()
         self._moving_shapes = {shape.id for shape in (info.shapes or ()) if shape.moving}
-        self._heading_length = {r.id: max(HEADING_LENGTH * float(r.radius), HEADING_MIN_LENGTH) for r in info.robots}
         # lidar robots: each beam's angle from the heading, and the range no reading may exceed
         self._beam_angles = {
             r.id: np.float64(r.sensor.angle_min) + np.arange(int(r.sensor.beams)) * np.float64(r.sensor.angle_increment)
             for r in info.robots
             if r.sensor is not UNSET and r.sensor.kind == "lidar" and r.sensor.beams is not UNSET
         }
-        self._sensor_range = {r.id: float(r.sensor_range) for r in info.robots}
         self._scan_warned: set[str] = set()
         self._scan_layouts: dict[tuple[str, ...], _ScanLayout] = {}
         self._map_problems: list[str] = []  # said in the event log at tick 0
@@ -189,6 +273,9 @@ class RunRecorder:
     @property
     def viewer_error(self) -> str | None:
         return self.file.viewer_error
+
+    def colour(self, rid: str) -> tuple[int, int, int, int]:
+        return entities.robot_colour(self.robots.slot[rid])
 
     def _time(self, tick: int) -> None:
         self.rec.set_time("tick", sequence=tick)
@@ -218,50 +305,64 @@ class RunRecorder:
         if self.info.obstacles:
             labels = [o.id for o in self.info.obstacles]
             self.rec.log(entities.OBSTACLES, rr.Ellipses2D.from_fields(labels=labels, line_radii=[0.05]), static=True)
-        for robot in self.info.robots:
-            rid, colour = robot.id, self.colours[robot.id]
-            for metric, name in (
-                ("distance_to_target", "distance to target (m)"),
-                ("clearance", "clearance (m)"),
-                ("plan_ms", "plan time (ms)"),
-            ):
-                self.rec.log(
-                    entities.metric(metric, rid), rr.SeriesLines(colors=[colour], names=[f"{rid} {name}"]), static=True
-                )
-            radius, reach = robot.radius, robot.sensor_range
-            self.rec.log(
-                entities.robot(rid, "body"),
-                rr.Ellipses2D.from_fields(
-                    colors=[colour], labels=[rid], line_radii=[0.06], half_sizes=[(radius, radius)]
-                ),
-                static=True,
-            )
-            self.rec.log(
-                entities.robot(rid, "sensor"),
-                rr.Ellipses2D.from_fields(
-                    colors=[entities.Colour.SENSOR], line_radii=[0.02], half_sizes=[(reach, reach)]
-                ),
-                static=True,
-            )
-            self.rec.log(
-                entities.robot(rid, "population"),
-                rr.Points2D.from_fields(radii=[0.03], colors=[entities.Colour.POPULATION]),
-                static=True,
-            )
-            self.rec.log(
-                entities.robot(rid, "waypoint"),
-                rr.Points2D.from_fields(radii=[0.08], colors=[entities.Colour.WAYPOINT]),
-                static=True,
-            )
+        for entity, style in (
+            (entities.POPULATIONS, rr.Points2D.from_fields(radii=[0.03], colors=[entities.Colour.POPULATION])),
+            (entities.WAYPOINTS, rr.Points2D.from_fields(radii=[0.08], colors=[entities.Colour.WAYPOINT])),
+            (entities.HEADINGS, rr.Arrows2D.from_fields(radii=[HEADING_LINE])),
+            (entities.SCANS, rr.Points2D.from_fields(radii=[SCAN_POINT])),
+        ):
+            self.rec.log(entity, style, static=True)
+        self._log_robot_styles()
+        self._log_target_styles()
         # At tick 0, not static: a static event log would hide every later event.
         self._time(0)
         self._text(
-            f"run {self.info.run_id}: scenario {self.info.scenario}, {len(self.colours)} robot(s), "
+            f"run {self.info.run_id}: scenario {self.info.scenario}, {len(self.robots.ids)} robot(s), "
             f"seed {self.info.seed}",
             "INFO",
         )
         for problem in self._map_problems:
             self._text(problem, "WARN")
+
+    def _log_robot_styles(self) -> None:
+        """What every robot batch draws each robot with, static, one item per instance: logged again (replacing
+        the last) when a state brings a robot the info did not list."""
+        ids = self.robots.ids
+        colours = [entities.robot_colour(k) for k in range(len(ids))]
+        radii = np.array([self.radius.get(rid, 0.0) for rid in ids], dtype=np.float32)
+        reach = np.array([self._sensor_range.get(rid, 0.0) for rid in ids], dtype=np.float32)
+        # class id k names and colours robot k wherever an instance carries it (scans, populations, waypoints)
+        self.rec.log(entities.ROBOTS, _robot_classes(ids, 255), static=True)
+        self.rec.log(entities.SCANS, _robot_classes(ids, SCAN_ALPHA), static=True)
+        self.rec.log(
+            entities.BODIES,
+            rr.Ellipses2D.from_fields(
+                half_sizes=np.stack([radii, radii], 1),
+                colors=colours,
+                labels=ids,
+                class_ids=np.arange(len(ids), dtype=np.uint16),
+                line_radii=[0.06],
+            ),
+            static=True,
+        )
+        self.rec.log(
+            entities.SENSORS,
+            rr.Ellipses2D.from_fields(
+                half_sizes=np.stack([reach, reach], 1), colors=[entities.Colour.SENSOR], line_radii=[0.02]
+            ),
+            static=True,
+        )
+        self._heading_length = np.maximum(HEADING_LENGTH * radii, HEADING_MIN_LENGTH)
+        for name in ("distance_to_target", "clearance", "plan_ms"):
+            self.rec.log(entities.metric(name), rr.SeriesLines(colors=colours, names=ids), static=True)
+
+    def _log_target_styles(self) -> None:
+        if self.targets.ids:
+            self.rec.log(
+                entities.TARGETS,
+                rr.Points2D.from_fields(radii=[0.4], colors=[entities.Colour.TARGET], labels=self.targets.ids),
+                static=True,
+            )
 
     def _log_occupancy_map(self, occupancy: InfoMap) -> None:
         """The scenario's map, once, static: its boundary as segments (``world/map/surface``) over its occupied cells
@@ -337,36 +438,17 @@ class RunRecorder:
             )
         if state.shapes:
             self._shapes(tick, state.shapes)
-        for t in state.targets:
-            entity = entities.target(t.id)
-            self._style(
-                entity, lambda t=t: rr.Points2D.from_fields(radii=[0.4], colors=[entities.Colour.TARGET], labels=[t.id])
-            )
-            add(entity, rr.Points2D, tick, 1, positions=[t.position])
-        scanned: list[RobotState] = []
-        for r in state.robots:
-            rid, here = r.id, [r.position]
-            if rid not in self.radius:  # a robot the world's info did not list: sized from the state, once
-                self.radius[rid] = float(r.radius)
-                self._style(
-                    entities.robot(rid, "body"),
-                    lambda r=r: rr.Ellipses2D.from_fields(
-                        half_sizes=[(r.radius,) * 2], line_radii=[0.06], labels=[r.id]
-                    ),
-                )
-            add(entities.robot(rid, "body"), rr.Ellipses2D, tick, 1, centers=here)
-            add(entities.robot(rid, "sensor"), rr.Ellipses2D, tick, 1, centers=here)
-            if r.heading is not UNSET:
-                self._heading(tick, r)
-            if r.scan_f32 is not UNSET:
-                scanned.append(r)
-            if r.target_distance is not None:
-                add(entities.metric("distance_to_target", rid), rr.Scalars, tick, 1, scalars=[r.target_distance])
-            if r.clearance is not None:
-                add(entities.metric("clearance", rid), rr.Scalars, tick, 1, scalars=[r.clearance])
-        if scanned:
-            self._scans(tick, scanned)
+        if state.targets:
+            ids = [t.id for t in state.targets]
+            if self.targets.add(ids):
+                self._log_target_styles()
+            where = self.targets.spread(ids, [t.position for t in state.targets])
+            add(entities.TARGETS, rr.Points2D, tick, len(where), positions=where)
+        if state.robots:
+            self._robots(tick, state.robots)
         self._trails(tick, state)
+        for row_tick, row in self.planning.ready(tick):
+            self._planning_row(row_tick, row)
         events = [e for e in state.events if e.kind != EventKind.HOLD]
         if events:
             self._time(tick)
@@ -375,22 +457,52 @@ class RunRecorder:
                 text = template.format(robot=event.robot, other=event.other, detail=event.detail, kind=event.kind)
                 self._text(text, EVENT_LEVEL.get(event.kind, "DEBUG"))
 
-    def _heading(self, tick: int, robot: RobotState) -> None:
-        """An arrow from the robot's centre along its heading, in its colour."""
-        rid = robot.id
-        length = self._heading_length.get(rid) or max(HEADING_LENGTH * float(robot.radius), HEADING_MIN_LENGTH)
-        colour = self.colours.get(rid, entities.Colour.SENSOR)
-        entity = entities.robot(rid, "heading")
-        self._style(entity, lambda: rr.Arrows2D.from_fields(colors=[colour], radii=[HEADING_LINE]))
-        vector = [(length * math.cos(robot.heading), length * math.sin(robot.heading))]
-        self.buffer.add(entity, rr.Arrows2D, tick, 1, origins=[robot.position], vectors=vector)
+    def _robots(self, tick: int, robots: Sequence[RobotState]) -> None:
+        """Every robot's disc, sensor range, heading and metrics of this tick, one row per batch, in instance order
+        (a robot missing from the state: NaN, drawn nowhere)."""
+        add = self.buffer.add
+        ids = [r.id for r in robots]
+        new = [r for r in robots if r.id not in self.radius]
+        if new:  # robots the world's info did not list: sized from the state, styled once more with the others
+            self.radius.update((r.id, float(r.radius)) for r in new)
+            self.robots.add([r.id for r in new])
+            self._log_robot_styles()
+        n = len(self.robots.ids)
+        where = self.robots.spread(ids, [r.position for r in robots])
+        add(entities.BODIES, rr.Ellipses2D, tick, n, centers=where)
+        add(entities.SENSORS, rr.Ellipses2D, tick, n, centers=where)
+        for name, values in (
+            ("distance_to_target", [r.target_distance for r in robots]),
+            ("clearance", [r.clearance for r in robots]),
+        ):
+            numbers = np.array([np.nan if v is None else v for v in values], dtype=np.float64)
+            add(entities.metric(name), rr.Scalars, tick, n, scalars=self.robots.spread(ids, numbers, np.float64))
+        turned = [r for r in robots if r.heading is not UNSET]
+        if turned:
+            slots = self.robots.slots([r.id for r in turned])
+            headings = np.array([r.heading for r in turned], dtype=np.float32)
+            length = self._heading_length[slots]
+            vectors = np.stack([length * np.cos(headings), length * np.sin(headings)], 1)
+            origins = np.array([r.position for r in turned], dtype=np.float32)
+            add(
+                entities.HEADINGS,
+                rr.Arrows2D,
+                tick,
+                len(turned),
+                origins=origins,
+                vectors=vectors,
+                class_ids=slots.astype(np.uint16),
+            )
+        scanned = [r for r in robots if r.scan_f32 is not UNSET]
+        if scanned:
+            self._scans(tick, scanned)
 
     def _scans(self, tick: int, robots: Sequence[RobotState]) -> None:
-        """This tick's lidar returns as points, one row per robot (beams with no return are not drawn; a row with no
-        point when nothing returned, so an older tick's points never stay on screen). Every robot's ranges are
-        decoded, checked and placed in one numpy pass: per robot, numpy's call overhead on 360 numbers would cost
-        more than the numbers. A scan that does not fit the run's info is not drawn; the event log says so once per
-        robot."""
+        """This tick's lidar returns as one row of points, each with its robot's class id (beams with no return are
+        not drawn; a row with no point when nothing returned, so an older tick's points never stay on screen).
+        Every robot's ranges are decoded, checked and placed in one numpy pass: per robot, numpy's call overhead on
+        360 numbers would cost more than the numbers. A scan that does not fit the run's info is not drawn; the
+        event log says so once per robot."""
         decoded: list[RobotState] = []  # robots whose ranges are in packed, in order
         packed: list[bytes] = []
         for robot in robots:
@@ -412,9 +524,10 @@ class RunRecorder:
                 elif len(angles):
                     decoded.append(robot)
                     packed.append(data)
-                else:
-                    self._skip_scan(tick, robot.id, None)
         if not decoded:
+            self.buffer.add(
+                entities.SCANS, rr.Points2D, tick, 0, positions=np.zeros((0, 2), np.float32), class_ids=_NO_CLASSES
+            )
             return
         layout = self._scan_layout(tuple(robot.id for robot in decoded))
         ranges = np.frombuffer(b"".join(packed), dtype="<f4")
@@ -430,6 +543,9 @@ class RunRecorder:
         if broken.any():
             keep = ~broken[owner]
             hit, owner = hit[keep], owner[keep]
+            for robot in (robot for robot, is_broken in zip(decoded, broken.tolist()) if is_broken):
+                reach = self._sensor_range[robot.id]
+                self._skip_scan(tick, robot.id, f"a reading neither within its range of {reach:g} m nor +inf")
         headings = np.array([robot.heading for robot in decoded], dtype=np.float32)
         centres = np.array([robot.position for robot in decoded], dtype=np.float32)
         towards = layout.angles[hit] + headings[owner]
@@ -438,19 +554,8 @@ class RunRecorder:
         np.multiply(reach, np.cos(towards), out=returns[:, 0])
         np.multiply(reach, np.sin(towards), out=returns[:, 1])
         returns += centres[owner]
-        counts = np.bincount(owner, minlength=len(decoded)).tolist()
-        first = 0
-        for robot, count, is_broken in zip(decoded, counts, broken.tolist()):
-            if is_broken:
-                self._skip_scan(
-                    tick, robot.id, f"a reading neither within its range of {self._sensor_range[robot.id]:g} m nor +inf"
-                )
-                continue
-            entity = entities.robot(robot.id, "scan")
-            colour = (*self.colours.get(robot.id, entities.Colour.SENSOR)[:3], SCAN_ALPHA)
-            self._style(entity, lambda colour=colour: rr.Points2D.from_fields(colors=[colour], radii=[SCAN_POINT]))
-            self.buffer.add(entity, rr.Points2D, tick, count, positions=returns[first : first + count])
-            first += count
+        classes = layout.classes[owner]
+        self.buffer.add(entities.SCANS, rr.Points2D, tick, len(hit), positions=returns, class_ids=classes)
 
     def _scan_layout(self, robots: tuple[str, ...]) -> _ScanLayout:
         """The beams of these robots' scans laid end to end (the same robots every tick, so built once)."""
@@ -462,17 +567,16 @@ class RunRecorder:
                 owner=np.repeat(np.arange(len(robots)), beams),
                 angles=np.concatenate([self._beam_angles[rid] for rid in robots]).astype(np.float32),
                 reach=np.repeat(np.array(reach, dtype=np.float32), beams),
+                classes=self.robots.slots(robots).astype(np.uint16),
             )
         return layout
 
-    def _skip_scan(self, tick: int, rid: str, problem: str | None) -> None:
-        """No points for this robot at this tick (a row with none, so the last tick's do not linger); a problem is
-        said once per robot."""
-        if problem is not None and rid not in self._scan_warned:
+    def _skip_scan(self, tick: int, rid: str, problem: str) -> None:
+        """No points for this robot at this tick; the problem is said once per robot."""
+        if rid not in self._scan_warned:
             self._scan_warned.add(rid)
             self._time(tick)
             self._text(f"a scan of {rid} is not drawn: {problem} (further ones are skipped silently)", "WARN")
-        self.buffer.add(entities.robot(rid, "scan"), rr.Points2D, tick, 0, positions=np.zeros((0, 2), np.float32))
 
     def _shapes(self, tick: int, shapes: Sequence[ShapeState]) -> None:
         """Boxes, polygons and walls as line strips as thick as the wall (closed ones joined up). Those that never
@@ -507,7 +611,7 @@ class RunRecorder:
         """One segment per body: from where it was at the previous state to where it is (a point at the first).
         The top view draws every row up to the time cursor (a visible time range in the blueprint), so each path
         is its moves; segments of one length convert in one numpy pass (a path per row was 24 times slower)."""
-        bodies = [(f"robot:{r.id}", r.position, self.colours.get(r.id, entities.Colour.SENSOR)) for r in state.robots]
+        bodies = [(f"robot:{r.id}", r.position, self.colour(r.id)) for r in state.robots]
         bodies += [(f"target:{t.id}", t.position, entities.Colour.TARGET) for t in state.targets]
         if not bodies:
             return
@@ -520,21 +624,36 @@ class RunRecorder:
         self.rec.log(entities.EVENTS, rr.TextLog(text, level=level))
 
     def log_debug(self, debug: DebugData) -> None:
-        add = self.buffer.add
         rid, tick = debug.robot, debug.tick
-        if len(debug.population):
-            add(entities.robot(rid, "population"), rr.Points2D, tick, len(debug.population), positions=debug.population)
-        add(entities.robot(rid, "waypoint"), rr.Points2D, tick, 1, positions=[debug.waypoint])
-        add(entities.metric("plan_ms", rid), rr.Scalars, tick, 1, scalars=[debug.plan_ms])
+        if self.robots.add([rid]):  # planning data of a robot neither the info nor a state has shown: sized later
+            self._log_robot_styles()
+        self.planning.add(self.robots.slot[rid], debug)
         if debug.trapped:
             self._time(tick)
             self._text(f"{rid} trapped: hills raised (trap escape)", "WARN")
-        if debug.map is not None:
+        if debug.map is not None and rid in self.mapped:
             self._time(tick)
             self._log_map(rid, debug.position, debug.map)
 
+    def _planning_row(self, tick: int, row: dict[int, DebugData]) -> None:
+        """One tick's planning data of every robot that sent some: their populations and waypoints (class id: whose)
+        and their plan times (NaN for the robots that sent none)."""
+        slots = sorted(row)
+        data = [row[k] for k in slots]
+        sizes = [len(d.population) for d in data]
+        populations = np.concatenate([np.asarray(d.population, dtype=np.float32).reshape(-1, 2) for d in data])
+        owners = np.repeat(np.array(slots, dtype=np.uint16), sizes)
+        add = self.buffer.add
+        add(entities.POPULATIONS, rr.Points2D, tick, len(populations), positions=populations, class_ids=owners)
+        waypoints = np.array([d.waypoint for d in data], dtype=np.float32)
+        add(entities.WAYPOINTS, rr.Points2D, tick, len(data), positions=waypoints, class_ids=np.array(slots, np.uint16))
+        plan_ms = np.full(len(self.robots.ids), np.nan)
+        plan_ms[slots] = [d.plan_ms for d in data]
+        add(entities.metric("plan_ms"), rr.Scalars, tick, len(plan_ms), scalars=plan_ms)
+
     def _log_map(self, rid: str, position: Sequence[float], surface) -> None:
-        """The map drawn around the robot (x, y relative to it) with heights scaled to the grid's half width, so the
+        """The map drawn around the robot (x, y relative to it; its place in the view's grid is a static transform)
+        with heights scaled to the grid's half width, so the
         3-D view's eye sees all of it whatever the fitness values; colours run from the lowest (blue) to the
         highest (red) value of this map."""
         n = surface.cells
@@ -569,8 +688,8 @@ class RunRecorder:
         i = int(np.clip(round(-y0 / surface.cell), 0, n - 1))
         j = int(np.clip(round(-x0 / surface.cell), 0, n - 1))
         self.rec.log(
-            entities.imaginary_map(rid, "robot"),
-            rr.Points3D([[0.0, 0.0, heights[i, j]]], radii=[0.15], colors=[(0, 0, 0, 255)]),
+            entities.imaginary_map(rid),  # the robot on its map: one entity path a map, not two
+            rr.Points3D([[0.0, 0.0, heights[i, j]]], radii=[0.15], colors=[(0, 0, 0, 255)], labels=[rid]),
         )
 
     # -- what else happened ------------------------------------------------------------------------------------------

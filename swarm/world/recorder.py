@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 from swarm import defaults
 from swarm.defaults import Exit
+from swarm.ids import chosen
 from swarm.log import say
 from swarm.process.credentials import Credentials
 from swarm.process.preload import preload, wait_for
@@ -40,7 +41,7 @@ class RecorderOptions:
     flush_every: float = defaults.FLUSH_EVERY  # seconds between flushes (a killed recorder loses at most this)
     batch_every: float = defaults.BATCH_EVERY  # seconds between looks at the inbox
     zenoh_config: str | None = None
-    map_robot: str | None = None  # whose imaginary map the 3-D view shows (None: the first robot)
+    maps: str | None = None  # whose imaginary maps to record: swarm.ids.chosen (None: the first few)
     credentials: Credentials | None = None  # the recorder's user and password; None: an insecure run
 
 
@@ -121,15 +122,17 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
         if options.viewer and not viewer:
             _log(f"--viewer: no display here (DISPLAY and WAYLAND_DISPLAY unset); writing {options.out} only")
         robots = [r.id for r in info.robots]
-        if options.map_robot is not None and options.map_robot not in robots:
+        try:
+            chosen(robots, options.maps, defaults.MAPS_RECORDED)
+        except ValueError as exc:
             _log(
-                f"--map-robot {options.map_robot}: no such robot in run {options.run_id} "
-                f"(robots: {', '.join(robots[:8])}); nothing recorded"
+                f"--maps {options.maps}: {exc} in run {options.run_id} (robots: {', '.join(robots[:8])}"
+                f"{', …' if len(robots) > 8 else ''}); nothing recorded"
             )
             return Exit.USAGE
         try:
             recorder = RunRecorder(
-                options.out, info, viewer_port=defaults.VIEWER_PORT if viewer else None, map_robot=options.map_robot
+                options.out, info, viewer_port=defaults.VIEWER_PORT if viewer else None, maps=options.maps
             )
         except (OSError, RuntimeError) as exc:  # rerun reports a file it cannot create as a RuntimeError
             _log(f"cannot write recording {options.out}: {exc}")
