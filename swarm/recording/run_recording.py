@@ -717,5 +717,7 @@ class RunRecorder:
         self.file.flush()
 
     def close(self) -> None:
+        for tick, row in self.planning.rest():  # the run is over: no robot's data of these ticks is still on its way
+            self._planning_row(tick, row)
         self.buffer.send(self.rec, self.dt)
         self.file.close()

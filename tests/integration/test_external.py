@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from swarm.protocol import Join, encode
@@ -108,10 +109,17 @@ def test_an_outside_agents_planning_data_is_recorded(tmp_path, how, monkeypatch)
     assert "skipped a bad message" not in (tmp_path / "run.log").read_text()
     catch_tick = {r["id"]: r for r in data["robots"]}["c"]["catch_tick"]
     frame = rr.chunk.RrdReader(str(rrd)).stream().collect().reader(index="tick", contents="/**").to_pandas()
-    waypoints = frame[["tick", "/world/robots/c/waypoint:Points2D:positions"]].dropna()
-    assert len(waypoints) >= catch_tick - 1  # one row per tick it planned (the last may ride on no state)
-    assert frame["/world/robots/c/population:Points2D:positions"].notna().sum() >= catch_tick - 1
-    assert frame["/metrics/plan_ms/c:Scalars:scalars"].notna().sum() >= catch_tick - 1
+    c = [r["id"] for r in data["robots"]].index("c")  # its instance and class id in every robot batch
+
+    def ticks_with_c(column):
+        rows = frame[["tick", column]].dropna()
+        return {tick for tick, items in rows.itertuples(index=False) if c in list(items)}
+
+    # one row per tick it planned (the last may ride on no state)
+    assert len(ticks_with_c("/world/robots/waypoints:Points2D:class_ids")) >= catch_tick - 1
+    assert len(ticks_with_c("/world/robots/populations:Points2D:class_ids")) >= catch_tick - 1
+    plan_ms = frame[["tick", "/metrics/plan_ms:Scalars:scalars"]].dropna()
+    assert sum(not np.isnan(values[c]) for _, values in plan_ms.itertuples(index=False)) >= catch_tick - 1
 
 
 def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):

@@ -91,7 +91,7 @@ def test_an_in_process_run_records_what_swarm_record_would(tmp_path):
     run = [rerun_executable(), "rrd", "stats", str(rrd)]
     stats = subprocess.run(run, capture_output=True, text=True, timeout=60, env=env)
     assert stats.returncode == 0, stats.stderr
-    for entity in ("/world/obstacles", "/world/robots/r0/body", "/world/trails", "/events"):
+    for entity in ("/world/obstacles", "/world/robots/bodies", "/world/trails", "/events"):
         assert entity in stats.stdout, (entity, stats.stdout[-2000:])
     verify = subprocess.run(
         [rerun_executable(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60, env=env

@@ -97,6 +97,29 @@ def path_of(frame, k: int, upto: int | None = None) -> np.ndarray:
     return np.array([segment[1] for segment in segments])
 
 
+def instance_rows(frame, column, k: int) -> dict[int, np.ndarray]:
+    """tick -> instance ``k`` of a batch in which every robot has one (bodies, sensors, metrics): robot ``k``'s."""
+    rows = frame[["tick", column]].dropna()
+    return {int(tick): np.asarray(items[k], dtype=float) for tick, items in rows.itertuples(index=False)}
+
+
+def class_rows(frame, entity: str, k: int) -> dict[int, list]:
+    """tick -> the points (or arrows' vectors, ``entity`` as ``path:Archetype:component``) of a batch whose class id
+    is ``k``: robot ``k``'s share of the scans, populations, waypoints or headings (an empty list for none)."""
+    path, archetype = entity.split(":")[:2]
+    rows = frame[["tick", entity, f"{path}:{archetype}:class_ids"]].dropna()
+    return {
+        int(tick): [np.asarray(item, dtype=float) for item, c in zip(items, classes) if c == k]
+        for tick, items, classes in rows.itertuples(index=False)
+    }
+
+
+def static_of(path, contents="/**") -> dict[str, list]:
+    """Every static component of a recording, by column name."""
+    table = rr.chunk.RrdReader(str(path)).stream().collect().reader(index=None, contents=contents).to_arrow_table()
+    return {name: table.column(name).to_pylist()[0] for name in table.column_names if name.startswith("/")}
+
+
 def test_three_robot_run_is_recorded_with_everything(tmp_path):
     rrd, report = tmp_path / "run.rrd", tmp_path / "run.json"
     log = tmp_path / "run.log"
@@ -109,26 +132,23 @@ def test_three_robot_run_is_recorded_with_everything(tmp_path):
     frame = read(rrd)
     columns = set(frame.columns)
     assert "/world/obstacles:Ellipses2D:centers" in columns
-    for robot in ("a", "b", "c"):
-        for entity, component in (
-            ("body", "Ellipses2D:centers"),
-            ("sensor", "Ellipses2D:half_sizes"),
-            ("population", "Points2D:positions"),
-            ("waypoint", "Points2D:positions"),
-        ):
-            assert f"/world/robots/{robot}/{entity}:{component}" in columns, (robot, entity)
+    static = static_of(rrd)
+    assert static["/world/robots/sensors:Ellipses2D:half_sizes"] is not None
+    for k, robot in enumerate("abc"):
         trail_ticks = frame[["tick", "/world/trails:LineStrips2D:strips"]].dropna()["tick"].tolist()
         assert trail_ticks == list(range(ticks + 1))  # one row per tick, tick 0 included
-        bodies = frame[f"/world/robots/{robot}/body:Ellipses2D:centers"].dropna()
-        path = path_of(frame, "abc".index(robot))
-        assert len(path) == ticks + 1 and np.allclose(path[-1], bodies.iloc[-1][0])  # the whole path, to here
-        assert {len(p) for p in frame[f"/world/robots/{robot}/population:Points2D:positions"].dropna()} == {
-            40
-        }  # PopSize
-        assert f"/map/{robot}:Mesh3D:vertex_positions" in columns
+        bodies = instance_rows(frame, "/world/robots/bodies:Ellipses2D:centers", k)
+        assert sorted(bodies) == trail_ticks
+        path = path_of(frame, k)
+        assert len(path) == ticks + 1 and np.allclose(path[-1], bodies[ticks])  # the whole path, to here
+        populations = class_rows(frame, "/world/robots/populations:Points2D:positions", k)
+        assert {len(p) for p in populations.values() if p} == {40}  # PopSize, every tick it planned
+        assert len(class_rows(frame, "/world/robots/waypoints:Points2D:positions", k)) >= ticks - 1
+        assert f"/map/{robot}:Mesh3D:vertex_positions" in columns  # 3 robots: every map is recorded
         assert frame[f"/map/{robot}:Mesh3D:vertex_positions"].notna().sum() >= 1
         for metric in ("distance_to_target", "clearance", "plan_ms"):
-            assert frame[f"/metrics/{metric}/{robot}:Scalars:scalars"].notna().sum() > 0
+            values = instance_rows(frame, f"/metrics/{metric}:Scalars:scalars", k).values()
+            assert sum(not np.isnan(v) for v in values) > 0, (robot, metric)
     texts = frame["/events:TextLog:text"].dropna().astype(str)
     # timed events, not shadowed by a static one: the run's start, detections and catches
     assert (
@@ -186,14 +206,14 @@ def blueprint_of(path) -> dict[str, list]:
     return {name: [v for v in table.column(name).to_pylist() if v is not None] for name in table.column_names}
 
 
-@pytest.mark.parametrize("map_robot, shown", [(None, "a"), ("b", "b")])
-def test_the_blueprint_has_every_view_and_the_3d_one_shows_the_chosen_robots_map(tmp_path, map_robot, shown):
+@pytest.mark.parametrize("maps, shown", [(None, ["a", "b"]), ("b", ["b"])])
+def test_the_blueprint_has_every_view_and_the_3d_one_shows_the_chosen_robots_maps(tmp_path, maps, shown):
     from swarm.recording.run_recording import RunRecorder
 
-    RunRecorder(
-        str(tmp_path / "bp.rrd"), make_info("bp", (0, 0, 10, 10), robots=("a", "b")), map_robot=map_robot
-    ).close()
+    RunRecorder(str(tmp_path / "bp.rrd"), make_info("bp", (0, 0, 10, 10), robots=("a", "b")), maps=maps).close()
     blueprint = blueprint_of(tmp_path / "bp.rrd")
+    placed = [k.split(":")[0] for k in static_of(tmp_path / "bp.rrd") if k.endswith("Transform3D:translation")]
+    assert sorted(placed) == [f"/map/{rid}" for rid in shown]  # each chosen map has its place in the one view
     views = {}
     for name, values in blueprint.items():
         if name.endswith("ViewBlueprint:class_identifier"):
@@ -201,7 +221,7 @@ def test_the_blueprint_has_every_view_and_the_3d_one_shows_the_chosen_robots_map
             views[blueprint[f"{entity}:ViewBlueprint:space_origin"][0][0]] = values[0][0]
     assert views == {
         "/world": "2D",
-        f"/map/{shown}": "3D",
+        "/map": "3D",
         "/metrics/distance_to_target": "TimeSeries",
         "/metrics/clearance": "TimeSeries",
         "/metrics/plan_ms": "TimeSeries",
@@ -215,13 +235,29 @@ def test_the_blueprint_has_every_view_and_the_3d_one_shows_the_chosen_robots_map
     assert kinds == sorted(["horizontal", "vertical", "tabs"]) or len(kinds) == 3
 
 
-def test_a_map_robot_the_run_does_not_have_is_one_line(tmp_path):
+def test_the_maps_of_a_grid_of_robots_are_all_in_the_eyes_view(tmp_path):
+    """--maps all of 10 robots: 4 x 3 places, the grid centred, no two maps overlapping; the eye sees the whole grid."""
+    from swarm.recording.blueprint import map_places
+    from swarm.recording.run_recording import RunRecorder
+
+    robots = [f"r{k}" for k in range(10)]
+    places = np.array(list(map_places(robots, 6.0).values()))
+    assert len(places) == 10 and len(set(places[:, 0])) == 4 and len(set(places[:, 1])) == 3
+    gaps = np.abs(places[:, None, :] - places[None, :, :]).max(axis=2)
+    assert gaps[~np.eye(10, dtype=bool)].min() >= 12.0  # maps are 12 m wide: side by side, never on each other
+    assert np.allclose(places.min(axis=0) + places.max(axis=0), 0.0)
+    RunRecorder(str(tmp_path / "grid.rrd"), make_info("grid", (0, 0, 10, 10), robots=robots), maps="all").close()
+    half_x, half_y = np.abs(places).max(axis=0) + 6.0
+    assert_eye_sees_the_whole_map(blueprint_of(tmp_path / "grid.rrd"), half_x, 6.0, half_y=half_y)
+
+
+def test_maps_the_run_does_not_have_are_one_line(tmp_path):
     where = endpoint()
     world = spawn(["world", THREE, "--listen", where, "--run-id", "maps", "--join-timeout", "20"])
     log = tmp_path / "record.log"
     try:
         recorder = spawn(
-            ["record", "--connect", where, "--run-id", "maps", "--out", str(tmp_path / "x.rrd"), "--map-robot", "zz"],
+            ["record", "--connect", where, "--run-id", "maps", "--out", str(tmp_path / "x.rrd"), "--maps", "a,zz"],
             log=log,
         )
         assert recorder.wait(timeout=30) == 2
@@ -229,8 +265,7 @@ def test_a_map_robot_the_run_does_not_have_is_one_line(tmp_path):
         stop(world)
     text = log.read_text()
     assert (
-        "--map-robot zz: no such robot in run maps (robots: a, b, c); nothing recorded" in text
-        and "Traceback" not in text
+        "--maps a,zz: no robot zz in run maps (robots: a, b, c); nothing recorded" in text and "Traceback" not in text
     )
     assert not (tmp_path / "x.rrd").exists()
 
@@ -280,7 +315,8 @@ def test_bench_record_has_fig7_and_fig8(tmp_path):
     assert result.returncode == 0, result.stderr
     table = rr.chunk.RrdReader(str(rrd)).stream().collect().reader(index=None, contents="/bench/**").to_arrow_table()
     assert len(table.column("/bench/trajectories/robots:LineStrips2D:strips").to_pylist()[0]) == 3  # one path per run
-    assert "/bench/trajectories/obstacle_1:LineStrips2D:strips" in table.column_names
+    labels = table.column("/bench/trajectories/bodies:LineStrips2D:labels").to_pylist()[0]
+    assert "obstacle 1" in labels and any(label.startswith("target") for label in labels)  # one batch, labelled
     steps = table.column("/bench/steps:BarChart:values").to_pylist()[0][0]["buffer"]
     assert len(steps) == 3 and all(s > 0 for s in steps)
 
@@ -409,7 +445,7 @@ def test_recorder_skips_hostile_debug_and_state_messages_and_keeps_recording(tmp
     assert {"swarm/*/state"} <= set(intake.rejected)
     frame = read(tmp_path / "fuzz.rrd")
     assert frame["/world/trails:LineStrips2D:strips"].notna().sum() >= 4
-    assert frame["/world/robots/a/waypoint:Points2D:positions"].notna().sum() >= 4  # from the attachments alone
+    assert len(class_rows(frame, "/world/robots/waypoints:Points2D:positions", 0)) >= 4  # from the attachments alone
     events = frame["/events:TextLog:text"].dropna().astype(str)
     assert events.str.contains(f"recorder missed the state of ticks {last + 3}-{last + 4}").any()
 
@@ -450,14 +486,13 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
     # the world noticed at tick T (b's last command moved it to T): b planned ticks 0 … T-1
     lost_at = int(re.search(r"b lost \(its agent's session ended\) at tick (\d+)", log.read_text()).group(1))
     frame = read(rrd)
-    planned = frame[["tick", "/world/robots/b/waypoint:Points2D:positions"]].dropna()["tick"]
-    assert lost_at > 10 and len(planned) == planned.max() + 1  # no gap before the end
-    assert planned.max() >= lost_at - 2  # at most the last tick's planning data is missing
+    waypoints = "/world/robots/waypoints:Points2D:positions"
+    planned = sorted(t for t, points in class_rows(frame, waypoints, 1).items() if points)  # b's
+    assert lost_at > 10 and len(planned) == planned[-1] + 1  # no gap before the end
+    assert planned[-1] >= lost_at - 2  # at most the last tick's planning data is missing
     events = frame[["tick", "/events:TextLog:text"]].dropna()
     assert events["/events:TextLog:text"].astype(str).str.contains("b lost").any()  # and the loss is in the event log
-    assert (
-        frame[["tick", "/world/robots/a/waypoint:Points2D:positions"]].dropna()["tick"].max() > lost_at
-    )  # the others went on
+    assert max(t for t, points in class_rows(frame, waypoints, 0).items() if points) > lost_at  # the others went on
 
 
 # -- headings, lidar scans, the occupancy map and the 3-D view's eye (issue 15, item 8) -------------------------------
@@ -508,9 +543,11 @@ def events_of(path):
     return frame["/events:TextLog:text"].dropna().map(lambda lines: lines[0]).astype(str)
 
 
-def assert_eye_sees_the_whole_map(blueprint, half_width: float, height: float) -> None:
-    """The 3-D view's eye looks at the middle of the imaginary map's box from 45-60° up, and every corner of the box
-    is inside rerun's 55° field of view on both axes of the picture (a square view)."""
+def assert_eye_sees_the_whole_map(blueprint, half_width: float, height: float, half_y: float | None = None) -> None:
+    """The 3-D view's eye looks at the middle of the imaginary maps' box (±half_width, ±half_y: the same by default)
+    from 45-60° up, and every corner of the box is inside rerun's 55° field of view on both axes of the picture (a
+    square view)."""
+    half_y = half_width if half_y is None else half_y
     eye = np.array(next(v for k, v in blueprint.items() if k.endswith("EyeControls3D:position"))[0][0])
     target = np.array(next(v for k, v in blueprint.items() if k.endswith("EyeControls3D:look_target"))[0][0])
     up = np.array(next(v for k, v in blueprint.items() if k.endswith("EyeControls3D:eye_up"))[0][0])
@@ -520,9 +557,7 @@ def assert_eye_sees_the_whole_map(blueprint, half_width: float, height: float) -
     assert 45.0 <= elevation <= 60.0, elevation
     right = np.cross(forward, up) / np.linalg.norm(np.cross(forward, up))
     picture_up = np.cross(right, forward)
-    corners = np.array(
-        [[x, y, z] for x in (-half_width, half_width) for y in (-half_width, half_width) for z in (0, height)]
-    )
+    corners = np.array([[x, y, z] for x in (-half_width, half_width) for y in (-half_y, half_y) for z in (0, height)])
     depth = (corners - eye) @ forward
     assert (depth > 0).all()
     sideways = np.maximum(np.abs((corners - eye) @ right), np.abs((corners - eye) @ picture_up)) / depth
@@ -545,36 +580,41 @@ def test_a_lidar_and_a_unicycle_robot_are_recorded_with_headings_and_scans(tmp_p
         stop(run)
     frame = read(rrd)
     ticks = list(range(13))
-    colours = {"lid": 0, "uni": 1}
-    for robot, k in colours.items():
-        vectors = rows_of(frame, f"/world/robots/{robot}/heading:Arrows2D:vectors")
-        origins = rows_of(frame, f"/world/robots/{robot}/heading:Arrows2D:origins")
-        bodies = rows_of(frame, f"/world/robots/{robot}/body:Ellipses2D:centers")
+    (classes,) = static_of(rrd)["/world/robots:AnnotationContext:context"]
+    for k in (0, 1):  # class id k: the k-th robot, labelled with its id, in its colour
+        info = classes[k]["class_description"]["info"]
+        assert (info["id"], info["label"]) == (k, ["lid", "uni"][k])
+        assert info["color"] == int.from_bytes(bytes((*PALETTE[k], 255)), "big")  # rerun packs RGBA in a u32
+    for k in (0, 1):
+        vectors = class_rows(frame, "/world/robots/headings:Arrows2D:vectors", k)
+        origins = class_rows(frame, "/world/robots/headings:Arrows2D:origins", k)
+        bodies = instance_rows(frame, "/world/robots/bodies:Ellipses2D:centers", k)
         assert sorted(vectors) == ticks
         for tick in ticks:
-            assert np.allclose(origins[tick][0], bodies[tick][0])  # from the robot's centre
+            assert np.allclose(origins[tick][0], bodies[tick])  # from the robot's centre
             assert np.isclose(np.linalg.norm(vectors[tick][0]), 0.6, atol=1e-5)  # 1.5 radii (0.4 m), at least 0.3 m
-        colour = frame[f"/world/robots/{robot}/heading:Arrows2D:colors"].dropna().iloc[0][0]
-        assert int(colour) == int.from_bytes(bytes((*PALETTE[k], 255)), "big")  # rerun packs RGBA in a u32
     # the unicycle starts facing +x and turns toward its target straight north of it
     turned = [
         np.arctan2(v[0][1], v[0][0])
-        for _, v in sorted(rows_of(frame, "/world/robots/uni/heading:Arrows2D:vectors").items())
+        for _, v in sorted(class_rows(frame, "/world/robots/headings:Arrows2D:vectors", 1).items())
     ]
     assert abs(turned[0]) < 1e-6 and turned[-1] > 0.5
-    scans = rows_of(frame, "/world/robots/lid/scan:Points2D:positions")
-    bodies = rows_of(frame, "/world/robots/lid/body:Ellipses2D:centers")
+    scans = class_rows(frame, "/world/robots/scans:Points2D:positions", 0)
+    bodies = instance_rows(frame, "/world/robots/bodies:Ellipses2D:centers", 0)
     assert sorted(scans) == ticks  # a row every tick, even one with no return
     returns = 0
     for tick, points in scans.items():
         if points:
             points = np.array(points)
             assert np.allclose(np.linalg.norm(points - ROCK, axis=1), ROCK_RADIUS, atol=1e-3)
-            assert (np.linalg.norm(points - bodies[tick][0], axis=1) <= 3.0 + 1e-4).all()
+            assert (np.linalg.norm(points - bodies[tick], axis=1) <= 3.0 + 1e-4).all()
             returns += len(points)
     assert returns > 0
-    assert "/world/robots/uni/scan:Points2D:positions" not in frame.columns  # a disc sensor has no scan
-    assert_eye_sees_the_whole_map(blueprint_of(rrd), 6.0, 6.0)
+    assert not any(class_rows(frame, "/world/robots/scans:Points2D:positions", 1).values())  # a disc sensor: none
+    from swarm.recording.blueprint import map_places
+
+    half_x, half_y = np.abs(list(map_places(["lid", "uni"], 6.0).values())).max(axis=0) + 6.0  # both maps, side by side
+    assert_eye_sees_the_whole_map(blueprint_of(rrd), half_x, 6.0, half_y=half_y)
 
 
 def test_each_tick_draws_exactly_the_scans_finite_returns(tmp_path):
@@ -602,7 +642,7 @@ def test_each_tick_draws_exactly_the_scans_finite_returns(tmp_path):
         expected[tick] = here + np.stack([reach * np.cos(angles[hit]), reach * np.sin(angles[hit])], axis=1)
         recorder.log_state(decode(encode(state_from_world(world, [])), State))
     recorder.close()
-    scans = rows_of(read(tmp_path / "scan.rrd"), "/world/robots/lid/scan:Points2D:positions")
+    scans = class_rows(read(tmp_path / "scan.rrd"), "/world/robots/scans:Points2D:positions", 0)
     assert sorted(scans) == list(range(10))
     assert sum(len(points) for points in expected.values()) > 0
     for tick, points in expected.items():
@@ -662,10 +702,11 @@ def test_scans_that_do_not_fit_the_info_are_skipped_and_said_once(tmp_path):
     frame = read(tmp_path / "bad.rrd")
 
     def drawn(rid):
-        column = f"/world/robots/{rid}/scan:Points2D:positions"
-        return {} if column not in frame.columns else {tick: len(p) for tick, p in rows_of(frame, column).items()}
+        return {
+            t: len(p) for t, p in class_rows(frame, "/world/robots/scans:Points2D:positions", robots.index(rid)).items()
+        }
 
-    points = rows_of(frame, "/world/robots/a/scan:Points2D:positions")
+    points = class_rows(frame, "/world/robots/scans:Points2D:positions", 0)
     assert drawn("a") == {0: 2, 1: 2, 2: 2}
     assert np.allclose(np.array(points[0]), [[-1.0, 0.0], [2.0, 0.0]], atol=1e-6)  # beams at -π and 0 from heading 0
     assert drawn("later") == {0: 2, 1: 0, 2: 0}
@@ -682,7 +723,7 @@ def test_scans_that_do_not_fit_the_info_are_skipped_and_said_once(tmp_path):
     ):
         said = events[events.str.contains(f"a scan of {rid} is not drawn")]
         assert len(said) == 1 and said.str.contains(reason, regex=False).all(), (rid, said.tolist())
-    assert "/world/robots/blind/heading:Arrows2D:vectors" not in frame.columns  # no heading, no arrow
+    assert not any(class_rows(frame, "/world/robots/headings:Arrows2D:vectors", robots.index("blind")).values())
 
 
 def test_a_map_scenario_draws_its_surface_and_its_occupied_cells_beneath_the_robots(tmp_path):
@@ -716,7 +757,7 @@ def test_a_map_scenario_draws_its_surface_and_its_occupied_cells_beneath_the_rob
     )
     assert fill < surface < 10.0  # both beneath the robots' discs (rerun draws 2-D shapes at 10 by default)
     frame = read(rrd)
-    assert sorted(rows_of(frame, "/world/robots/r0/heading:Arrows2D:vectors")) == list(range(6))
+    assert sorted(class_rows(frame, "/world/robots/headings:Arrows2D:vectors", 0)) == list(range(6))
     assert not events_of(rrd).str.contains("the map").any()  # nothing to complain of
 
 
@@ -768,3 +809,143 @@ def test_a_large_map_is_drawn_coarser_and_a_broken_one_is_said_not_drawn(tmp_pat
         assert events_of(tmp_path / f"{name}.rrd").str.contains(said).sum() == 1
         table = rr.chunk.RrdReader(str(tmp_path / f"{name}.rrd")).stream().collect().reader(index=None).to_arrow_table()
         assert not [column for column in table.column_names if column.startswith("/world/map/occupied")]
+
+
+# -- entities per kind, whatever the number of robots (issue 31) ------------------------------------------------------
+
+
+def record_swarm(path, robots: int, ticks: int, maps: str | None = None) -> dict[int, np.ndarray]:
+    """In process: ``robots`` robots (``r0``…) wandering for ``ticks`` ticks, each with a target, a heading and
+    planning data every tick (an imaginary map every other tick); tick -> every robot's position."""
+    from swarm.protocol import RobotState, State, TargetState
+    from swarm.protocol.convert import DebugData, DebugMapData
+    from swarm.recording.run_recording import RunRecorder
+
+    ids = [f"r{k}" for k in range(robots)]
+    info = make_info("swarm", (-50, -50, 50, 50), robots=ids, targets=[f"t{k}" for k in range(robots)])
+    recorder = RunRecorder(str(path), info, maps=maps)
+    rng = np.random.default_rng(0)
+    where = {}
+    surface = DebugMapData((0.0, 0.0), 0.5, 3, np.arange(9, dtype=float))
+    for tick in range(ticks):
+        where[tick] = rng.uniform(-40, 40, (robots, 2))
+        state = State(
+            tick=tick,
+            time=float(tick),
+            obstacles=[],
+            events=[],
+            robots=[
+                RobotState(
+                    id=rid,
+                    position=tuple(p),
+                    radius=0.5,
+                    status="active",
+                    clearance=1.0,
+                    target_distance=float(k),
+                    heading=0.5,
+                )
+                for k, (rid, p) in enumerate(zip(ids, where[tick].tolist()))
+            ],
+            targets=[TargetState(id=f"t{k}", position=(0.0, 0.0), caught=False) for k in range(robots)],
+        )
+        recorder.log_state(state)
+        for rid, p in zip(ids, where[tick].tolist()):
+            population = rng.uniform(-1, 1, (4, 2))
+            debug = DebugData(
+                rid, tick, tuple(p), tuple(p), 0.2, None, False, population, surface if tick % 2 else None
+            )
+            recorder.log_debug(debug)
+    recorder.close()
+    return where
+
+
+def entity_paths(home, path) -> tuple[int, list[str]]:
+    """``rerun rrd stats``: the file's number of entity paths (its blueprint's included), and the recording's own."""
+    stats = rerun_cli(home, "rrd", "stats", str(path))
+    assert stats.returncode == 0, stats.stderr[-1000:]
+    total = int(re.search(r"^num_entity_paths = ([\d ]+)$", stats.stdout, re.M).group(1).replace(" ", ""))
+    listed = re.findall(r"^(/\S+): \d+$", stats.stdout, re.M)
+    return total, [p for p in listed if not p.startswith(("/view", "/container", "/viewport")) and "_panel" not in p]
+
+
+def test_a_recording_has_as_many_entity_paths_for_a_thousand_robots_as_for_ten(tmp_path):
+    """rerun rrd stats: the same entity paths at 10, 100 and 1 000 robots, at most 60 with the blueprint's; the
+    default maps are the first 8 robots' (one path each)."""
+    counts = {}
+    for robots in (10, 100, 1000):
+        record_swarm(tmp_path / f"s{robots}.rrd", robots, ticks=4)
+        counts[robots] = entity_paths(tmp_path, tmp_path / f"s{robots}.rrd")
+    assert counts[10] == counts[100] == counts[1000], counts
+    total, paths = counts[1000]
+    assert total <= 60, (total, paths)
+    assert [p for p in paths if p.startswith("/map/")] == [f"/map/r{k}" for k in range(8)]
+    assert not [p for p in paths if re.search(r"/r\d+(/|$)", p) and not p.startswith("/map/")]  # no path per robot
+
+
+def test_one_robot_is_one_instance_of_every_robot_batch_for_the_whole_run(tmp_path):
+    """Reading the recording back, robot k is instance k of the bodies at every tick (its label, colour and
+    position) and class id k wherever points carry one; --maps names whose maps are kept."""
+    from swarm.recording.entities import robot_colour
+
+    rrd = tmp_path / "pick.rrd"
+    where = record_swarm(rrd, 30, ticks=6, maps="r3,r17")
+    static = static_of(rrd)
+    frame = read(rrd)
+    k = 17
+    assert static["/world/robots/bodies:Ellipses2D:labels"][k] == "r17"
+    colour = static["/world/robots/bodies:Ellipses2D:colors"][k]
+    assert colour == int.from_bytes(bytes(robot_colour(k)), "big")
+    (classes,) = static["/world/robots:AnnotationContext:context"]
+    assert classes[k]["class_description"]["info"]["label"] == "r17"
+    bodies = instance_rows(frame, "/world/robots/bodies:Ellipses2D:centers", k)
+    assert sorted(bodies) == list(range(6))
+    for tick, centre in bodies.items():
+        assert np.allclose(centre, where[tick][k], atol=1e-4)
+        assert np.allclose(class_rows(frame, "/world/robots/waypoints:Points2D:positions", k)[tick], [where[tick][k]])
+    distances = instance_rows(frame, "/metrics/distance_to_target:Scalars:scalars", k)
+    assert {float(d) for d in distances.values()} == {17.0}
+    assert static["/metrics/plan_ms:SeriesLines:names"][k] == "r17"
+    assert sorted(c.split(":")[0] for c in frame.columns if c.startswith("/map/") and "vertex_positions" in c) == [
+        "/map/r17",
+        "/map/r3",
+    ]
+
+
+def test_planning_data_that_comes_late_joins_its_ticks_row(tmp_path):
+    """A robot's data of tick 1 that comes after the states of ticks 2-4 (its command was late): the row of tick 1
+    is sent again with both robots', and the later row is the one the viewer shows."""
+    from swarm.protocol.convert import DebugData
+    from swarm.recording.run_recording import RunRecorder
+
+    recorder = RunRecorder(str(tmp_path / "late.rrd"), make_info("late", (0, 0, 10, 10), robots=("a", "b")))
+
+    def debug(rid, tick):
+        return DebugData(
+            rid, tick, (1.0, 1.0), (tick, 2.0 if rid == "b" else 1.0), 0.1, None, False, np.zeros((0, 2)), None
+        )
+
+    for tick in range(5):
+        recorder.log_state(make_state(tick, [("a", (1.0, 1.0)), ("b", (2.0, 2.0))]))
+        if tick:
+            recorder.log_debug(debug("a", tick - 1))
+            if tick - 1 != 1:
+                recorder.log_debug(debug("b", tick - 1))
+    recorder.log_debug(debug("b", 1))
+    recorder.close()
+    table = rr.chunk.RrdReader(str(tmp_path / "late.rrd")).stream().collect()
+    rows = table.reader(index="tick", contents="/world/robots/waypoints").to_pandas()
+    classes = dict(rows[["tick", "/world/robots/waypoints:Points2D:class_ids"]].itertuples(index=False))
+    assert sorted(classes[1]) == [0, 1] and sorted(classes[3]) == [0, 1]
+
+
+def test_maps_choose_whose_imaginary_maps_a_run_records(tmp_path):
+    """swarm run --maps b: b's map only, and only b's agent computes one (the others are told --map-every 0)."""
+    rrd, log = tmp_path / "maps.rrd", tmp_path / "maps.log"
+    run = spawn(["run", THREE, "--max-ticks", "8", "--record", str(rrd), "--map-every", "2", "--maps", "b"], log=log)
+    try:
+        assert run.wait(timeout=120) == 0, log.read_text()
+    finally:
+        stop(run)
+    frame = read(rrd)
+    assert sorted({c.split(":")[0] for c in frame.columns if c.startswith("/map")}) == ["/map/b"]
+    assert frame["/map/b:Mesh3D:vertex_positions"].notna().sum() >= 3

@@ -125,9 +125,11 @@ def test_an_agent_whose_credentials_the_world_does_not_know_cannot_connect(tmp_p
         ["agent", "--robot", "r0", "--connect", "tcp/127.0.0.1:99999"],
         ["run", PAPER, "--external", "zz"],
         ["run", PAPER, "--mode", "fast"],
-        ["run", PAPER, "--record", "x.rrd", "--map-robot", "zz"],
-        ["run", PAPER, "--map-robot", "r0"],
-        ["record", "--out", "x.rrd", "--map-robot", "a b"],
+        ["run", PAPER, "--record", "x.rrd", "--maps", "zz"],
+        ["run", PAPER, "--record", "x.rrd", "--maps", "r0,zz"],
+        ["run", PAPER, "--maps", "r0"],
+        ["record", "--out", "x.rrd", "--maps", "a b"],
+        ["record", "--out", "x.rrd", "--maps", "a,,b"],
     ],
 )
 def test_bad_process_flags_are_one_line(args, tmp_path):
