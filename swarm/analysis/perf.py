@@ -248,7 +248,7 @@ def tick_benchmark(
                         pss[p.pid] = max(pss.get(p.pid, 0.0), value)
                 next_pss[0] = time.monotonic() + PSS_EVERY
 
-        children_before = _children_cpu_s()
+        children_before = children_cpu_s()
         with Run(options, facts) as run:
             run.start()
             launched = run.launched_epoch
@@ -256,7 +256,7 @@ def tick_benchmark(
             finished = time.time()
             run.wait_for_the_rest()
             code, data = run.world.returncode, run.report()
-        cpu_s = _children_cpu_s() - children_before  # every process of the run, reaped
+        cpu_s = children_cpu_s() - children_before  # every process of the run, reaped
         if data is None:
             raise RuntimeError(f"the world wrote no report (exit code {code})")
     timing = data["timing"]
@@ -310,7 +310,7 @@ def _phases(report: dict[str, Any], launched: float) -> dict[str, float | None]:
     }
 
 
-def _children_cpu_s() -> float:
+def children_cpu_s() -> float:
     import resource
 
     usage = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -328,7 +328,7 @@ def _timed_run(scenario: str, workdir: str, record: str | None, map_every: int) 
     command = [sys.executable, "-m", "swarm.cli", "run", scenario, "--report", str(report)]
     if record:
         command += ["--record", record, "--map-every", str(map_every)]
-    cpu_before, launched, started = _children_cpu_s(), time.time(), time.perf_counter()
+    cpu_before, launched, started = children_cpu_s(), time.time(), time.perf_counter()
     try:
         finished = subprocess.run(
             command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, timeout=600
@@ -342,7 +342,7 @@ def _timed_run(scenario: str, workdir: str, record: str | None, map_every: int) 
     data = json.loads(report.read_text())
     return {
         "wall_s": wall,
-        "cpu_s": _children_cpu_s() - cpu_before,
+        "cpu_s": children_cpu_s() - cpu_before,
         "ticks_per_s": data["timing"]["ticks_per_s"],
         **_phases(data, launched),
     }
@@ -369,11 +369,25 @@ def record_benchmark(robots: int = 5, ticks: int = 200, map_every: int = 20, rep
                 else:
                     plain.append(_timed_run(scenario, tmp, None, map_every))
 
+    return recording_overhead(
+        {"robots": robots, "ticks": ticks, "load": "agents", "map_every": map_every, "repeat": repeat},
+        plain,
+        recorded,
+        sizes,
+    )
+
+
+def recording_overhead(
+    head: dict[str, Any], plain: list[dict], recorded: list[dict], sizes: list[int]
+) -> dict[str, Any]:
+    """Pairs of runs without and with a recorder (each run: ``wall_s``, ``startup_s``, ``ticking_s``,
+    ``ticks_per_s``, ``cpu_s``): ``head`` and the medians of each, their ratios, and the last ``.rrd``'s size."""
+
     def median(runs, key):
         values = [r[key] for r in runs if r[key] is not None]
         return float(np.median(values)) if values else None
 
-    out = {"robots": robots, "ticks": ticks, "map_every": map_every, "repeat": repeat}
+    out = dict(head)
     for key in ("wall_s", "startup_s", "ticking_s", "ticks_per_s", "cpu_s"):
         out[f"{key}_plain"] = median(plain, key)
         out[f"{key}_recorded"] = median(recorded, key)

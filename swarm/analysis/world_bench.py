@@ -14,9 +14,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from swarm.analysis.perf import circle_swap_toml
+from swarm.analysis.perf import children_cpu_s, circle_swap_toml, recording_overhead
 
-__all__ = ["world_benchmark"]
+__all__ = ["world_benchmark", "world_record_benchmark"]
 
 
 def world_benchmark(
@@ -29,10 +29,12 @@ def world_benchmark(
     spacing: float | None = None,
     obstacles: int = 0,
     walls: int = 0,
+    record: str | None = None,
 ) -> dict[str, Any]:
     """One lockstep run of ``robots`` robots for ``ticks`` ticks (the circle swap, its robots ``spacing`` apart
-    with ``obstacles`` discs and ``walls`` walls beside it, or ``scenario_file`` scaled to ``robots``);
-    RuntimeError when it does not end within ``timeout`` seconds or writes no report."""
+    with ``obstacles`` discs and ``walls`` walls beside it, or ``scenario_file`` scaled to ``robots``), with a
+    recorder (``swarm record``) writing ``record`` if given; RuntimeError when it does not end within ``timeout``
+    seconds or writes no report. ``wall_s`` runs from launch to the last process's exit (the recorder's, if any)."""
     from swarm.process.children import spawn_child, stop_all
     from swarm.process.endpoints import free_port
 
@@ -50,6 +52,15 @@ def world_benchmark(
             [*python, "swarm.cli", "world", str(scenario), "--listen", endpoint, "--run-id", "perf-world"]
             + ["--report", str(report), "--step-timeout", repr(step_timeout), "--join-timeout", "120", "--insecure"]
             + load
+            + (["--wait-for-recorder"] if record else [])
+        )
+        recorder = (
+            spawn_child(
+                [*python, "swarm.cli", "record", "--connect", endpoint, "--run-id", "perf-world", "--out", record]
+                + ["--join-timeout", "120", "--insecure"]
+            )
+            if record
+            else None
         )
         agents = spawn_child(
             [*python, "swarm.agents.load_agent", "--connect", endpoint, "--run-id", "perf-world"]
@@ -58,11 +69,15 @@ def world_benchmark(
         launched = time.monotonic()
         try:
             world.wait(timeout=timeout)
+            if recorder is not None:
+                recorder.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
-            raise RuntimeError(f"the world did not end within {timeout:g} s") from None
-        finally:  # whatever happened (an interrupt too): neither process outlives the benchmark
+            raise RuntimeError(f"the world or its recorder did not end within {timeout:g} s") from None
+        finally:  # whatever happened (an interrupt too): no process outlives the benchmark
             stop_all([agents], grace=10.0)
             stop_all([world], grace=5.0)
+            if recorder is not None:
+                stop_all([recorder], grace=5.0)
         wall = time.monotonic() - launched
         try:
             data = json.loads(report.read_text())
@@ -90,5 +105,25 @@ def world_benchmark(
             "world_step": timing["step_ms"],
         },
         "startup_s": data["startup_s"],
+        "ticking_s": done / timing["ticks_per_s"] if timing["ticks_per_s"] else None,
         "wall_s": wall,
     }
+
+
+def world_record_benchmark(robots: int, ticks: int, repeat: int = 3) -> dict[str, Any]:
+    """The recorder's cost on the world's own load (:func:`world_benchmark`: one process answers for every robot,
+    so a thousand robots fit on a small machine), without and with a recorder, ``repeat`` interleaved pairs. The
+    load sends no planning data: the recording holds the world's ground truth (bodies, headings, trails, metrics)."""
+    plain, recorded, sizes = [], [], []
+    with tempfile.TemporaryDirectory(prefix="swarm-rec-world-") as tmp:
+        for k in range(repeat):
+            path = str(Path(tmp) / f"run{k}.rrd")
+            for with_recording in (False, True) if k % 2 == 0 else (True, False):
+                cpu_before = children_cpu_s()
+                run = world_benchmark(robots, ticks, record=path if with_recording else None)
+                run["cpu_s"] = children_cpu_s() - cpu_before
+                (recorded if with_recording else plain).append(run)
+                if with_recording:
+                    sizes.append(Path(path).stat().st_size)
+    head = {"robots": robots, "ticks": ticks, "load": "world", "map_every": None, "repeat": repeat}
+    return recording_overhead(head, plain, recorded, sizes)

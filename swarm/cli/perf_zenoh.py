@@ -81,13 +81,26 @@ def register(perf_verbs: argparse._SubParsersAction) -> None:
     rec = perf_verbs.add_parser(
         "record",
         help="cost of recording a run (time and file size)",
-        description="swarm run of a circle-swap load (every robot plans every tick) without and with --record, "
-        "in pairs: median wall times from launch to exit, the ticking phase alone, CPU, .rrd size.",
+        description="A circle-swap load without and with a recorder, in pairs: median wall times from launch to "
+        "exit, the ticking phase alone, CPU, .rrd size. --load agents: swarm run, one agent process per robot, "
+        "every robot planning every tick; --load world: the world with one process answering for every robot "
+        "(as swarm perf world), which a thousand robots need on a small machine.",
     )
     rec.add_argument("--robots", type=positive_int, default=5)
     rec.add_argument("--ticks", type=positive_int, default=200)
-    rec.add_argument("--map-every", type=non_negative_int, default=defaults.MAP_EVERY)
+    rec.add_argument(
+        "--map-every",
+        type=non_negative_int,
+        default=None,
+        help=f"--load agents: each robot's imaginary map every K ticks (default {defaults.MAP_EVERY})",
+    )
     rec.add_argument("--repeat", type=positive_int, default=3, help="pairs of runs (plain, recorded), interleaved")
+    rec.add_argument(
+        "--load",
+        choices=("agents", "world"),
+        default="agents",
+        help="what drives the robots: an agent process each (default), or one process for all (no planning data)",
+    )
     rec.add_argument("--json", action="store_true")
     rec.set_defaults(func=perf_record)
 
@@ -180,16 +193,24 @@ def perf_flood(args: argparse.Namespace) -> int:
 
 def perf_record(args: argparse.Namespace) -> int:
     from swarm.analysis.perf import record_benchmark
+    from swarm.analysis.world_bench import world_record_benchmark
 
     try:
-        result = record_benchmark(args.robots, args.ticks, args.map_every, args.repeat)
+        if args.load == "world":
+            if args.map_every is not None:
+                raise UsageError("--map-every applies to --load agents: the world load sends no planning data")
+            result = world_record_benchmark(args.robots, args.ticks, args.repeat)
+        else:
+            every = defaults.MAP_EVERY if args.map_every is None else args.map_every
+            result = record_benchmark(args.robots, args.ticks, every, args.repeat)
     except RuntimeError as exc:
         raise UsageError(str(exc)) from None
     if args.json:
         print(json.dumps(result))
     else:
         print(
-            f"{result['robots']} robots, {result['ticks']} ticks, medians of {result['repeat']} interleaved "
+            f"{result['robots']} robots ({result['load']} load), {result['ticks']} ticks, medians of "
+            f"{result['repeat']} interleaved "
             f"pairs: ticking {result['ticking_s_plain']:.2f} s plain, "
             f"{result['ticking_s_recorded']:.2f} s recorded ({100 * result['ticking_overhead']:+.0f} %); "
             "launch to first tick "
