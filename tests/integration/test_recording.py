@@ -863,7 +863,8 @@ def entity_paths(home, path) -> tuple[int, list[str]]:
     """``rerun rrd stats``: the file's number of entity paths (its blueprint's included), and the recording's own."""
     stats = rerun_cli(home, "rrd", "stats", str(path))
     assert stats.returncode == 0, stats.stderr[-1000:]
-    total = int(re.search(r"^num_entity_paths = ([\d ]+)$", stats.stdout, re.M).group(1).replace(" ", ""))
+    # rerun groups the digits with a narrow space ("1 125")
+    total = int(re.sub(r"\D", "", re.search(r"^num_entity_paths = (.+)$", stats.stdout, re.M).group(1)))
     listed = re.findall(r"^(/\S+): \d+$", stats.stdout, re.M)
     return total, [p for p in listed if not p.startswith(("/view", "/container", "/viewport")) and "_panel" not in p]
 
