@@ -274,7 +274,7 @@ class RunRecorder:
     def viewer_error(self) -> str | None:
         return self.file.viewer_error
 
-    def colour(self, rid: str) -> tuple[int, int, int, int]:
+    def _colour(self, rid: str) -> tuple[int, int, int, int]:
         return entities.robot_colour(self.robots.slot[rid])
 
     def _time(self, tick: int) -> None:
@@ -611,7 +611,7 @@ class RunRecorder:
         """One segment per body: from where it was at the previous state to where it is (a point at the first).
         The top view draws every row up to the time cursor (a visible time range in the blueprint), so each path
         is its moves; segments of one length convert in one numpy pass (a path per row was 24 times slower)."""
-        bodies = [(f"robot:{r.id}", r.position, self.colour(r.id)) for r in state.robots]
+        bodies = [(f"robot:{r.id}", r.position, self._colour(r.id)) for r in state.robots]
         bodies += [(f"target:{t.id}", t.position, entities.Colour.TARGET) for t in state.targets]
         if not bodies:
             return
