@@ -7,7 +7,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -462,7 +461,7 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
             "kill",
             "--wait-for-recorder",
             "--moving-step",
-            "0.004",  # ~5 000 ticks to the targets: b is still on its way when it is killed (3 robots: ~500 ticks/s)
+            "0.003",  # ~6 700 ticks to the targets: b is still on its way when it is killed (3 robots: ~500 ticks/s)
             "--max-ticks",
             "50000",
             "--rejoin-timeout",
@@ -477,7 +476,9 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
     }
     try:
         assert wait_for_text(log, "running:", 60)
-        time.sleep(2.0)  # b plans for a while (its first plan may wait for the SOMA kernel to load: ~0.5 s)
+        # b plans for a while: until the world's first progress line (5 s of ticking), not a fixed time, since the
+        # first plans wait for the SOMA kernel to load and a loaded machine ran 1 tick in the 2 s this once slept
+        assert wait_for_text(log, "[world] tick ", 60)
         agents["b"].send_signal(signal.SIGKILL)
         assert world.wait(timeout=180) == 0
         assert recorder.wait(timeout=60) == 0
@@ -488,7 +489,9 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
     frame = read(rrd)
     waypoints = "/world/robots/waypoints:Points2D:positions"
     planned = sorted(t for t, points in class_rows(frame, waypoints, 1).items() if points)  # b's
-    assert lost_at > 10 and len(planned) == planned[-1] + 1  # no gap before the end
+    # no gap before the end (on a loaded machine the first plans, which load the SOMA kernel, can miss the first
+    # ticks' step timeout: those commands, and their planning data, never reach the world)
+    assert lost_at > 10 and planned == list(range(planned[0], planned[-1] + 1)) and planned[0] < 5
     assert planned[-1] >= lost_at - 2  # at most the last tick's planning data is missing
     events = frame[["tick", "/events:TextLog:text"]].dropna()
     assert events["/events:TextLog:text"].astype(str).str.contains("b lost").any()  # and the loss is in the event log
