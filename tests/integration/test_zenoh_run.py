@@ -160,9 +160,11 @@ def test_an_agent_with_a_stale_password_is_told_at_once_that_the_world_refused_i
         ["agent", "--robot", "r0", "--connect", "tcp/127.0.0.1:99999"],
         ["run", PAPER, "--external", "zz"],
         ["run", PAPER, "--mode", "fast"],
-        ["run", PAPER, "--record", "x.rrd", "--map-robot", "zz"],
-        ["run", PAPER, "--map-robot", "r0"],
-        ["record", "--out", "x.rrd", "--map-robot", "a b"],
+        ["run", PAPER, "--record", "x.rrd", "--maps", "zz"],
+        ["run", PAPER, "--record", "x.rrd", "--maps", "r0,zz"],
+        ["run", PAPER, "--maps", "r0"],
+        ["record", "--out", "x.rrd", "--maps", "a b"],
+        ["record", "--out", "x.rrd", "--maps", "a,,b"],
     ],
 )
 def test_bad_process_flags_are_one_line(args, tmp_path):
