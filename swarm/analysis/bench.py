@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import concurrent.futures as futures
-import multiprocessing
 import sys
 import time
 from collections.abc import Callable
@@ -11,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from swarm.analysis.executors import LocalPool
 from swarm.core.episode import EpisodeResult, run_episode
 from swarm.core.report import collision_totals, finite_or_none, natural_order, robot_record
 from swarm.core.scenario import Scenario
@@ -62,31 +61,15 @@ def run_bench(
     records: list[dict[str, Any] | None] = [None] * runs
     plan_times: list[np.ndarray] = []
     started = time.perf_counter()
-    done = 0
     keep = trajectories is not None
-    if jobs <= 1:
-        for i, s in enumerate(seeds):
-            records[i], times, paths = _one_run(scenario, s, keep)
-            plan_times.append(times)
-            if keep:
-                trajectories[s] = paths
-            done += 1
-            if progress:
-                progress(done, runs)
-    else:
-        # spawn, not fork: the parent may have imported libraries that do not survive a fork (e.g. zenoh)
-        context = multiprocessing.get_context("spawn")
-        with futures.ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            pending = {pool.submit(_one_run, scenario, s, keep): i for i, s in enumerate(seeds)}
-            for future in futures.as_completed(pending):
-                i = pending[future]
-                records[i], times, paths = future.result()
-                plan_times.append(times)
-                if keep:
-                    trajectories[seeds[i]] = paths
-                done += 1
-                if progress:
-                    progress(done, runs)
+    tasks = [(scenario, s, keep) for s in seeds]
+    for done, (i, (record, times, paths)) in enumerate(LocalPool(jobs).map_unordered(_one_run, tasks), start=1):
+        records[i] = record
+        plan_times.append(times)
+        if keep:
+            trajectories[seeds[i]] = paths
+        if progress:
+            progress(done, runs)
     summary = summarise(
         [r for r in records if r is not None], np.concatenate(plan_times) if plan_times else np.zeros(0)
     )

@@ -12,10 +12,12 @@ from swarm.cli import (
     bench_verb,
     floor_verb,
     perf_verb,
+    plot_verb,
     record_verb,
     ros2_verb,
     router_verb,
     run_verb,
+    sweep_verb,
     validate_verb,
     world_verb,
 )
@@ -39,7 +41,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="swarm", description="Swarm robots that flow like water: SOMA on an imaginary map.")
     verbs = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=Parser)
     verbs.required = True
-    for module in (bench_verb, validate_verb, run_verb, record_verb, world_verb, router_verb, ros2_verb, agent_verb):
+    for module in (
+        bench_verb,
+        sweep_verb,
+        plot_verb,
+        validate_verb,
+        run_verb,
+        record_verb,
+        world_verb,
+        router_verb,
+        ros2_verb,
+        agent_verb,
+    ):
         module.register(verbs)
     _register_template(verbs)
     floor_verb.register(verbs)

@@ -7,7 +7,7 @@ import argparse
 from swarm import defaults
 from swarm.cli.common import non_negative_int, positive_float, positive_int
 
-__all__ = ["add_load_flags", "add_login_flags", "add_scenario_flags", "add_timing_flags"]
+__all__ = ["add_executor_flags", "add_load_flags", "add_login_flags", "add_scenario_flags", "add_timing_flags"]
 
 RUN_PLANNER_HELP = "drive every robot with this planner (soma, orca, potential, greedy)"
 
@@ -86,3 +86,27 @@ def add_load_flags(parser: argparse.ArgumentParser, *, robots: int) -> None:
         help="run this scenario (scaled to --robots, at most --ticks) instead of the circle swap",
     )
     parser.add_argument("--json", action="store_true", help="print JSON")
+
+
+def add_executor_flags(parser: argparse.ArgumentParser) -> None:
+    """``--executor --jobs --address --scheduler``: where a sweep's runs are computed (swarm.analysis.executors)."""
+    parser.add_argument(
+        "--executor",
+        choices=("local", "ray", "dask"),
+        default="local",
+        help="local: a pool of processes on this machine (default); ray, dask: a cluster (the cluster extra)",
+    )
+    parser.add_argument(
+        "--jobs",
+        type=positive_int,
+        default=1,
+        help="worker processes of the local pool, or of the local Ray or Dask cluster started without an address "
+        "(default 1)",
+    )
+    parser.add_argument(
+        "--address", default=None, help="ray: join this cluster (auto, HOST:PORT or ray://HOST:10001) instead of "
+        "starting a local one"
+    )  # fmt: skip
+    parser.add_argument(
+        "--scheduler", default=None, help="dask: this scheduler (tcp://HOST:8786) instead of a local cluster"
+    )

@@ -35,6 +35,7 @@ __all__ = [
     "TargetSpec",
     "load_scenario",
     "parse_scenario",
+    "scenario_from_table",
 ]
 
 MAX_BODIES = 10_000
@@ -188,11 +189,17 @@ def parse_scenario(text: str, source: str = "<memory>") -> Scenario:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: invalid TOML: {exc}") from None
+    return dataclasses.replace(scenario_from_table(table, source), text=text)
+
+
+def scenario_from_table(table: Mapping[str, Any], source: str = "<memory>") -> Scenario:
+    """A scenario from its parsed TOML table (a file's, perhaps with keys changed: ``swarm sweep``); ``source``
+    names it in errors and is the folder its map file is relative to. It has no ``text``: a process run cannot
+    start from it."""
     try:
-        scenario = _scenario_from_table(table, source)
+        return _scenario_from_table(table, source)
     except ConfigError as exc:
         raise ScenarioError(f"{source}: {exc}") from None
-    return dataclasses.replace(scenario, text=text)
 
 
 def _table(value: Any, where: str) -> Mapping[str, Any]:

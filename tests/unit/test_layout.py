@@ -51,7 +51,13 @@ ONLY_IN = {
     "rerun": ("swarm.recording",),
     "gymnasium": ("swarm.rl",),
     "pettingzoo": ("swarm.rl", "swarm.pettingzoo"),
-    "pyarrow": (),
+    # the sweeps' rows files and charts, and the clusters they may run on (extras): the analysis layer only
+    "pyarrow": ("swarm.analysis",),
+    "matplotlib": ("swarm.analysis",),
+    "ray": ("swarm.analysis",),
+    "dask": ("swarm.analysis",),
+    "distributed": ("swarm.analysis",),
+    "tqdm": ("swarm.cli",),  # the progress bar (an extra)
 }
 
 

@@ -1,0 +1,155 @@
+"""Where a bench's or a sweep's runs are computed: this process, a pool of local processes, a Ray cluster or a Dask
+cluster. Each executor maps a picklable function over tasks (tuples of its arguments) and yields ``(index,
+result)`` as runs end, in whatever order they end: a run's result depends on its task alone, never on where it ran.
+
+Ray and Dask are imported only when asked for (the ``cluster`` extra); :class:`ExecutorUnavailable` says how to
+install them.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as futures
+import multiprocessing
+from collections.abc import Callable, Iterator, Sequence
+from itertools import islice
+from typing import Any
+
+__all__ = ["EXECUTORS", "DaskExecutor", "ExecutorUnavailable", "LocalPool", "RayExecutor", "open_executor"]
+
+EXECUTORS = ("local", "ray", "dask")
+CLUSTER_EXTRA = "pip install 'swarm-soma[cluster]'"
+
+Task = tuple[Any, ...]
+
+
+class ExecutorUnavailable(RuntimeError):
+    """An executor whose library is not installed, or whose cluster cannot be reached: the message says which."""
+
+
+class LocalPool:
+    """``jobs`` worker processes on this machine (one: this process itself, no pool)."""
+
+    def __init__(self, jobs: int = 1):
+        self.jobs = jobs
+        self.label = f"local ({jobs} job{'s' * (jobs != 1)})"
+
+    def map_unordered(self, function: Callable[..., Any], tasks: Sequence[Task]) -> Iterator[tuple[int, Any]]:
+        if self.jobs <= 1:
+            for index, task in enumerate(tasks):
+                yield index, function(*task)
+            return
+        # spawn, not fork: the parent may have imported libraries that do not survive a fork (e.g. zenoh)
+        context = multiprocessing.get_context("spawn")
+        pool = futures.ProcessPoolExecutor(max_workers=self.jobs, mp_context=context)
+        try:
+            pending = {pool.submit(function, *task): index for index, task in enumerate(tasks)}
+            for future in futures.as_completed(pending):
+                yield pending[future], future.result()
+        finally:  # also when the caller stops early (Ctrl-C, an error): the runs not started are dropped
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def close(self) -> None:
+        pass
+
+
+class RayExecutor:
+    """Tasks on a Ray cluster: the one this process is already connected to, the one at ``address`` (``auto``, a
+    head node's ``host:port`` or ``ray://host:10001``), or else a local one of ``jobs`` CPUs started here and shut
+    down on :meth:`close`. Every worker needs this package installed (and the scenarios' map files)."""
+
+    def __init__(self, jobs: int = 1, address: str | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise ExecutorUnavailable(f"the Ray executor needs Ray: {CLUSTER_EXTRA}") from None
+        self.ray = ray
+        self.owned = not ray.is_initialized()
+        if self.owned:
+            options: dict[str, Any] = {"address": address} if address else {"num_cpus": jobs}
+            try:
+                ray.init(**options, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+            except (ConnectionError, RuntimeError, ValueError) as exc:
+                raise ExecutorUnavailable(f"cannot reach a Ray cluster at {address}: {exc}".splitlines()[0]) from None
+        self.cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        self.label = f"ray ({address or 'local'}, {self.cpus} CPUs)"
+
+    def map_unordered(self, function: Callable[..., Any], tasks: Sequence[Task]) -> Iterator[tuple[int, Any]]:
+        remote = self.ray.remote(num_cpus=1)(function)
+        # a bounded window of tasks in flight keeps every CPU busy while Ctrl-C leaves little to cancel
+        window = 4 * self.cpus
+        queued = iter(enumerate(tasks))
+        running: dict[Any, int] = {}
+        try:
+            while True:
+                for index, task in list(islice(queued, window - len(running))):
+                    running[remote.remote(*task)] = index
+                if not running:
+                    return
+                done, _ = self.ray.wait(list(running), num_returns=1)
+                for ref in done:
+                    yield running.pop(ref), self.ray.get(ref)
+        finally:
+            for ref in running:
+                self.ray.cancel(ref)
+
+    def close(self) -> None:
+        if self.owned:
+            self.ray.shutdown()
+
+
+class DaskExecutor:
+    """Tasks on a Dask cluster: the scheduler at ``scheduler`` (``tcp://host:8786``), or else a local cluster of
+    ``jobs`` single-threaded worker processes started here and closed on :meth:`close`. Every worker needs this
+    package installed (and the scenarios' map files)."""
+
+    def __init__(self, jobs: int = 1, scheduler: str | None = None):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise ExecutorUnavailable(f"the Dask executor needs dask.distributed: {CLUSTER_EXTRA}") from None
+        self.cluster = None
+        try:
+            if scheduler:
+                self.client = Client(scheduler, timeout=30)
+            else:
+                # processes, one thread each: a run holds the GIL, as in the local pool
+                self.cluster = LocalCluster(
+                    n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None
+                )
+                self.client = Client(self.cluster)
+        except (OSError, TimeoutError) as exc:
+            raise ExecutorUnavailable(f"cannot reach a Dask scheduler at {scheduler}: {exc}".splitlines()[0]) from None
+        workers = self.client.scheduler_info().get("workers", {})
+        self.label = f"dask ({scheduler or 'local'}, {len(workers)} workers)"
+
+    def map_unordered(self, function: Callable[..., Any], tasks: Sequence[Task]) -> Iterator[tuple[int, Any]]:
+        from distributed import as_completed
+
+        if not tasks:
+            return
+        # pure=False: two equal tasks are two runs, never one result shared
+        submitted = self.client.map(function, *zip(*tasks), pure=False)
+        index_of = {future.key: index for index, future in enumerate(submitted)}
+        try:
+            for future in as_completed(submitted):
+                yield index_of[future.key], future.result()
+        finally:
+            self.client.cancel(submitted)
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def open_executor(
+    kind: str, jobs: int = 1, *, address: str | None = None, scheduler: str | None = None
+) -> LocalPool | RayExecutor | DaskExecutor:
+    """The executor named ``kind`` (one of :data:`EXECUTORS`); close it when done."""
+    if kind == "local":
+        return LocalPool(jobs)
+    if kind == "ray":
+        return RayExecutor(jobs, address)
+    if kind == "dask":
+        return DaskExecutor(jobs, scheduler)
+    raise ValueError(f"unknown executor {kind!r} (known: {', '.join(EXECUTORS)})")
