@@ -98,5 +98,5 @@ def test_rows_files_are_parquet_or_csv_by_suffix(tmp_path):
     with pytest.raises(ResultFileError, match=r"rows\.json: expected a \.parquet or \.csv file"):
         RowFile(tmp_path / "rows.json", ("config_hash", "seed"))
     (tmp_path / "junk.parquet").write_text("not parquet")
-    with pytest.raises(ResultFileError, match="junk.parquet: not a readable parquet file"):
+    with pytest.raises(ResultFileError, match=r"junk\.parquet: not a readable parquet file"):
         read_table(tmp_path / "junk.parquet")
