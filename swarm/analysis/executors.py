@@ -8,8 +8,8 @@ install them.
 
 from __future__ import annotations
 
-import concurrent.futures as futures
 import multiprocessing
+import signal
 from collections.abc import Callable, Iterator, Sequence
 from itertools import islice
 from typing import Any
@@ -39,17 +39,32 @@ class LocalPool:
                 yield index, function(*task)
             return
         # spawn, not fork: the parent may have imported libraries that do not survive a fork (e.g. zenoh)
-        context = multiprocessing.get_context("spawn")
-        pool = futures.ProcessPoolExecutor(max_workers=self.jobs, mp_context=context)
+        pool = multiprocessing.get_context("spawn").Pool(self.jobs, initializer=_ignore_interrupts)
+        finished = False
         try:
-            pending = {pool.submit(function, *task): index for index, task in enumerate(tasks)}
-            for future in futures.as_completed(pending):
-                yield pending[future], future.result()
-        finally:  # also when the caller stops early (Ctrl-C, an error): the runs not started are dropped
-            pool.shutdown(wait=True, cancel_futures=True)
+            calls = [(function, index, task) for index, task in enumerate(tasks)]
+            yield from pool.imap_unordered(_indexed_call, calls, chunksize=1)
+            finished = True
+        finally:
+            if finished:
+                pool.close()
+            else:  # stopped early (Ctrl-C, an error, the caller gone): the runs under way are dropped at once
+                pool.terminate()
+            pool.join()
 
     def close(self) -> None:
         pass
+
+
+def _ignore_interrupts() -> None:
+    """In a pool's worker: Ctrl-C (SIGINT to the terminal's whole process group) is the parent's to handle, which
+    then stops the workers; a worker that took it itself would leave the pool waiting for its result."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _indexed_call(call: tuple[Callable[..., Any], int, Task]) -> tuple[int, Any]:
+    function, index, task = call
+    return index, function(*task)
 
 
 class RayExecutor:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -35,10 +36,12 @@ def run_sweep(
     to_do = [(config, seed) for config, seed in runs if (config.hash, seed) not in rows.done]
     started = time.perf_counter()
     try:
-        for done, (_, row) in enumerate(executor.map_unordered(run_config, to_do), start=1):
-            rows.append(row)
-            if progress:
-                progress(done, len(to_do))
+        # closing: a run stopped early stops its executor's runs here and now, not when the traceback is freed
+        with contextlib.closing(executor.map_unordered(run_config, to_do)) as results:
+            for done, (_, row) in enumerate(results, start=1):
+                rows.append(row)
+                if progress:
+                    progress(done, len(to_do))
     finally:
         rows.close()
     return SweepOutcome(len(runs), len(runs) - len(to_do), rows.added, time.perf_counter() - started)
