@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from swarm.cli import perf_local, perf_zenoh
+from swarm.cli import perf_local, perf_sweep, perf_zenoh
 from swarm.cli.common import Parser
 
 __all__ = ["register"]
@@ -16,3 +16,4 @@ def register(verbs: argparse._SubParsersAction) -> None:
     perf_verbs.required = True
     perf_local.register(perf_verbs)
     perf_zenoh.register(perf_verbs)
+    perf_sweep.register(perf_verbs)

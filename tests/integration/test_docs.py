@@ -4,7 +4,8 @@ Conventions (for whoever edits README.md and docs/*.md):
 
 * **Paths.** Every repository path the docs cite — a token starting with ``swarm/``, ``scenarios/``,
   ``examples/``, ``docs/``, ``tests/`` or ``.ci/`` inside a backtick span or a fenced block, or a relative link
-  target — must exist (a file or a directory). Under ``swarm/`` only ``….py`` and ``…/`` are paths: the rest are
+  target (from the top of the repository, or from the document's folder as GitHub reads it: an image beside a
+  page) — must exist (a file or a directory). Under ``swarm/`` only ``….py`` and ``…/`` are paths: the rest are
   Zenoh keys (``swarm/run-1/cmd/r0``), as are ``swarm/<run>/…`` and globs. Cite
   a package (``swarm/core/``) or a function rather than a file that may move; history belongs in CHANGELOG.md.
 * **Runnable blocks.** A fenced shell block preceded by the line ``<!-- test -->`` is run here as pasted, with
@@ -125,7 +126,9 @@ def runnable() -> list[tuple[str, str]]:
 
 @pytest.mark.parametrize("doc", DOCS, ids=_name)
 def test_cited_paths_exist(doc: Path):
-    missing = sorted(p for p in cited_paths(doc.read_text(encoding="utf-8")) if not (ROOT / p).exists())
+    cited = cited_paths(doc.read_text(encoding="utf-8"))
+    # a path from the top of the repository, or (a link, an image) from the document's folder, as GitHub reads it
+    missing = sorted(p for p in cited if not (ROOT / p).exists() and not (doc.parent / p).exists())
     assert not missing, f"{_name(doc)} cites paths that do not exist: {missing}"
 
 
