@@ -57,6 +57,9 @@ def executor_benchmark(
                 "runs_per_s_each": rates[kind],
                 "start_s": statistics.median(starts[kind]),
                 "ratio_to_" + first: medians[kind] / medians[first],
+                # each repeat's against the reference's of the same repeat: a load that drifts between repeats
+                # falls on both sides of each ratio
+                "ratio_each": [rate / reference for rate, reference in zip(rates[kind], rates[first])],
             }
             for kind in executors
         },

@@ -50,9 +50,10 @@ def perf_sweep(args: argparse.Namespace) -> int:
     for kind, figures in result["executors"].items():
         each = ", ".join(f"{r:.2f}" for r in figures["runs_per_s_each"])
         ratio = figures[f"ratio_to_{kinds[0]}"]
+        ratios = ", ".join(f"{r:.3f}" for r in figures["ratio_each"])
         print(
-            f"  {kind}: {figures['runs_per_s']:.2f} runs/s (median of {each}), × {ratio:.3f} of {kinds[0]}; "
-            f"start {figures['start_s']:.2f} s"
+            f"  {kind}: {figures['runs_per_s']:.2f} runs/s (median of {each}), × {ratio:.3f} of {kinds[0]} "
+            f"(each repeat: {ratios}); start {figures['start_s']:.2f} s"
         )
     print(f"  same rows on every executor: {'yes' if result['same_rows'] else 'NO'}")
     return 0
