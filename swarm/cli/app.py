@@ -12,11 +12,13 @@ from swarm.cli import (
     bench_verb,
     floor_verb,
     perf_verb,
+    plot_verb,
     record_verb,
     ros2_verb,
     router_verb,
     run_verb,
     scenario_verb,
+    sweep_verb,
     validate_verb,
     world_verb,
 )
@@ -42,6 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     verbs.required = True
     for module in (
         bench_verb,
+        sweep_verb,
+        plot_verb,
         validate_verb,
         scenario_verb,
         run_verb,
