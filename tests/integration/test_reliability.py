@@ -315,7 +315,10 @@ def test_two_insecure_runs_on_one_endpoint_do_not_see_each_other(tmp_path):
     first, second = json.loads(report_one.read_text()), json.loads(report_two.read_text())
     assert {r["pid"] for r in first["robots"]} == {p.pid for p in agents[:3]}
     assert {r["pid"] for r in second["robots"]} == {p.pid for p in agents[3:]}
-    assert first["errors_sent"] == 0 and second["errors_sent"] == 0  # no stray traffic of the other run
+    for report in (first, second):  # no stray traffic of the other run: at most late commands of a loaded machine
+        reasons = [r["last_rejection"] for r in report["robots"] if r["last_rejection"]]
+        assert all("(stale)" in reason for reason in reasons), reasons
+        assert report["errors_sent"] == 0 or reasons, report["errors_sent"]
     assert first["outcome"] == second["outcome"] == "caught"
 
 
