@@ -41,6 +41,8 @@ METRICS = (
     "collisions_robot",
     "min_clearance",
     "path_length",
+    "discomfort_ticks",
+    "robot_steps",
     "detected",
 )
 RESERVED = ("config_hash", "seed", *METRICS)
