@@ -14,6 +14,7 @@ import math
 import types
 import typing
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, TypeVar
 
 from swarm.ids import is_id
@@ -30,6 +31,21 @@ class ConfigError(ValueError):
         self.where = where
         self.message = message
         super().__init__(f"{where}: {message}" if where else message)
+
+
+def read_text(path: Path, kind: str, error: type[Exception]) -> str:
+    """The text of a UTF-8 file; else ``error`` with one line naming the file and what is wrong (``kind``: "a scenario
+    file", shown when the path is a directory)."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise error(f"{path}: is a directory, not {kind}") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot read: {exc.strerror}") from None
 
 
 def spec(default: Any = dataclasses.MISSING, *, doc: str = "", **constraints: Any) -> Any:

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from swarm.analysis.bench import episode_record
-from swarm.config import ConfigError, build, check_keys, to_table
+from swarm.config import ConfigError, build, check_keys, read_text, to_table
 from swarm.core.episode import run_episode
 from swarm.core.overrides import apply_overrides
 from swarm.core.scenario import Scenario, ScenarioError, load_scenario, scenario_from_table
@@ -156,16 +156,7 @@ def _with_planner_parameter(scenario: Scenario, key: str, value: Any) -> Scenari
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file, and every config it makes. Raises :class:`SweepError` (one line)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SweepError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise SweepError(f"{path}: is a directory, not a sweep file") from None
-    except UnicodeDecodeError as exc:
-        raise SweepError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise SweepError(f"{path}: cannot read: {exc.strerror}") from None
+    text = read_text(path, "a sweep file", SweepError)
     try:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm.config import ConfigError, as_identifier, as_number, as_point, build, check_keys
+from swarm.config import ConfigError, as_identifier, as_number, as_point, build, check_keys, read_text
 from swarm.contracts import RobotBody
 from swarm.core.crowd import GENERATED_PREFIX, CrowdMotion, CrowdSpec
 from swarm.core.kinematics import HOLONOMIC, KinematicsSpec, kinematics_from_table
@@ -176,17 +176,7 @@ _TARGET_KEYS = ("id", "start", "motion")
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file. Raises :class:`ScenarioError` (one line) on any problem."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise ScenarioError(f"{path}: is a directory, not a scenario file") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
-    return parse_scenario(text, source=str(path))
+    return parse_scenario(read_text(path, "a scenario file", ScenarioError), source=str(path))
 
 
 def parse_scenario(text: str, source: str = "<memory>") -> Scenario:
