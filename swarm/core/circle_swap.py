@@ -11,6 +11,7 @@ margin around the circle; a run's time limit grows with the circle.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -48,14 +49,12 @@ def circle_swap_toml(
             raise ScenarioError(f"a circle swap's {what} must be a number > 0, got {value}")
     ring = ring_radius(robots, radius)
     max_ticks = int(3 * 2 * ring / moving_step) + 50
-    header = [
-        f"# {robots} robots on a circle of radius {ring:.4g} m swap to the antipodes (swarm scenario circle-swap).",
-        f'description = "Antipodal swap of {robots} robots on a circle: pure robot-robot avoidance."',
-        f"seed = {seed}",
-    ]
     return ring_swap_toml(
         name or f"circle-swap-{robots}", robots, ring, max_ticks, radius_m=radius, step=moving_step,
-        sensor_range=sensor_range, planner=planner, header=header,
+        sensor_range=sensor_range, planner=planner, seed=seed,
+        comment=f"{robots} robots on a circle of radius {ring:.4g} m swap to the antipodes (swarm scenario "
+        "circle-swap).",
+        description=f"Antipodal swap of {robots} robots on a circle: pure robot-robot avoidance.",
     )  # fmt: skip
 
 
@@ -69,12 +68,20 @@ def ring_swap_toml(
     step: float,
     sensor_range: float = 3.0,
     planner: str | None = None,
-    header: list[str] | None = None,
+    seed: int | None = None,
+    comment: str | None = None,
+    description: str | None = None,
 ) -> str:
     """The scenario text of N robots evenly on a circle of radius ``ring`` (centred at the origin), each with its
-    target at the antipode; ``scale = "circle"``: ``--robots`` re-lays it by the same rule."""
+    target at the antipode; ``scale = "circle"``: ``--robots`` re-lays it by the same rule. ``comment``: a first
+    line; ``description`` and ``seed``: those keys, when given."""
     edge = ring + MARGIN
-    lines = [*(header or [])[:1], f'name = "{name}"', *(header or [])[1:]]
+    lines = [] if comment is None else [f"# {comment}"]
+    lines.append(f"name = {json.dumps(name)}")
+    if description is not None:
+        lines.append(f"description = {json.dumps(description)}")
+    if seed is not None:
+        lines.append(f"seed = {seed}")
     lines += [
         f"max_ticks = {max_ticks}",
         f"bounds = [{-edge!r}, {-edge!r}, {edge!r}, {edge!r}]",
@@ -86,7 +93,7 @@ def ring_swap_toml(
         f"moving_step = {step!r}",
     ]
     if planner is not None:
-        lines.append(f"planner = {planner!r}".replace("'", '"'))
+        lines.append(f"planner = {json.dumps(planner)}")  # a JSON string is a TOML basic string
     for k, (x, y) in enumerate(_ring(robots, ring, (0.0, 0.0), 0.0)):
         lines += ["", "[[robots]]", f'id = "r{k}"', f"start = [{x!r}, {y!r}]", f'target = "t{k}"']
         lines += ["", "[[targets]]", f'id = "t{k}"', f"start = [{-x!r}, {-y!r}]"]
