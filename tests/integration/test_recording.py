@@ -7,11 +7,13 @@ import re
 import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
 
 from tests.support.procs import ROOT, SWARM, endpoint, spawn, stop, wait_for_text
+from tests.support.zenoh_tap import Tap
 
 rr = pytest.importorskip("rerun")
 pytest.importorskip("datafusion", reason="reading .rrd back needs rerun-sdk[catalog] (the test extra)")
@@ -461,7 +463,7 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
             "kill",
             "--wait-for-recorder",
             "--moving-step",
-            "0.003",  # ~6 700 ticks to the targets: b is still on its way when it is killed (3 robots: ~500 ticks/s)
+            "0.01",  # ~2 000 ticks to the targets: b is still on its way when it is killed at tick 150
             "--max-ticks",
             "50000",
             "--rejoin-timeout",
@@ -476,9 +478,12 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
     }
     try:
         assert wait_for_text(log, "running:", 60)
-        # b plans for a while: until the world's first progress line (5 s of ticking), not a fixed time, since the
-        # first plans wait for the SOMA kernel to load and a loaded machine ran 1 tick in the 2 s this once slept
-        assert wait_for_text(log, "[world] tick ", 60)
+        # b plans for a while: 150 ticks, watched, not a fixed time, since the first plans wait for the SOMA kernel
+        # to load and a loaded machine ran 1 tick in the 2 s this once slept
+        with Tap(where, "kill", user="robot-b") as tap:
+            deadline = time.monotonic() + 60
+            while ((sense := tap.newest_sense("b")) is None or sense["tick"] < 150) and time.monotonic() < deadline:
+                time.sleep(0.05)
         agents["b"].send_signal(signal.SIGKILL)
         assert world.wait(timeout=180) == 0
         assert recorder.wait(timeout=60) == 0

@@ -165,11 +165,13 @@ def test_a_flood_of_bad_commands_keeps_the_run_going(tmp_path):
             "--report",
             str(report),
             "--moving-step",
-            "0.01",
+            "0.03",  # the ticks wait for c (its step timeout) during the flood, so the run lasts through it
             "--max-ticks",
             "100000",
             "--step-timeout",
             "0.5",
+            "--rejoin-timeout",  # once a and b are caught, c (the flooder, gone) is not waited for
+            "1",
         ],
         log=log,
     )
