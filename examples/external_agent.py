@@ -79,6 +79,11 @@ def open_with_retry(connect: str, login: dict | None, patience: float) -> zenoh.
             time.sleep(0.2)
 
 
+# the same in every join this process sends: a retry after a late reply gets the grant that reply carried, and a
+# join after the world was out of sight (a cut link) gets our robot back
+NONCE = os.urandom(8).hex()
+
+
 def join(session: zenoh.Session, prefix: str, robot: str, patience: float) -> dict:
     request = json.dumps(
         {
@@ -87,8 +92,7 @@ def join(session: zenoh.Session, prefix: str, robot: str, patience: float) -> di
             "robot": robot,
             "pid": os.getpid(),
             "agent": "examples/external_agent.py",
-            # the same in every attempt: a retry after a late reply gets the grant that reply carried
-            "nonce": os.urandom(8).hex(),
+            "nonce": NONCE,
         }
     )
     deadline = time.monotonic() + patience
@@ -251,6 +255,9 @@ def main() -> int:
     parser.add_argument("--margin", type=float, default=0.3, help="clearance to keep from every sensed body (m)")
     parser.add_argument("--join-timeout", type=float, default=30.0)
     parser.add_argument(
+        "--world-grace", type=float, default=10.0, help="seconds to wait for a world out of sight, then join again"
+    )
+    parser.add_argument(
         "--credentials",
         metavar="FILE",
         default=None,
@@ -325,8 +332,12 @@ def main() -> int:
                 kind, value = inbox.get(timeout=0.25)
             except queue.Empty:
                 kind, value = "idle", None
-            if kind == "world":
-                world_gone_at = None if value else time.monotonic()
+            if kind == "world" and value and world_gone_at is not None:  # back: the same join, a token for now
+                world_gone_at = None
+                token = join(session, prefix, args.robot, args.join_timeout)["token"]
+                log(args.robot, "the world is back: joined again")
+            elif kind == "world" and not value:
+                world_gone_at = time.monotonic()
             elif kind == "status":
                 status = json.loads(value)
                 if status.get("phase") == "ended":
@@ -356,10 +367,10 @@ def main() -> int:
                 if args.debug == "attach":
                     commands.put(command, attachment=debug)
                 else:
-                    commands.put(command)
-                    if args.debug == "key":
+                    if args.debug == "key":  # before the cmd: see docs/protocol.md, `debug`, for why
                         session.put(debug_key, debug)
-            if world_gone_at is not None and time.monotonic() - world_gone_at > 1.0:
+                    commands.put(command)
+            if world_gone_at is not None and time.monotonic() - world_gone_at > args.world_grace:
                 log(args.robot, "the world disappeared; exiting")
                 return 3
     except SystemExit as refused:

@@ -16,7 +16,11 @@ TICK_PERIOD = 0.1  # realtime: how long a tick lasts
 JOIN_TIMEOUT = 30.0  # how long the world waits for agents to join, and an agent or recorder for the world
 STATUS_EVERY = 0.5  # while waiting for joins, the world says so this often
 PROGRESS_EVERY = 5.0  # a long run prints a progress line this often
-WORLD_GRACE = 1.0  # an agent gives a world whose liveliness token vanished this long to come back
+# an agent (or a recorder) gives a world whose liveliness token vanished this long to come back, then rejoins: a
+# link cut for seconds (a robot on Wi-Fi, a partition between hosts) is ridden through (docs/deploy.md)
+WORLD_GRACE = 10.0
+# ... and swarm run's own agents and recorder, on the world's machine and loopback: a world gone is a world dead
+LOCAL_WORLD_GRACE = 1.0
 PENDING_JOIN_GRACE = 5.0  # a granted join whose agent has not declared its liveliness token is held this long
 
 # what the world takes from the network (a flood of bad input must not stall a run)

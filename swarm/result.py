@@ -111,7 +111,10 @@ class Result:
             if record.get("last_rejection"):
                 parts.append(f"rejected: {record['last_rejection']}")
             if record.get("lost_at"):
-                parts.append(f"its agent went away {len(record['lost_at'])} time(s)")
+                ticks = ", ".join(map(str, record.get("lost_ticks", [])))
+                parts.append(
+                    f"its agent went away {len(record['lost_at'])} time(s)" + (f" (at tick {ticks})" if ticks else "")
+                )
             if record.get("missed_ticks"):
                 parts.append(f"{record['missed_ticks']} tick(s) without a command")
             lines.append("; ".join(parts))

@@ -141,8 +141,10 @@ def serve(control_fd: int, run: Callable[[list[str]], int]) -> int:
                 forks, pending = [], []
                 for line in lines:
                     try:
-                        argv = [str(a) for a in json.loads(line)["argv"]]
-                        forks.append(_fork_agent(argv, run, launcher, sock, pending, gate))
+                        request = json.loads(line)
+                        argv = [str(a) for a in request["argv"]]
+                        log = str(request["log"]) if request.get("log") else None
+                        forks.append(_fork_agent(argv, run, launcher, sock, pending, gate, log))
                         pending.append(forks[-1][1])
                     except Exception as exc:  # answered, not raised: the launcher decides what to do
                         forks.append(exc)
@@ -183,10 +185,12 @@ def _fork_agent(
     sock: socket.socket,
     pending: list[int],
     gate: tuple[int, int],
+    log: str | None = None,
 ):
     """Fork the intermediate that forks the agent; (its pid, the pipe on which it says the agent's pid). ``pending``:
     the pipes of the forks not answered yet (not the business of this one: closed in it); ``gate``: the batch's
-    (read, write) pipe, on which the template releases each agent with a byte."""
+    (read, write) pipe, on which the template releases each agent with a byte; ``log``: a file for the agent's
+    output (appended to), instead of the template's."""
     read_end, write_end = os.pipe()
     sys.stdout.flush()
     sys.stderr.flush()
@@ -205,7 +209,7 @@ def _fork_agent(
             agent = os.fork()
             if agent == 0:
                 os.close(write_end)
-                _become_agent(argv, run, launcher, me, sock, gate[0])  # never returns
+                _become_agent(argv, run, launcher, me, sock, gate[0], log)  # never returns
             os.write(write_end, str(agent).encode())
         except BaseException:
             code = 1
@@ -256,8 +260,16 @@ def _name_process(argv: list[str]) -> None:
         pass
 
 
+def _write_output_to(path: str) -> None:
+    """This process's stdout and stderr go to ``path`` (appended), line by line."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    for target in (1, 2):
+        os.dup2(fd, target)
+    os.close(fd)
+
+
 def _become_agent(
-    argv: list[str], run: Callable[[list[str]], int], launcher: int, middle: int, sock, gate: int
+    argv: list[str], run: Callable[[list[str]], int], launcher: int, middle: int, sock, gate: int, log: str | None
 ) -> None:
     """In the forked agent: wait for the template to release it (its batch forked and answered), and to be adopted
     by the launcher, die with the launcher, run ``swarm agent``; never returns."""
@@ -266,6 +278,8 @@ def _become_agent(
     code = 1
     try:
         sock.close()
+        if log is not None:
+            _write_output_to(log)
         os.setsid()  # its own session, as the launcher's subprocesses: a Ctrl-C reaches the launcher, which decides
         for signum in (signal.SIGTERM, signal.SIGINT):
             signal.signal(signum, signal.SIG_DFL)

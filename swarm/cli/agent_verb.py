@@ -6,7 +6,7 @@ import argparse
 
 from swarm import defaults
 from swarm.cli.common import UsageError, endpoint, non_negative_int, positive_float, run_id
-from swarm.cli.flags import add_login_flags
+from swarm.cli.flags import add_login_flags, add_world_grace_flag
 from swarm.cli.login import login
 
 __all__ = ["add_agent_flags", "agent_verb", "register"]
@@ -33,6 +33,7 @@ def add_agent_flags(agent: argparse.ArgumentParser) -> None:
         default=defaults.JOIN_TIMEOUT,
         help=f"seconds to find the world (default {defaults.JOIN_TIMEOUT:g})",
     )
+    add_world_grace_flag(agent)
     agent.add_argument("--zenoh-config", metavar="FILE", default=None)
     add_login_flags(
         agent,
@@ -71,6 +72,11 @@ def agent_verb(args: argparse.Namespace, *, driver=None, name: str | None = None
 
     credentials = login(args, robot_user(args.robot), wait=args.join_timeout)  # swarm run & may be making it
     options = AgentOptions(
-        args.connect, settings, args.join_timeout, zenoh_config=args.zenoh_config, credentials=credentials
+        args.connect,
+        settings,
+        args.join_timeout,
+        world_grace=args.world_grace,
+        zenoh_config=args.zenoh_config,
+        credentials=credentials,
     )
     return run_agent_process(options, driver=driver, log=log)

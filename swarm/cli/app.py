@@ -9,6 +9,7 @@ from collections.abc import Callable, Sequence
 
 from swarm.cli import (
     agent_verb,
+    agents_verb,
     bench_verb,
     floor_verb,
     perf_verb,
@@ -54,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
         router_verb,
         ros2_verb,
         agent_verb,
+        agents_verb,
     ):
         module.register(verbs)
     _register_template(verbs)

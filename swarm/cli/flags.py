@@ -40,6 +40,18 @@ def add_login_flags(parser: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+def add_world_grace_flag(parser: argparse.ArgumentParser) -> None:
+    """How long an agent or a recorder waits for a world out of sight (a cut link) before giving up."""
+    parser.add_argument(
+        "--world-grace",
+        type=positive_float,
+        default=defaults.WORLD_GRACE,
+        metavar="SECONDS",
+        help="seconds a world out of sight (its link cut, or it died) may take to come back, then joined again "
+        f"(default {defaults.WORLD_GRACE:g})",
+    )
+
+
 def add_timing_flags(parser: argparse.ArgumentParser) -> None:
     """``--mode --tick-period --step-timeout --join-timeout --rejoin-timeout`` (swarm.process.options.Timing)."""
     parser.add_argument(

@@ -6,7 +6,7 @@ import argparse
 
 from swarm import defaults
 from swarm.cli.common import check_writable, endpoint, positive_float, robot_choice, run_id
-from swarm.cli.flags import add_login_flags
+from swarm.cli.flags import add_login_flags, add_world_grace_flag
 from swarm.cli.login import login
 
 __all__ = ["register"]
@@ -23,6 +23,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     record.add_argument("--run-id", type=run_id, default=defaults.RUN_ID)
     record.add_argument("--out", metavar="PATH", required=True, help="the .rrd file to write")
     record.add_argument("--join-timeout", type=positive_float, default=defaults.JOIN_TIMEOUT)
+    add_world_grace_flag(record)
     record.add_argument("--viewer", action="store_true", help="also stream live to a spawned viewer")
     record.add_argument(
         "--maps",
@@ -54,6 +55,7 @@ def record_verb(args: argparse.Namespace) -> int:
             run_id=args.run_id,
             out=args.out,
             join_timeout=args.join_timeout,
+            world_grace=args.world_grace,
             viewer=args.viewer,
             zenoh_config=args.zenoh_config,
             maps=args.maps,

@@ -97,6 +97,8 @@ class Run:
                 o.record,
                 "--join-timeout",
                 repr(o.timing.join_timeout),
+                "--world-grace",
+                repr(defaults.LOCAL_WORLD_GRACE),
             ]
             + login
             + (["--viewer"] if o.viewer else [])
@@ -109,7 +111,9 @@ class Run:
         map_every = o.map_every if robot in self.mapped else 0
         debug = ["--debug", "--map-every", str(map_every)] if o.record else []
         argv = ["agent", "--connect", self.endpoint, "--run-id", self.run_id, "--robot", robot]
-        return argv + ["--join-timeout", repr(o.timing.join_timeout), *login] + debug + list(o.extra_agent_args)
+        # on the world's machine, over loopback: a world gone is a world dead, no link to wait for
+        timing = ["--join-timeout", repr(o.timing.join_timeout), "--world-grace", repr(defaults.LOCAL_WORLD_GRACE)]
+        return argv + timing + login + debug + list(o.extra_agent_args)
 
     def start(self) -> None:
         """Start every process of the run (the agents of robots that are not ``external``)."""

@@ -84,16 +84,20 @@ class AgentTemplate:
         finally:
             theirs.close()
 
-    def spawn(self, argvs: list[list[str]], timeout: float = 60.0) -> list[ForkedChild | None]:
+    def spawn(
+        self, argvs: list[list[str]], timeout: float = 60.0, logs: list[str] | None = None
+    ) -> list[ForkedChild | None]:
         """Fork one agent running ``swarm <argv>`` for each of ``argvs``; the requests go out at once (the template
         forks while its first children start). ``timeout``: how long the template may take to answer them all (its
         first answer waits for its imports). One entry per argv: the agent, or None where the template could not
         fork it (its reason in ``self.refusals``). Every answer is read, so no forked agent goes untracked. Raises
+        ``logs``: a file per agent for its output (default: the template's, which is ours). Raises
         OSError when the template stops answering (the agents answered so far are in ``self.forked``; one that did
         not answer in time is killed first, so that the agents it forked and never answered for do not start)."""
         self.forked: list[ForkedChild | None] = []
         self.refusals: list[str] = []
-        self._socket.sendall(b"".join(json.dumps({"argv": argv}).encode() + b"\n" for argv in argvs))
+        requests = [{"argv": argv} | ({"log": logs[k]} if logs else {}) for k, argv in enumerate(argvs)]
+        self._socket.sendall(b"".join(json.dumps(request).encode() + b"\n" for request in requests))
         deadline = time.monotonic() + timeout
         for argv in argvs:
             while b"\n" not in self._buffer:

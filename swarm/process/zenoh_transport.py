@@ -152,9 +152,16 @@ def ros_config(connect: str) -> zenoh.Config:
     return _config("client", connect=[connect])
 
 
+# how a client whose link was cut retries its endpoint: every 100 ms at first, then at most every 500 ms (Zenoh's
+# default, 1 s doubling to 4 s, left a healed link unused for over a second: measured in
+# tests/integration/test_partitions.py)
+RECONNECT = {"period_init_ms": 100, "period_max_ms": 100, "period_increase_factor": 1.0}
+
+
 def agent_config(connect: str, config_file: str | None = None, credentials: Credentials | None = None) -> zenoh.Config:
     """A client session of an agent, a recorder or a probe; with ``credentials`` it logs in as their user."""
     config = _config("client", connect=[connect], config_file=config_file)
+    config.insert_json5("connect/retry", json.dumps(RECONNECT))
     if credentials is not None:
         login = {"user": credentials.user, "password": credentials.password}
         config.insert_json5("transport/auth/usrpwd", json.dumps(login))

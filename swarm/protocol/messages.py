@@ -174,8 +174,8 @@ class Join(Message, tag="join"):
         str,
         Meta(
             max_length=128,
-            description="the same in every join this agent sends (e.g. 16 random hex digits): a join repeated while "
-            "its grant is pending (the reply was late or lost) gets that grant again",
+            description="the same in every join this agent sends (16 random hex digits, say): a join repeated "
+            "while its grant is pending or held (a late reply; a world out of sight) gets that grant again",
         ),
     ] = ""
 

@@ -15,7 +15,7 @@ __all__ = ["GAP_CAUSE", "Intake", "TickGaps"]
 
 # why a tick's state is missing from a recording: lost on the way, or a state that came out of order (a forged one
 # ahead of the run, in an insecure run) made the real ones be skipped
-GAP_CAUSE = "dropped on the way under load, or skipped as out of order"
+GAP_CAUSE = "not received: its link was cut, or it was dropped under load, or skipped as out of order"
 
 _TYPES = {"state": State, "status": Status, "error": Error, "debug": Debug}
 

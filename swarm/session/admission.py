@@ -31,6 +31,8 @@ class Driver:
     joined_at: float = float("-inf")  # clock time its join was granted
     joins: int = 0
     lost_at: list[float] = field(default_factory=list)  # wall-clock times (epoch s) the world noticed it gone
+    lost_ticks: list[int] = field(default_factory=list)  # the ticks at which it was noticed gone
+    rejoin_ticks: list[int] = field(default_factory=list)  # the ticks at which a lost robot was driven again
     last_command_tick: int | None = None  # the tick of its last accepted command
     last_rejection: str = ""  # why the world last refused one of its inputs
 
@@ -63,13 +65,17 @@ class Admission:
         if robot not in self.drivers:
             raise ProtocolError(f"no robot {robot!r} in this run (robots: {', '.join(list(self.drivers)[:20])})")
         driver = self.drivers[robot]
+        ours = bool(driver.token) and bool(request.nonce) and request.nonce == driver.nonce
+        if ours and driver.alive:
+            # its agent lost sight of us for a while (a cut link) but we never lost it: its grant, unchanged
+            return driver.token, False, Change.NONE
         if driver.token and driver.alive:
             raise ProtocolError(f"robot {robot!r} is already driven by an agent{pid_note(driver.pid)}")
         waited = self._clock() - driver.joined_at
         pending = bool(driver.token) and waited < defaults.PENDING_JOIN_GRACE
         # the agent asked again before our reply reached it (a world slow to answer a burst of joins): the same
         # grant, not a refusal that would cost the robot its agent
-        repeated = pending and bool(request.nonce) and request.nonce == driver.nonce
+        repeated = pending and ours
         if pending and not repeated:
             raise ProtocolError(
                 f"robot {robot!r} has a pending join: an agent joined {waited:.1f} s ago and has not declared its "

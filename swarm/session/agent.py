@@ -89,8 +89,10 @@ class AgentCore:
         """The same bytes for every attempt: their nonce lets the world hand a repeated join the grant it made."""
         return encode(Join(robot=self.settings.robot, pid=self.pid, agent=self.settings.name, nonce=self._nonce))
 
-    def accept_join_reply(self, payload: bytes) -> JoinOk:
-        """The world's answer to our join: a join_ok (we drive the robot now) or JoinRefused with the reason."""
+    def accept_join_reply(self, payload: bytes, *, rejoin: bool = False) -> JoinOk:
+        """The world's answer to our join: a join_ok (we drive the robot now) or JoinRefused with the reason.
+        ``rejoin``: we drove the robot before the world went out of sight; the planner goes on with what it knows
+        (its map, its trap state, its random stream), only the token is new."""
         try:
             answer = decode(payload, JoinOk)
         except ProtocolError as exc:
@@ -102,7 +104,8 @@ class AgentCore:
         if answer.robot.id != self.settings.robot or answer.run_id != self.settings.run_id:
             raise JoinRefused(f"the join reply is for robot {answer.robot.id!r} of run {answer.run_id!r}")
         self.join = answer
-        self.planner = self._driver(answer)
+        if not rejoin or self.planner is None:
+            self.planner = self._driver(answer)
         return answer
 
     def on_sense(self, payload: bytes) -> tuple[bytes, bytes | None] | None:
@@ -202,14 +205,19 @@ def run_agent(
             transport.subscribe(sense_key, exactly(sense_key, "sense"), limit=MAX_WORLD_PAYLOAD)
         transport.declare_token(keys.alive(settings.robot))
         log(f"joined run {settings.run_id} at tick {join.tick} (pid {core.pid})")
+
+        def rejoin(gone_for: float) -> None:
+            log(f"the world is back after {gone_for:.1f} s out of sight; joining again")
+            again = _join(core, transport, inbox, keys, join_timeout, rejoin=True)
+            log(f"rejoined run {settings.run_id} at tick {again.tick}")
+
         try:
-            return _loop(core, inbox, put_command, world_grace, log)
+            return _loop(core, inbox, put_command, world_grace, log, rejoin)
         finally:
             if answer is not None:
                 answer.stop()  # before the transport closes: a publisher in use cannot be undeclared
     except _Stop as stop:
-        if stop.code != Exit.OK:
-            log(stop.message)
+        log(stop.message)
         return stop.code
 
 
@@ -248,7 +256,9 @@ class _Answer:
             self._busy.release()
 
 
-def _join(core: AgentCore, transport: Transport, inbox: Inbox, keys: Keys, timeout: float) -> JoinOk:
+def _join(
+    core: AgentCore, transport: Transport, inbox: Inbox, keys: Keys, timeout: float, *, rejoin: bool = False
+) -> JoinOk:
     """Ask the world for our robot until it answers or the join timeout passes (the world may start later)."""
     deadline = inbox.clock() + timeout
     request = core.join_request()
@@ -256,12 +266,14 @@ def _join(core: AgentCore, transport: Transport, inbox: Inbox, keys: Keys, timeo
         _stop_if_asked(inbox)
         for reply in transport.get(keys.join(core.settings.robot), request, timeout=1.0):
             try:
-                return core.accept_join_reply(reply)
+                return core.accept_join_reply(reply, rejoin=rejoin)
             except JoinRefused as exc:
                 raise _Stop(Exit.REFUSED, str(exc)) from None
         if inbox.clock() >= deadline:
             raise _Stop(Exit.UNREACHABLE, f"no world answered for run {keys.run_id!r} within {timeout:g} s")
-        time.sleep(0.2)
+        # a world that came back is asked again soon (every tick the robot is not driven counts); one that is
+        # starting, by every agent of the swarm, at a gentler pace
+        time.sleep(0.05 if rejoin else 0.2)
 
 
 def _stop_if_asked(inbox: Inbox) -> None:
@@ -269,13 +281,27 @@ def _stop_if_asked(inbox: Inbox) -> None:
     while (item := inbox.get(0)) is not None:
         if item[0] == "stop":
             raise _Stop(Exit.INTERRUPTED, "interrupted")
+        if item[0] == "status" and (outcome := AgentCore.ended(item[1])) is not None:
+            raise _Stop(Exit.OK, f"run ended: {outcome}")  # while we were joining again
         kept.append(item)
     for item in kept:
         inbox.put(item)
 
 
-def _loop(core: AgentCore, inbox: Inbox, put_command, world_grace: float, log: Callable[[str], None]) -> Exit:
+def _loop(
+    core: AgentCore,
+    inbox: Inbox,
+    put_command,
+    world_grace: float,
+    log: Callable[[str], None],
+    rejoin: Callable[[float], None],
+) -> Exit:
+    """Answer senses until the run ends. When the world's liveliness token vanishes (its process died, or the link
+    to it is cut: both look alike from here) we wait ``world_grace`` seconds for it to come back, then join again
+    with the same nonce: a world that lost us grants the robot anew (it held meanwhile), one that did not hands our
+    token back."""
     world_gone_at: float | None = None
+    said_gone = False  # a world that ends leaves a moment after its last status: say nothing of that moment
     backlog: deque = deque()
     while True:
         item = backlog.popleft() if backlog else inbox.get(0.25)
@@ -285,7 +311,11 @@ def _loop(core: AgentCore, inbox: Inbox, put_command, world_grace: float, log: C
         if kind == "fault":
             raise value
         if kind == "world":
-            world_gone_at = None if value else inbox.clock()
+            if value and world_gone_at is not None:
+                gone_for, world_gone_at = inbox.clock() - world_gone_at, None
+                rejoin(gone_for)
+            elif not value and world_gone_at is None:
+                world_gone_at, said_gone = inbox.clock(), False
         elif kind == "status":
             outcome = core.ended(value)
             if outcome is not None:
@@ -300,8 +330,11 @@ def _loop(core: AgentCore, inbox: Inbox, put_command, world_grace: float, log: C
                 continue
             if answer is not None:
                 put_command(*answer)
+        if world_gone_at is not None and not said_gone and inbox.clock() - world_gone_at > min(1.0, world_grace):
+            said_gone = True
+            log(f"the world is out of sight; waiting up to {world_grace:g} s for it to come back")
         if world_gone_at is not None and inbox.clock() - world_gone_at > world_grace:
-            raise _Stop(Exit.UNREACHABLE, "the world disappeared (its session ended); exiting")
+            raise _Stop(Exit.UNREACHABLE, f"the world disappeared (its session ended {world_grace:g} s ago); exiting")
 
 
 def _newest_sense(inbox: Inbox, payload: bytes, backlog: deque) -> bytes:

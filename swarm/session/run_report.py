@@ -51,12 +51,13 @@ def run_report(
     times: dict[str, Any], trails: list[np.ndarray] | None,
 ) -> dict[str, Any]:  # fmt: skip
     """``head``: the run's identity (scenario, source, run id, seed, mode) in report order; ``drivers``: robot id ->
-    its driver (pid, agent, joins, lost_at); ``times``: start-up and wall-clock figures; ``trails``: every tick's
-    robot positions, or None to leave the trajectories out."""
+    its driver (pid, agent, joins, when it was lost and rejoined); ``times``: start-up and wall-clock figures;
+    ``trails``: every tick's robot positions, or None to leave the trajectories out."""
     robots = []
     for rid in world.robot_ids:
         d = drivers[rid]
         record = {"id": rid, "pid": d.pid, "agent": d.agent, "joins": d.joins, "lost_at": d.lost_at}
+        record |= {"lost_ticks": d.lost_ticks, "rejoin_ticks": d.rejoin_ticks}
         record |= {"last_command_tick": d.last_command_tick, "last_rejection": d.last_rejection}
         robots.append(record | robot_record(world.stats[rid]))
     report = {

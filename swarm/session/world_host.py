@@ -176,6 +176,7 @@ class WorldHost:
     def _rejoin(self, robot: str, pid: int | None) -> None:
         """A lost or absent robot's agent is back: the robot continues from where its body is now."""
         self.world.rejoin_robot(robot)
+        self.drivers[robot].rejoin_ticks.append(self.world.tick)
         self._log(f"{robot} rejoined{pid_note(pid)} at tick {self.world.tick}")
 
     def _join_ok(self, robot: str, token: str) -> JoinOk:
@@ -195,6 +196,7 @@ class WorldHost:
             self._recount()
         elif change is Change.GONE:
             self._pending.discard(robot)
+            self.drivers[robot].lost_ticks.append(self.world.tick)
             if self.world.active[self.world.index_of(robot)]:
                 self.world.remove_robot(robot, RobotStatus.LOST)
                 self._log(f"{robot} lost (its agent's session ended) at tick {self.world.tick}")

@@ -37,6 +37,7 @@ class RecorderOptions:
     run_id: str
     out: str
     join_timeout: float = defaults.JOIN_TIMEOUT
+    world_grace: float = defaults.WORLD_GRACE  # seconds a world out of sight may take to come back
     viewer: bool = False
     flush_every: float = defaults.FLUSH_EVERY  # seconds between flushes (a killed recorder loses at most this)
     batch_every: float = defaults.BATCH_EVERY  # seconds between looks at the inbox
@@ -159,8 +160,8 @@ def _record(options: RecorderOptions, keys: Keys, inbox: queue.SimpleQueue, stop
                     _drain(batch[index + 1 :], inbox, intake, int(message.tick))
                     recorder.log_end(message)
                     return Exit.OK
-            if world_gone_at is not None and time.monotonic() - world_gone_at > defaults.WORLD_GRACE:
-                _log("the world disappeared; closing the recording")
+            if world_gone_at is not None and time.monotonic() - world_gone_at > options.world_grace:
+                _log(f"the world disappeared {options.world_grace:g} s ago; closing the recording")
                 return Exit.UNREACHABLE
             flush_every = min(options.flush_every, defaults.LIVE_FLUSH_EVERY) if viewer else options.flush_every
             if time.monotonic() - last_flush > flush_every:

@@ -74,7 +74,9 @@ def test_agent_leaves_within_3_s_when_the_world_dies(tmp_path):
         log=log,
     )
     agent_log = tmp_path / "agent.log"
-    agent = spawn(["agent", "--connect", where, "--run-id", "doomed", "--robot", "r0"], log=agent_log)
+    agent = spawn(  # a world gone for 1 s is given up (default: 10 s, for links that are cut and come back)
+        ["agent", "--connect", where, "--run-id", "doomed", "--robot", "r0", "--world-grace", "1"], log=agent_log
+    )
     try:
         assert wait_for_text(log, "running:", timeout=60)
         time.sleep(0.5)
@@ -82,7 +84,7 @@ def test_agent_leaves_within_3_s_when_the_world_dies(tmp_path):
         killed = time.monotonic()
         code = agent.wait(timeout=10)
         # it left because the world went (its 1 s grace), not by timing out on its own (30 s)
-        assert time.monotonic() - killed < 15.0
+        assert time.monotonic() - killed < 8.0
         assert code == 3
         assert "world disappeared" in agent_log.read_text()
     finally:

@@ -185,6 +185,22 @@ def test_a_join_repeated_with_its_nonce_while_pending_gets_the_same_grant_and_no
     assert "has a pending join" in decode(replies[-1], Error).reason
 
 
+def test_a_join_with_the_nonce_of_the_grant_a_live_agent_holds_gets_it_back_and_another_is_refused():
+    # an agent that lost sight of the world for a while (its link cut shorter than the world's lease) joins again:
+    # the world never lost it, so it keeps its robot and its token
+    run = MemoryRun(THREE, settings())
+    agents = run.agents("a", "b", "c")
+    run.run_until(lambda: all(a.token for a in agents.values()))
+    held = run.host.drivers["a"]
+    replies = []
+    ask = lambda nonce: run.network.query("swarm/mem/join/a", encode(Join(robot="a", nonce=nonce)), replies.append)  # noqa: E731
+    ask(held.nonce)
+    ask("someone-else")
+    run.run_until(lambda: len(replies) == 2)
+    assert decode(replies[0], JoinOk).token == held.token and held.joins == 1
+    assert "already driven by an agent" in decode(replies[1], Error).reason
+
+
 def test_a_robot_granted_before_the_join_deadline_but_marked_absent_joins_when_its_token_comes():
     # found in review: the grant was pending when the deadline marked the robot absent; the agent's nonce retry got
     # the grant back, declared its token, and the robot stayed absent (no sense) until the run ended
@@ -285,6 +301,7 @@ def test_the_last_robot_lost_pauses_the_run_and_its_rejoined_agent_finishes_it()
     assert run.run() == "caught"
     report = run.host.report()
     assert report["robots"][0]["joins"] == 2 and report["robots"][0]["caught"]
+    assert report["robots"][0]["lost_ticks"] == [paused_at] and report["robots"][0]["rejoin_ticks"] == [paused_at]
     assert any("waiting up to 5 s for an agent to rejoin" in line for line in run.logs)
 
 
