@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from swarm.cli import render_verb
 from swarm.cli import scenario_args as scenarios
 from swarm.cli.common import UsageError, check_writable, positive_int, write_json
 from swarm.cli.flags import add_scenario_flags
@@ -35,6 +36,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
         default=None,
         help="write a Rerun .rrd: all runs' trajectories overlaid (Fig. 7) and steps per run (Fig. 8)",
     )
+    render_verb.add_picture_flags(bench)
     bench.set_defaults(func=bench_verb)
 
 
@@ -44,6 +46,10 @@ def bench_verb(args: argparse.Namespace) -> int:
     scenario = scenarios.load(args, warn=True, planner=False)
     planners = resolve_planners(args.planner)
     check_writable(args.record, "recording")
+    pictures = render_verb.picture_options(args)
+    if pictures is not None and (args.runs > 1 or len(planners) > 1):
+        flag = "--gif" if args.gif else "--mp4"
+        raise UsageError(f"{flag} draws one run: add --runs 1 and at most one planner")
     if len(planners) > 1:
         if args.record:
             raise UsageError("--record takes one planner; run each planner on its own to record it")
@@ -86,4 +92,10 @@ def bench_verb(args: argparse.Namespace) -> int:
         except (OSError, RuntimeError) as exc:  # rerun reports a file it cannot create as a RuntimeError
             raise UsageError(f"cannot write recording {args.record}: {exc}") from None
         print(f"recording: {args.record} (open it with: rerun {args.record})")
+    if pictures is not None:
+        from swarm.recording.run_frames import frames_of_run
+
+        # the bench's one run once more, in this process, its frames kept: the same seed, the same trajectories
+        scene, frames, _ = frames_of_run(scenario, summary["base_seed"])
+        render_verb.write_pictures(scene, frames, pictures)
     return 0

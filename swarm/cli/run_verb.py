@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import tempfile
+from pathlib import Path
 
 from swarm import defaults
+from swarm.cli import render_verb
 from swarm.cli import scenario_args as scenarios
 from swarm.cli.common import UsageError, check_writable, endpoint, non_negative_int, robot_choice, run_id, some
 from swarm.cli.flags import add_login_flags, add_scenario_flags, add_timing_flags
+from swarm.defaults import Exit
 from swarm.ids import chosen
 
 __all__ = ["register"]
@@ -51,6 +55,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     )
     add_login_flags(run, "keep the run's credentials in this directory (default: a private one, removed at the end)")
     add_timing_flags(run)
+    render_verb.add_picture_flags(run)
     run.set_defaults(func=run_verb)
 
 
@@ -76,4 +81,17 @@ def run_verb(args: argparse.Namespace) -> int:
         chosen(robots, args.maps, defaults.MAPS_RECORDED)
     except ValueError as exc:
         raise UsageError(f"--maps {args.maps}: {exc} (robots: {some(robots)})") from None
-    return launch(RunOptions.from_args(args), ScenarioFacts.of(scenario))
+    pictures = render_verb.picture_options(args)
+    if pictures is None:
+        return launch(RunOptions.from_args(args), ScenarioFacts.of(scenario))
+    # a picture is drawn from the run's recording: a temporary one unless --record keeps it
+    with tempfile.TemporaryDirectory(prefix="swarm-render-") as scratch:
+        temporary = args.record is None
+        if temporary:
+            args.record = str(Path(scratch) / "run.rrd")
+        code = launch(RunOptions.from_args(args), ScenarioFacts.of(scenario))
+        if code in (Exit.OK, Exit.FAILED) and Path(args.record).is_file():
+            render_verb.render_recording(args.record, pictures)
+            if temporary:
+                print("(the recording above was temporary and is now removed: --record PATH keeps it)")
+    return code

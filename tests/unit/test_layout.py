@@ -58,6 +58,8 @@ ONLY_IN = {
     "dask": ("swarm.analysis",),
     "distributed": ("swarm.analysis",),
     "tqdm": ("swarm.cli",),  # the progress bar (an extra)
+    "imageio": ("swarm.recording",),  # GIF and MP4 files of a run (the media extra)
+    "imageio_ffmpeg": ("swarm.recording",),
 }
 
 
