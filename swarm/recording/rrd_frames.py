@@ -8,6 +8,7 @@ coarser grid it logged.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -41,17 +42,17 @@ def _points(value: list | None, width: int = 2) -> np.ndarray:
     return np.asarray(value if value else np.zeros((0, width)), dtype=np.float32).reshape(-1, width)
 
 
-def _store(path: Path) -> Any:
-    try:
-        import rerun as rr
-    except ImportError as exc:  # rerun-sdk is a base dependency: only a broken install lands here
-        raise RecordingError(f"cannot read {path}: {exc}") from None
+def _tables(path: Path) -> Iterator[Any]:
+    """The recording's static table, then (when asked for the next) its table by tick; RecordingError when rerun's
+    reader cannot read the file or is not installed."""
     if not path.is_file():
         raise RecordingError(f"{path}: no such recording")
     try:
+        import rerun as rr
+
         store = rr.chunk.RrdReader(str(path)).stream().collect()
-        static = store.reader(index=None, contents="/world/**").to_arrow_table()
-        timed = store.reader(index="tick", contents="/world/**").to_arrow_table()
+        for index in (None, "tick"):
+            yield store.reader(index=index, contents="/world/**").to_arrow_table()
     except ImportError as exc:  # rerun's reader needs datafusion (the media extra brings it)
         raise RecordingError(
             f"reading {path} needs rerun's reader ({exc.name or exc}): pip install 'swarm-soma[media]'"
@@ -59,7 +60,6 @@ def _store(path: Path) -> Any:
     except Exception as exc:  # rerun raises its own errors (ValueError, RuntimeError, ...) for a file it cannot read
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise RecordingError(f"{path}: not a Rerun recording ({reason})") from None
-    return static, timed
 
 
 def _scene(static: Any, path: Path) -> Scene:
@@ -104,8 +104,10 @@ def read_frames(path: str | Path) -> tuple[Scene, list[Frame]]:
     """The scene and one frame per recorded tick (in tick order) of the run recorded in ``path``; RecordingError
     when it is no run's recording."""
     path = Path(path)
-    static, timed = _store(path)
-    scene = _scene(static, path)
+    tables = _tables(path)
+    static = next(tables)
+    scene = _scene(static, path)  # a run's recording, before its ticks are asked for
+    timed = next(tables)
     n = len(scene.robot_ids)
     column = {
         key: _column(timed, entity, component)
