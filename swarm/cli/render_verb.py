@@ -41,13 +41,19 @@ def _size(text: str) -> int:
 
 
 def _add_drawing_flags(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--fps", type=positive_float, default=None, help=f"frames per second (default {FPS:g})")
     parser.add_argument(
-        "--size", type=_size, default=None, help=f"pixels of the picture's longer side (default {SIZE})"
+        "--fps", metavar="F", type=positive_float, default=None, help=f"frames per second (default {FPS:g})"
+    )
+    parser.add_argument(
+        "--size", metavar="N", type=_size, default=None, help=f"pixels of the picture's longer side (default {SIZE})"
     )
     parser.add_argument("--lidar", action="store_true", help="draw the lidar robots' rays to their returns")
     parser.add_argument(
-        "--every", type=positive_int, default=None, help="a frame every K ticks, and the last (default 1: every tick)"
+        "--every",
+        metavar="K",
+        type=positive_int,
+        default=None,
+        help="a frame every K ticks, and the last (default 1: every tick)",
     )
 
 
