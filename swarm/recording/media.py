@@ -43,8 +43,10 @@ def write_video(path: str | Path, images: Iterable[np.ndarray], fps: float) -> i
 
     if check_suffix(path) == ".gif":
         # a GIF counts time in hundredths of a second; loop=0: forever. Pillow merges a frame identical to the one
-        # before it (the picture's tick counter keeps every frame distinct)
-        writer = imageio.get_writer(path, mode="I", duration=1000 / fps, loop=0)
+        # before it (the picture's tick counter keeps every frame distinct). Pillow holds every frame until the file
+        # is closed: bits=8 holds each as its 256-colour palette image, a third of its RGB (the picture has fewer
+        # colours, kept exact: measured on warehouse.toml's 125 frames)
+        writer = imageio.get_writer(path, mode="I", duration=1000 / fps, loop=0, bits=8)
     else:
         # macro_block_size=2: the picture's sides are even (yuv420p needs it), so ffmpeg resizes nothing
         writer = imageio.get_writer(path, fps=fps, codec="libx264", macro_block_size=2, quality=7)

@@ -128,11 +128,12 @@ def draw_frames(
     view = View(scene.bounds, size)
     background = _background(scene, view)
     chosen = set(selected_ticks([f.tick for f in frames], every))
-    trails: list[np.ndarray] = []  # per frame: robots and targets in pixels, laid end to end
-    for frame in frames:
-        trails.append(view.pixel(np.concatenate([frame.robots, frame.targets])))
+    # (frames, bodies, 2): every robot and target in pixels at every tick, laid end to end; a frame's trails are
+    # the rows up to it
+    paths = np.stack([view.pixel(np.concatenate([f.robots, f.targets])) for f in frames]) if frames else None
+    for i, frame in enumerate(frames):
         if frame.tick in chosen:
-            yield np.asarray(_draw(scene, view, background.copy(), frame, np.stack(trails), lidar))
+            yield np.asarray(_draw(scene, view, background.copy(), frame, paths[: i + 1], lidar))
 
 
 def _fade(colour: Sequence[int], towards: float) -> tuple[int, int, int]:
