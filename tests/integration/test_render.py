@@ -68,22 +68,33 @@ def test_render_gives_one_frame_per_tick_with_each_robot_where_it_was(recorded):
     assert_robots_where_their_trajectories_say(images, result.trajectories, swarm.load(THREE).bounds)
 
 
-def test_a_recording_and_the_in_process_run_draw_the_same_frames(recorded):
+@pytest.mark.parametrize(
+    ("scenario", "max_ticks", "drawn"),
+    [
+        (THREE, None, lambda scene, frame: len(frame.obstacles)),  # to its end
+        (ROOT / "scenarios" / "rooms.toml", 10, lambda scene, frame: frame.shapes),  # boxes and walls
+        (ROOT / "scenarios" / "warehouse.toml", 10, lambda scene, frame: scene.map_cells.occupied.any()),
+        (ROOT / "scenarios" / "paper-lidar.toml", 30, lambda scene, frame: len(frame.scan_points)),  # lidar rays
+    ],
+    ids=lambda value: getattr(value, "stem", None),
+)
+def test_a_recording_and_the_in_process_run_draw_the_same_frames(tmp_path, scenario, max_ticks, drawn):
     """Equal to the pixel: the in-process frames come from the messages the recorder logs, in float32 as it keeps
-    them. (A recording lacks what no state carries, and a map over 2048 cells a side is kept coarser: three.toml has
-    none of these.)"""
-    folder, result = recorded
-    scene, frames = read_frames(folder / "three.rrd")
-    own_scene, own_frames, episode = frames_of_run(swarm.load(THREE))
+    them. (A recording lacks a state the recorder missed, and keeps a map over 2048 cells a side coarser: none of
+    these scenarios has either.)"""
+    loaded = swarm.load(scenario, max_ticks=max_ticks)
+    result = swarm.run(loaded, record=tmp_path / "run.rrd")
+    scene, frames = read_frames(tmp_path / "run.rrd")
+    own_scene, own_frames, episode = frames_of_run(loaded)
+    assert drawn(scene, frames[-1]) and drawn(own_scene, own_frames[-1])  # what the scenario is here to check
     assert [f.tick for f in frames] == [f.tick for f in own_frames] == list(range(result.ticks + 1))
-    for mine, theirs in zip(own_frames, frames):
-        np.testing.assert_array_equal(mine.robots, theirs.robots)
     for k, path in enumerate(episode.trajectories.values()):
         np.testing.assert_array_equal(np.stack([f.robots[k] for f in own_frames]), path.astype(np.float32))
-    drawn = list(draw_frames(scene, frames, size=160))
-    own = list(draw_frames(own_scene, own_frames, size=160))
-    assert len(drawn) == len(own) == result.ticks + 1
-    assert all((a == b).all() for a, b in zip(drawn, own))
+        np.testing.assert_array_equal(np.stack([f.robots[k] for f in frames]), path.astype(np.float32))
+    theirs = list(draw_frames(scene, frames, size=160, lidar=True))
+    own = list(draw_frames(own_scene, own_frames, size=160, lidar=True))
+    assert len(theirs) == len(own) == result.ticks + 1
+    assert all((a == b).all() for a, b in zip(theirs, own))
 
 
 def test_every_k_ticks_and_an_mp4_read_back(recorded):
