@@ -13,7 +13,7 @@ from swarm.cli.common import UsageError, check_writable, positive_float, positiv
 if TYPE_CHECKING:
     from swarm.recording.picture import Frame, Scene
 
-__all__ = ["PictureOptions", "add_picture_flags", "picture_options", "register", "write_pictures"]
+__all__ = ["PictureOptions", "add_picture_flags", "picture_options", "register", "render_recording", "write_pictures"]
 
 FPS = 10.0
 SIZE = 480
