@@ -156,12 +156,17 @@ def ros_config(connect: str) -> zenoh.Config:
 # default, 1 s doubling to 4 s, left a healed link unused for over a second: measured in
 # tests/integration/test_partitions.py)
 RECONNECT = {"period_init_ms": 100, "period_max_ms": 100, "period_increase_factor": 1.0}
+# ... and gives up an attempt after 1 s: one begun while the link was down waits on the kernel's SYN retries (1, 3,
+# 7 s) and held a healed link unused for up to 3.6 s (Zenoh's default: 10 s); a handshake over 100 ms of lag
+# takes a few hundred ms
+OPEN_TIMEOUT_MS = 1000
 
 
 def agent_config(connect: str, config_file: str | None = None, credentials: Credentials | None = None) -> zenoh.Config:
     """A client session of an agent, a recorder or a probe; with ``credentials`` it logs in as their user."""
     config = _config("client", connect=[connect], config_file=config_file)
     config.insert_json5("connect/retry", json.dumps(RECONNECT))
+    config.insert_json5("transport/unicast/open_timeout", str(OPEN_TIMEOUT_MS))
     if credentials is not None:
         login = {"user": credentials.user, "password": credentials.password}
         config.insert_json5("transport/auth/usrpwd", json.dumps(login))

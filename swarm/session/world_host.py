@@ -121,6 +121,7 @@ class WorldHost:
         self._pending: set[str] = set()  # lockstep: driven robots whose command for the open tick has not come
         self._waiting_at_end: list[str] = []  # those of them when the run ended
         self._commands: dict[str, tuple[float, float] | VelocityCommand] = {}
+        self._stepped_with: set[str] = set()  # the robots the last step moved by a command
         self._tick_started = self._deadline = self._published_at = 0.0
         self._debug_frames: dict[str, bytes] = {}  # robot -> debug attachment of its accepted command
         self._senses = SenseEncoder(self.world.robot_ids, [r.target for r in scenario.robots], self.world.obstacle_ids)
@@ -228,6 +229,17 @@ class WorldHost:
             if not on_time:
                 when = "stale" if tick < now else "future"
                 raise ProtocolError(f"field 'tick' is {tick} but the world is at tick {now} ({when})")
+            if tick < now and robot in self._stepped_with:
+                # planned from where the robot stood at that tick, but another (late) command moved it since: from
+                # here the path was never checked (a lagging link made robots touch obstacles so), so it holds
+                self._reject(
+                    f"field 'tick' is {tick} but the world is at tick {now} (late, and the robot has moved since: "
+                    "it holds)",
+                    robot=robot,
+                    key=event.key,
+                    severity=Severity.WARNING,
+                )
+                return
             if command.velocity is not UNSET:
                 self._commands[robot] = VelocityCommand(float(command.velocity.v), float(command.velocity.omega))
             else:
@@ -367,6 +379,7 @@ class WorldHost:
         self._tick_open = False
         if not self._driven:
             return  # not stepped: the run pauses at this tick (its sense goes out again after a rejoin)
+        self._stepped_with = set(self._commands)
         events = self.world.step(self._commands)
         stepped = self._clock()
         if self.settings.trajectories:

@@ -336,7 +336,7 @@ def test_a_fault_while_planning_where_the_sense_arrives_fails_the_agent_as_befor
     answer(b"{}")  # after a fault nothing more is planned
     assert core.calls == 2 and puts == []
     with pytest.raises(ZeroDivisionError, match="a bug in the planner"):
-        _loop(core, inbox, None, 1.0, logs.append)
+        _loop(core, inbox, None, 1.0, logs.append, lambda gone_for: None)
 
 
 def test_stopping_the_answers_waits_for_the_one_being_planned():

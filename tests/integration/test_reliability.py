@@ -406,7 +406,7 @@ def test_wildcard_queries_get_a_reason_and_do_not_hurt_the_world(tmp_path):
 
 
 PAPER = str(ROOT / "scenarios" / "paper.toml")
-PAPER_PACED = ["--mode", "realtime", "--tick-period", "0.03"]  # 214 ticks ≈ 6 s: time to lose the robot mid-run
+PAPER_PACED = ["--mode", "realtime", "--tick-period", "0.015"]  # 214 ticks ≈ 3 s: time to lose the robot mid-run
 
 
 def _leave(how: str, agent_process, tap_token) -> None:

@@ -78,10 +78,10 @@ def test_a_run_that_hangs_says_which_robots_the_world_was_waiting_for(tmp_path):
             three,
             planner="tests.support.slow_planner:Hang",
             step_timeout=60.0,
-            timeout=8.0,
+            timeout=5.0,
             processes=True,
             workdir=tmp_path,
         )
     message = str(info.value)
-    assert "did not end within 8 s" in message and "the world was waiting for: a, b, c" in message, message
+    assert "did not end within 5 s" in message and "the world was waiting for: a, b, c" in message, message
     assert "a: active; last command at tick 0" in message

@@ -372,3 +372,25 @@ def test_the_progress_line_counts_collisions_with_obstacles_and_between_robots(m
     lines = [line for line in run.logs if "robot(s) caught" in line]
     assert lines and all(re.search(r"collisions: \d+ with obstacles, \d+ between robots$", line) for line in lines)
     assert int(re.search(r"(\d+) between robots$", lines[-1]).group(1)) > 0, lines[-1]
+
+
+def test_realtime_refuses_a_late_command_once_another_late_one_has_moved_the_robot():
+    # over a link with 100 ms of lag at 10 ticks/s every command came a tick late, and each was applied from where
+    # the previous late one had taken the robot, a path nobody planned: robot a touched the obstacle of three.toml
+    run = MemoryRun(PAPER, settings(mode=Mode.REALTIME, tick_period=0.1, trajectories=False))
+    run.inbox.max_wait = 0.01
+    token = run.join_by_hand("r0")
+    run.run_until(lambda: run.host.world.tick == 3)
+    start = run.host.world.robot_positions[0].copy()
+    run.network.put("swarm/mem/cmd/r0", encode(command(2, start + [0.2, 0.0], token)))  # late: it moves the robot
+    run.run_until(lambda: run.host.world.tick == 4)
+    moved = run.host.world.robot_positions[0].copy()
+    assert np.allclose(moved, start + [0.2, 0.0])
+    run.network.put("swarm/mem/cmd/r0", encode(command(3, start + [0.4, 0.0], token)))  # late, planned from `start`
+    run.run_until(lambda: run.host.world.tick == 5)
+    assert np.allclose(run.host.world.robot_positions[0], moved)  # it held
+    warnings = [e.reason for e in run.errors() if e.severity == "warning"]
+    assert any("(late, and the robot has moved since: it holds)" in w for w in warnings), warnings
+    run.network.put("swarm/mem/cmd/r0", encode(command(4, moved + [0.2, 0.0], token)))  # late, but it held at 4
+    run.run_until(lambda: run.host.world.tick == 6)
+    assert np.allclose(run.host.world.robot_positions[0], moved + [0.2, 0.0])
