@@ -32,9 +32,10 @@ def die_with_parent() -> None:
 
 
 def spawn_child(command: list[str], **kwargs: Any) -> subprocess.Popen:
+    """``stdin`` is /dev/null unless given (``None``: this process's own, e.g. a terminal to read keys from)."""
     return subprocess.Popen(
         command,
-        stdin=subprocess.DEVNULL,
+        stdin=kwargs.pop("stdin", subprocess.DEVNULL),
         start_new_session=True,  # our own signal handling decides when children stop
         preexec_fn=die_with_parent if LINUX else None,
         **kwargs,

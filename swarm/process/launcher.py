@@ -30,9 +30,10 @@ from swarm.log import say
 from swarm.process.children import spawn_child, stop_all
 from swarm.process.credentials import ensure_credentials, role_file, run_users
 from swarm.process.endpoints import free_port, listening
+from swarm.process.live_progress import LiveLine, Tally
 from swarm.process.options import RunOptions, ScenarioFacts
 from swarm.process.template_client import AgentTemplate, ForkedChild
-from swarm.protocol.access import RECORDER, robot_user
+from swarm.protocol.access import RECORDER, VIEWER, robot_user
 
 __all__ = ["Run", "format_report", "launch"]
 
@@ -56,12 +57,23 @@ class Run:
         self.agents: dict[str, subprocess.Popen | ForkedChild] = {}
         self.processes: list = []
         self.launched_epoch: float | None = None
+        self.teleop: subprocess.Popen | None = None  # the keyboard's agent, on this terminal (``--teleop``)
+        self.live: LiveLine | None = None  # the updating line on a terminal (``show_progress``)
+        self._viewer_login: Path | None = None
+
+    def show_progress(self, stream) -> None:
+        """Keep one updating line of the run's progress on ``stream`` (a terminal) from the start on; the world's
+        log lines are passed through above it when they go to a terminal too."""
+        facts = self.scenario
+        self.live = LiveLine(stream, Tally(max_ticks=facts.max_ticks, robots=len(facts.robot_ids)))
 
     def __enter__(self) -> Run:
         return self
 
     def __exit__(self, *exc: object) -> None:
         try:
+            if self.live is not None:
+                self.live.close()
             stop_all(self.processes, grace=2.0)
         finally:
             shutil.rmtree(self.private, ignore_errors=True)
@@ -72,6 +84,7 @@ class Run:
             return ["--insecure"], ["--insecure"], {robot: ["--insecure"] for robot in self.scenario.robot_ids}
         credentials = o.credentials or os.path.join(self.private, "credentials")
         ensure_credentials(credentials, self.run_id, run_users(list(self.scenario.robot_ids)))
+        self._viewer_login = role_file(credentials, VIEWER)
         agents = {r: ["--credentials", str(role_file(credentials, robot_user(r)))] for r in self.scenario.robot_ids}
         return ["--credentials", credentials], ["--credentials", str(role_file(credentials, RECORDER))], agents
 
@@ -105,12 +118,12 @@ class Run:
             + (["--maps", o.maps] if o.maps else [])
         )
 
-    def _agent_argv(self, robot: str, login: list[str]) -> list[str]:
+    def _agent_argv(self, robot: str, login: list[str], verb: str = "agent") -> list[str]:
         o = self.options
         # only the robots whose maps are recorded compute and send them
         map_every = o.map_every if robot in self.mapped else 0
         debug = ["--debug", "--map-every", str(map_every)] if o.record else []
-        argv = ["agent", "--connect", self.endpoint, "--run-id", self.run_id, "--robot", robot]
+        argv = [verb, "--connect", self.endpoint, "--run-id", self.run_id, "--robot", robot]
         # on the world's machine, over loopback: a world gone is a world dead, no link to wait for
         timing = ["--join-timeout", repr(o.timing.join_timeout), "--world-grace", repr(defaults.LOCAL_WORLD_GRACE)]
         return argv + timing + login + debug + list(o.extra_agent_args)
@@ -120,21 +133,23 @@ class Run:
         o = self.options
         world_login, recorder_login, agent_login = self._logins()
         self.launched_epoch = time.time()
-        ours = [r for r in self.scenario.robot_ids if r not in o.external]
+        ours = [r for r in self.scenario.robot_ids if r not in o.external and r != o.teleop]
+        # every child's log lines go through us when a progress line shares their terminal (LiveLine.pass_through)
+        logs, log_pipe = os.pipe() if self.live is not None and sys.stderr.isatty() else (None, None)
         template = None
         if ours and o.agent_start == "fork":
             try:  # first, so that its imports run while the world starts
-                template = AgentTemplate(self.python)
+                template = AgentTemplate(self.python, stderr=log_pipe)
                 self.processes.append(template.process)
             except OSError as exc:
                 say(f"[run] cannot fork agents from a template ({exc}): starting each on its own")
         try:
-            self.world = spawn_child(self._world_command(world_login))
+            self.world = spawn_child(self._world_command(world_login), stderr=log_pipe)
             self.processes.insert(0, self.world)
             if o.record:
-                self.recorder = spawn_child(self._recorder_command(recorder_login))
+                self.recorder = spawn_child(self._recorder_command(recorder_login), stderr=log_pipe)
                 self.processes.append(self.recorder)
-            if ours:
+            if ours or o.teleop:
                 self._wait_untillistening(o.timing.join_timeout)
             argvs = {robot: self._agent_argv(robot, agent_login[robot]) for robot in ours}
             if template is not None:
@@ -151,12 +166,21 @@ class Run:
                         self.processes.append(child)
             for robot, argv in argvs.items():
                 if robot not in self.agents:
-                    self.agents[robot] = spawn_child(self.python + argv)
+                    self.agents[robot] = spawn_child(self.python + argv, stderr=log_pipe)
                     self.processes.append(self.agents[robot])
+            if o.teleop:  # on this terminal: its keys, its status line (a child of ours: stopped with the rest)
+                argv = self._agent_argv(o.teleop, agent_login[o.teleop], verb="teleop")
+                self.teleop = self.agents[o.teleop] = spawn_child(self.python + argv, stdin=None)
+                self.processes.append(self.teleop)
         finally:
             if template is not None:
                 template.close()
                 self.processes.remove(template.process)  # reaped
+            if log_pipe is not None:  # the children hold it now: the pipe ends when the last of them does
+                os.close(log_pipe)
+                self.live.pass_through(os.fdopen(logs, "rb"), sys.stderr)
+        if self.live is not None:  # no fork after this point: the spectator's session may open here
+            self.live.open(self.endpoint, self.run_id, self._viewer_login)
         if o.external:
             logins = "; ".join(f"{r}: {' '.join(agent_login[r])}" for r in o.external)
             say(
@@ -197,6 +221,8 @@ class Run:
                 self.world.wait(timeout=0.05)
             except subprocess.TimeoutExpired:
                 pass
+        if self.live is not None:
+            self.live.close()
         ended = self.world.poll() is not None
         if not ended and not stop_asked():
             stop_all([self.world], grace=5.0)
@@ -225,17 +251,25 @@ def launch(options: RunOptions, scenario: ScenarioFacts) -> int:
     def on_signal(signum, _frame):
         interrupted.setdefault("signal", signum)
 
+    def teleop_quit() -> bool:
+        return run.teleop is not None and run.teleop.poll() is not None
+
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
         with Run(options, scenario) as run:
+            if sys.stdout.isatty() and options.teleop is None:  # with --teleop, its status line has the terminal
+                run.show_progress(sys.stdout)
             run.start()
-            run.wait_for_world(lambda: "signal" in interrupted)
-            if "signal" in interrupted:
-                name = signal.Signals(interrupted["signal"]).name
-                say(f"[run] {name}: stopping the world and {len(run.agents)} agent(s)")
-                stop_all([run.world], grace=5.0)  # the world writes its report, then agents see it end
-                stop_all(run.processes, grace=3.0)
-                return 128 + interrupted["signal"]
+            on_poll = None if run.live is None else run.live.redraw
+            run.wait_for_world(lambda: "signal" in interrupted or teleop_quit(), on_poll)
+            if "signal" in interrupted or (run.world.poll() is None and teleop_quit()):
+                why = signal.Signals(interrupted["signal"]).name if "signal" in interrupted else "teleop quit"
+                say(f"[run] {why}: stopping the world and {len(run.agents)} agent(s)")
+                # the world writes its report (outcome interrupted), then the agents and the recorder see it end
+                stop_all([run.world], grace=5.0)
+                run.wait_for_the_rest()
+                code = 128 + interrupted["signal"] if "signal" in interrupted else run.teleop.returncode
+                return _conclude(run, code=code)
             run.wait_for_the_rest()
             return _conclude(run)
     finally:
@@ -243,24 +277,29 @@ def launch(options: RunOptions, scenario: ScenarioFacts) -> int:
             signal.signal(s, handler)
 
 
-def _conclude(run: Run) -> int:
+def _conclude(run: Run, code: int | None = None) -> int:
+    """Print the report and where it and the recording went; the exit code (``code``: the run was stopped, by a
+    signal or the keyboard's quit, and ends with it whatever the world's)."""
     options, world, recorder = run.options, run.world, run.recorder
-    code = world.returncode
+    if run.live is not None:
+        run.live.drain(timeout=2.0)  # the world's last lines before the report
+    stopped = code is not None
+    code = world.returncode if code is None else code
     report = run.report()
     if report is None:
-        say(f"[run] the world exited with code {code} and wrote no report")
+        say(f"[run] the world exited with code {world.returncode} and wrote no report")
         return code or 1
     report["agent_pids"] = [p.pid for p in run.agents.values()]
     print(format_report(report))
     for robot, agent in run.agents.items():
-        if agent.returncode not in (0, None):
+        if agent.returncode not in (0, None) and not stopped:
             say(f"[run] the agent of {robot} (pid {agent.pid}) exited with code {agent.returncode}")
     if options.report:
         print(f"report: {run.report_path}")
     recorded = recorder is None or recorder.returncode == 0
     if options.record and recorded:
         print(f"recording: {options.record} (open it with: rerun {options.record})")
-    if code not in (0, None):
+    if code not in (0, None) and not stopped:
         say(f"[run] the world exited with code {code}: outcome {report.get('outcome')}")
     if not recorded:
         say(

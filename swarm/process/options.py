@@ -98,6 +98,7 @@ class RunOptions:
     credentials: str | None = None  # a directory to keep the run's credentials in (default: a private one, removed)
     insecure: bool = False  # no credentials: anyone on the network may join, drive or forge
     agent_start: str = "fork"  # fork: from the agent template (swarm.agents.template); spawn: each its own process
+    teleop: str | None = None  # the robot driven from this terminal's keyboard (``swarm teleop``) instead of its agent
 
     @classmethod
     def from_args(cls, args: Any) -> RunOptions:
@@ -117,6 +118,7 @@ class RunOptions:
             maps=args.maps,
             credentials=args.credentials,
             insecure=args.insecure,
+            teleop=getattr(args, "teleop", None),
         )
 
     def to_argv(self) -> list[str]:

@@ -63,7 +63,8 @@ class AgentTemplate:
     (swarm.agents.template). This process becomes a child subreaper for its lifetime, so the forked agents are its
     own children; :meth:`close` ends the template and gives the subreaper setting back."""
 
-    def __init__(self, python: list[str]):
+    def __init__(self, python: list[str], stderr: int | None = None):
+        """``stderr``: where the template's and its agents' log lines go (default: ours)."""
         if not LINUX:
             raise OSError("forking agents from a template needs Linux (PR_SET_CHILD_SUBREAPER, PR_SET_PDEATHSIG)")
         was = ctypes.c_int(0)
@@ -75,7 +76,7 @@ class AgentTemplate:
         self._socket, self._buffer = ours, b""
         try:
             self.process = spawn_child(
-                python + ["template", "--control-fd", str(theirs.fileno())], pass_fds=(theirs.fileno(),)
+                python + ["template", "--control-fd", str(theirs.fileno())], pass_fds=(theirs.fileno(),), stderr=stderr
             )
         except BaseException:
             ours.close()
