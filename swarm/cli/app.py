@@ -21,6 +21,7 @@ from swarm.cli import (
     run_verb,
     scenario_verb,
     sweep_verb,
+    teleop_verb,
     validate_verb,
     world_verb,
 )
@@ -56,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
         world_verb,
         router_verb,
         ros2_verb,
+        teleop_verb,
         agent_verb,
         agents_verb,
     ):

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -36,6 +38,13 @@ def register(verbs: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         help="do not start an agent for this robot: an outside process joins it (repeatable)",
+    )
+    run.add_argument(
+        "--teleop",
+        metavar="ROBOT_ID",
+        default=None,
+        help="drive this robot from this terminal's keyboard (swarm teleop, docs/teleop.md); the others by their "
+        "agents; q stops the run",
     )
     run.add_argument("--record", metavar="PATH", default=None, help="write the whole run to one Rerun .rrd file")
     run.add_argument("--viewer", action="store_true", help="with --record: also stream live to a spawned Rerun viewer")
@@ -77,11 +86,20 @@ def run_verb(args: argparse.Namespace) -> int:
     for named in args.external:
         if named not in robots:
             raise UsageError(f"--external {named}: no such robot (robots: {some(robots)})")
+    if args.teleop is not None:
+        if args.teleop not in robots:
+            raise UsageError(f"--teleop {args.teleop}: no such robot (robots: {some(robots)})")
+        if args.teleop in args.external:
+            raise UsageError(f"--teleop {args.teleop} and --external {args.teleop}: give one")
+        if not os.isatty(sys.stdin.fileno()):
+            raise UsageError(f"--teleop {args.teleop}: standard input is not a terminal to read the arrow keys from")
     try:
         chosen(robots, args.maps, defaults.MAPS_RECORDED)
     except ValueError as exc:
         raise UsageError(f"--maps {args.maps}: {exc} (robots: {some(robots)})") from None
     pictures = render_verb.picture_options(args)
+    if args.teleop is not None:
+        launch = _keeping_the_terminal(launch)
     if pictures is None:
         return launch(RunOptions.from_args(args), ScenarioFacts.of(scenario))
     # a picture is drawn from the run's recording: a temporary one unless --record keeps it
@@ -95,3 +113,19 @@ def run_verb(args: argparse.Namespace) -> int:
             if temporary:
                 print("(the recording above was temporary and is now removed: --record PATH keeps it)")
     return code
+
+
+def _keeping_the_terminal(launch):
+    """``launch`` with the terminal's settings put back at the end: the teleop child restores them itself, but a
+    child killed at the end of its grace cannot."""
+
+    def launched(*args, **kwargs) -> int:
+        import termios
+
+        saved = termios.tcgetattr(sys.stdin.fileno())
+        try:
+            return launch(*args, **kwargs)
+        finally:
+            termios.tcsetattr(sys.stdin.fileno(), termios.TCSADRAIN, saved)
+
+    return launched
