@@ -52,7 +52,8 @@ class Teleop(Agent):
         if not os.isatty(sys.stdin.fileno()):
             raise UsageError("standard input is not a terminal: swarm teleop reads the arrow keys from one")
         self.fd = sys.stdin.fileno()
-        self.command, self.limits = DriveCommand(), None
+        self.command = DriveCommand()
+        self.limits: Limits | None = None  # the robot's, once the world has granted it (setup)
         self.lock = threading.Lock()
         self.quit_by_key = False
         self.stopped = threading.Event()
@@ -69,7 +70,7 @@ class Teleop(Agent):
         robot = self.join.robot
         limits = limits_of(robot.kinematics, robot.moving_step, self.join.dt)
         with self.lock:
-            self.limits: Limits | None = limits
+            self.limits = limits
         pace = self.args.pace
         self.pace = (self.join.dt if pace is None else pace) if str(self.join.mode) == "lockstep" else 0.0
         # a tick held longer than the world waits for it would be a tick missed: stay well within its timeout

@@ -109,6 +109,21 @@ def test_swarm_run_teleop_drives_one_robot_the_agents_the_others(tmp_path):
     assert all(r["path_length"] > 1.0 for r in others.values())  # driven by their agents meanwhile
 
 
+def test_ctrl_c_during_swarm_run_teleop_restores_the_terminal(tmp_path):
+    report = tmp_path / "run.json"
+    run = PtyRun(
+        ["run", THREE, "--teleop", "a", "--mode", "realtime", "--tick-period", "0.05", "--report", str(report)]
+    )
+    try:
+        assert run.read_until(at_tick(2), timeout=60), run.text()
+        run.interrupt()
+        assert run.wait(timeout=60) == 130, run.text()
+        assert termios.tcgetattr(run.slave) == run.settings_before
+    finally:
+        run.close()
+    assert f"report: {report}" in run.text() and json.loads(report.read_text())["outcome"] == "interrupted"
+
+
 @pytest.mark.parametrize(
     "args",
     [
