@@ -1,9 +1,11 @@
 """``swarm run``: start the world and one agent process per robot, wait for the end, leave nothing behind.
 
-The launcher never imports zenoh: it only spawns, watches and stops processes. The world and the recorder are
-started with ``subprocess``; the agents are forked from the agent template (``swarm template``,
-swarm.agents.template), a child that has imported numpy and the planners but never Zenoh, so each agent starts with
-them loaded and shares their pages. Every child runs in its own process group and is told to receive SIGTERM if the
+The launcher spawns, watches and stops processes; it imports zenoh only on a terminal, for its progress line
+(swarm.process.live_progress), once every child is started and nothing is forked any more. The world and the
+recorder are started with ``subprocess``; the agents are forked from the agent template (``swarm template``,
+swarm.agents.template), a child that has imported numpy and the planners but never Zenoh, so each agent starts
+with them loaded and shares their pages. With ``--teleop`` one robot's agent is ``swarm teleop``, started with
+this terminal as its standard input. Every child runs in its own process group and is told to receive SIGTERM if the
 launcher itself dies (``PR_SET_PDEATHSIG``); the launcher is a child subreaper while the template forks, so forked
 agents are its own children (it reaps them and reads their exit codes) and not even a SIGKILLed launcher leaves
 orphans running.
