@@ -91,10 +91,10 @@ class AgentTemplate:
         """Fork one agent running ``swarm <argv>`` for each of ``argvs``; the requests go out at once (the template
         forks while its first children start). ``timeout``: how long the template may take to answer them all (its
         first answer waits for its imports). One entry per argv: the agent, or None where the template could not
-        fork it (its reason in ``self.refusals``). Every answer is read, so no forked agent goes untracked. Raises
-        ``logs``: a file per agent for its output (default: the template's, which is ours). Raises
-        OSError when the template stops answering (the agents answered so far are in ``self.forked``; one that did
-        not answer in time is killed first, so that the agents it forked and never answered for do not start)."""
+        fork it (its reason in ``self.refusals``). Every answer is read, so no forked agent goes untracked.
+        ``logs``: a file per agent for its output (default: the template's, which is ours). Raises OSError when
+        the template stops answering (the agents answered so far are in ``self.forked``; one that did not answer in
+        time is killed first, so that the agents it forked and never answered for do not start)."""
         self.forked: list[ForkedChild | None] = []
         self.refusals: list[str] = []
         requests = [{"argv": argv} | ({"log": logs[k]} if logs else {}) for k, argv in enumerate(argvs)]
