@@ -6,8 +6,8 @@ import argparse
 
 from swarm import defaults
 from swarm.cli.common import UsageError, endpoint, non_negative_int, positive_float, run_id
-from swarm.cli.flags import add_login_flags, add_world_grace_flag
-from swarm.cli.login import login
+from swarm.cli.flags import add_login_flags, add_tls_flags, add_world_grace_flag
+from swarm.cli.login import client_tls, login, tls_endpoints, uses_tls
 
 __all__ = ["add_agent_flags", "agent_verb", "register"]
 
@@ -40,6 +40,7 @@ def add_agent_flags(agent: argparse.ArgumentParser) -> None:
         "this robot's credentials file (robot-<id>.json of the run's credentials); one not there yet is waited for, "
         "up to the join timeout",
     )
+    add_tls_flags(agent, listens=False)
     agent.add_argument(
         "--debug",
         action="store_true",
@@ -71,8 +72,12 @@ def agent_verb(args: argparse.Namespace, *, driver=None, name: str | None = None
     from swarm.protocol.access import robot_user
 
     credentials = login(args, robot_user(args.robot), wait=args.join_timeout)  # swarm run & may be making it
+    connect = args.connect
+    if uses_tls(args, connect):
+        [connect] = tls_endpoints(args, [connect])
+        credentials = client_tls(args, credentials, wait=args.join_timeout)
     options = AgentOptions(
-        args.connect,
+        connect,
         settings,
         args.join_timeout,
         world_grace=args.world_grace,

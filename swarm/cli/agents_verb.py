@@ -8,7 +8,8 @@ from pathlib import Path
 
 from swarm import defaults
 from swarm.cli.common import UsageError, endpoint, positive_float, run_id
-from swarm.cli.flags import add_world_grace_flag
+from swarm.cli.flags import add_tls_flags, add_world_grace_flag
+from swarm.cli.login import tls_endpoints, uses_tls
 
 __all__ = ["register"]
 
@@ -35,6 +36,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
         help="a directory with robot-<id>.json for every robot named (copied from the run's credentials)",
     )
     agents.add_argument("--insecure", action="store_true", help="no credentials (a world started with --insecure)")
+    add_tls_flags(agents, listens=False)
     agents.add_argument("--logs", metavar="DIR", default=None, help="write agent-<robot>.log files there")
     agents.add_argument(
         "--join-timeout",
@@ -82,6 +84,22 @@ def _login(args: argparse.Namespace, robots: list[str]) -> list[str]:
     return ["--credentials", str(folder)]
 
 
+def _tls(args: argparse.Namespace, login: list[str]) -> tuple[str, list[str]]:
+    """The endpoint and every agent's login flags with ``--tls``: the run's CA checked here, once."""
+    from swarm.process.tls import TlsError, client_files
+
+    if not uses_tls(args, args.connect):
+        return args.connect, login
+    if args.insecure:
+        raise UsageError("--tls needs the run's credentials (--credentials DIR), not --insecure")
+    [connect] = tls_endpoints(args, [args.connect])
+    try:
+        client_files(args.credentials)
+    except TlsError as exc:
+        raise UsageError(f"--tls: {exc}") from None
+    return connect, [*login, "--tls"]
+
+
 def agents_verb(args: argparse.Namespace) -> int:
     from swarm.defaults import Exit
     from swarm.log import say
@@ -89,14 +107,14 @@ def agents_verb(args: argparse.Namespace) -> int:
     from swarm.process.signals import stop_signals
 
     robots = _robots(args.robots)
-    login = _login(args, robots)
+    connect, login = _tls(args, _login(args, robots))
     if args.logs:
         try:
             os.makedirs(args.logs, exist_ok=True)
         except OSError as exc:
             raise UsageError(f"--logs {args.logs}: {exc.strerror}") from None
     options = HostAgentsOptions(
-        connect=args.connect,
+        connect=connect,
         run_id=args.run_id,
         robots=robots,
         login=login,
@@ -111,7 +129,7 @@ def agents_verb(args: argparse.Namespace) -> int:
         try:
             host.start()
             where = f"; logs in {args.logs}" if args.logs else ""
-            say(f"[agents] {len(host.agents)} agent(s) for run {args.run_id} at {args.connect}{where}")
+            say(f"[agents] {len(host.agents)} agent(s) for run {args.run_id} at {connect}{where}")
             host.wait(lambda: bool(stopping), lambda robot, code: None)
         finally:
             if stopping:

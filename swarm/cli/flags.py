@@ -7,7 +7,14 @@ import argparse
 from swarm import defaults
 from swarm.cli.common import non_negative_int, positive_float, positive_int
 
-__all__ = ["add_executor_flags", "add_load_flags", "add_login_flags", "add_scenario_flags", "add_timing_flags"]
+__all__ = [
+    "add_executor_flags",
+    "add_load_flags",
+    "add_login_flags",
+    "add_scenario_flags",
+    "add_timing_flags",
+    "add_tls_flags",
+]
 
 RUN_PLANNER_HELP = "drive every robot with this planner (soma, orca, potential, greedy)"
 
@@ -38,6 +45,26 @@ def add_login_flags(parser: argparse.ArgumentParser, what: str) -> None:
     parser.add_argument(
         "--insecure", action="store_true", help="no credentials: anyone who reaches the run may join, drive or forge"
     )
+
+
+def add_tls_flags(parser: argparse.ArgumentParser, *, listens: bool) -> None:
+    """``--tls`` (and, for a process that listens, ``--tls-names``): TLS with the run's certificates
+    (swarm.process.tls)."""
+    what = (
+        "listen and connect over TLS with a certificate of the run's CA (made in the credentials directory's tls/ if "
+        "missing)"
+        if listens
+        else "connect over TLS, checking the server against the run's CA (tls/ca.pem beside the credentials)"
+    )
+    parser.add_argument("--tls", action="store_true", help=f"{what}; tcp/ endpoints become tls/")
+    if listens:
+        parser.add_argument(
+            "--tls-names",
+            metavar="NAMES",
+            default=None,
+            help="with --tls: the host names and addresses clients connect to, e.g. 10.0.0.5,world.lab "
+            "(default: the --listen host, or loopback)",
+        )
 
 
 def add_world_grace_flag(parser: argparse.ArgumentParser) -> None:

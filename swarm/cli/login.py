@@ -1,8 +1,9 @@
-"""``--credentials`` / ``--insecure``: a process's login to its run."""
+"""``--credentials`` / ``--insecure``: a process's login to its run; ``--tls``: the run's certificates with it."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -12,7 +13,7 @@ from swarm.cli.common import UsageError
 if TYPE_CHECKING:
     from swarm.core.scenario import Scenario
 
-__all__ = ["login", "world_login"]
+__all__ = ["client_tls", "login", "server_tls", "tls_endpoints", "uses_tls", "world_login"]
 
 
 def login(args: argparse.Namespace, user: str, *, wait: float = 0.0):
@@ -59,3 +60,61 @@ def world_login(args: argparse.Namespace, scenario: Scenario):
         return load_credentials(folder, run_id=args.run_id, user=WORLD)
     except (CredentialsError, OSError) as exc:
         raise UsageError(f"--credentials {folder}: {exc}") from None
+
+
+def uses_tls(args: argparse.Namespace, *endpoints: str | None) -> bool:
+    """``--tls``, or an endpoint given as ``tls/HOST:PORT``."""
+    if getattr(args, "tls_names", None) and not args.tls:
+        raise UsageError("--tls-names names the hosts of a TLS certificate: add --tls")
+    return args.tls or any(e is not None and e.startswith("tls/") for e in endpoints)
+
+
+def tls_endpoints(args: argparse.Namespace, endpoints: list[str]) -> list[str]:
+    """With ``--tls`` every ``tcp/`` endpoint as ``tls/``; without it, as given (the ``tls/`` ones chose TLS)."""
+    from swarm.process.tls import TlsError, tls_endpoint
+
+    if not args.tls:
+        return list(endpoints)
+    try:
+        return [tls_endpoint(e) for e in endpoints]
+    except TlsError as exc:
+        raise UsageError(f"--tls: {exc}") from None
+
+
+def _needs_login(credentials) -> None:
+    if credentials is None:
+        raise UsageError(
+            "TLS (--tls or a tls/ endpoint) needs the run's credentials, not --insecure: over TLS the certificate "
+            "proves the server, the run's login each client"
+        )
+
+
+def server_tls(args: argparse.Namespace, credentials, role: str, listen: list[str]):
+    """``credentials`` with the TLS files of a process that listens (the world, a router): its certificate, for
+    ``--tls-names`` or the ``listen`` hosts, issued in the credentials directory if missing (the run's CA too)."""
+    from swarm.log import say
+    from swarm.process.tls import TlsError, endpoint_names, ensure_server_certificate, host_names
+
+    _needs_login(credentials)
+    try:
+        names = host_names(args.tls_names) if args.tls_names else endpoint_names(listen)
+        files = ensure_server_certificate(args.credentials, args.run_id, role, names)
+    except TlsError as exc:
+        raise UsageError(f"--tls: {exc}") from None
+    say(f"[{role}] TLS: {files.certificate} for {', '.join(names)}; clients check it with {files.ca}")
+    return dataclasses.replace(credentials, tls=files)
+
+
+def client_tls(args: argparse.Namespace, credentials, *, wait: float = 0.0):
+    """``credentials`` with the run's CA certificate (``tls/ca.pem`` beside the credentials file), waited for up to
+    ``wait`` seconds (the world beside us may be making it)."""
+    from swarm.process.tls import TlsError, ca_certificate, client_files
+
+    _needs_login(credentials)
+    deadline = time.monotonic() + wait
+    while not ca_certificate(args.credentials).exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    try:
+        return dataclasses.replace(credentials, tls=client_files(args.credentials))
+    except TlsError as exc:
+        raise UsageError(f"--tls: {exc}") from None

@@ -6,8 +6,8 @@ import argparse
 
 from swarm import defaults
 from swarm.cli.common import check_writable, endpoint, positive_float, robot_choice, run_id
-from swarm.cli.flags import add_login_flags, add_world_grace_flag
-from swarm.cli.login import login
+from swarm.cli.flags import add_login_flags, add_tls_flags, add_world_grace_flag
+from swarm.cli.login import client_tls, login, tls_endpoints, uses_tls
 
 __all__ = ["register"]
 
@@ -35,6 +35,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     )
     record.add_argument("--zenoh-config", metavar="FILE", default=None)
     add_login_flags(record, "the recorder's credentials file (recorder.json of the run's credentials)")
+    add_tls_flags(record, listens=False)
     # The recording and the Zenoh session are closed once the verb returns: the process then skips the interpreter's
     # teardown of numpy, pyarrow and rerun, which a `swarm run --record` would otherwise wait for at its end.
     record.set_defaults(func=record_verb, exit_at_once=True)
@@ -49,9 +50,13 @@ def record_verb(args: argparse.Namespace) -> int:
     from swarm.world.recorder import RecorderOptions, run_recorder
 
     check_writable(args.out, "recording")
+    credentials, connect = login(args, "recorder"), args.connect
+    if uses_tls(args, connect):
+        [connect] = tls_endpoints(args, [connect])
+        credentials = client_tls(args, credentials, wait=args.join_timeout)  # swarm run's world may be making it
     return run_recorder(
         RecorderOptions(
-            connect=args.connect,
+            connect=connect,
             run_id=args.run_id,
             out=args.out,
             join_timeout=args.join_timeout,
@@ -59,6 +64,6 @@ def record_verb(args: argparse.Namespace) -> int:
             viewer=args.viewer,
             zenoh_config=args.zenoh_config,
             maps=args.maps,
-            credentials=login(args, "recorder"),
+            credentials=credentials,
         )
     )

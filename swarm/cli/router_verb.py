@@ -7,6 +7,8 @@ from pathlib import Path
 
 from swarm import defaults
 from swarm.cli.common import UsageError, endpoint, run_id
+from swarm.cli.flags import add_tls_flags
+from swarm.cli.login import server_tls, tls_endpoints, uses_tls
 
 __all__ = ["register"]
 
@@ -37,6 +39,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
         help="the run's credentials directory: only its users get in, each with its role's rights",
     )
     router.add_argument("--insecure", action="store_true", help="admit anyone who reaches it")
+    add_tls_flags(router, listens=True)
     router.set_defaults(func=router_verb)
 
 
@@ -56,6 +59,9 @@ def router_verb(args: argparse.Namespace) -> int:
         except CredentialsError as exc:
             raise UsageError(str(exc)) from None
     listen = args.listen or ["tcp/127.0.0.1:7447"]
+    if uses_tls(args, *listen):
+        listen = tls_endpoints(args, listen)
+        credentials = server_tls(args, credentials, "router", listen)
     try:
         return serve_router(listen, args.zenoh_config, credentials)
     except ConnectionError as exc:

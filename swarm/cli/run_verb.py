@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import tempfile
@@ -12,7 +13,8 @@ from swarm import defaults
 from swarm.cli import render_verb
 from swarm.cli import scenario_args as scenarios
 from swarm.cli.common import UsageError, check_writable, endpoint, non_negative_int, robot_choice, run_id, some
-from swarm.cli.flags import add_login_flags, add_scenario_flags, add_timing_flags
+from swarm.cli.flags import add_login_flags, add_scenario_flags, add_timing_flags, add_tls_flags
+from swarm.cli.login import tls_endpoints, uses_tls
 from swarm.defaults import Exit
 from swarm.ids import chosen
 
@@ -63,6 +65,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
         f"(default: the first {defaults.MAPS_RECORDED})",
     )
     add_login_flags(run, "keep the run's credentials in this directory (default: a private one, removed at the end)")
+    add_tls_flags(run, listens=True)
     add_timing_flags(run)
     render_verb.add_picture_flags(run)
     run.set_defaults(func=run_verb)
@@ -98,21 +101,36 @@ def run_verb(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UsageError(f"--maps {args.maps}: {exc} (robots: {some(robots)})") from None
     pictures = render_verb.picture_options(args)
+    options = _with_tls(args, RunOptions.from_args(args))
     if args.teleop is not None:
         launch = _keeping_the_terminal(launch)
     if pictures is None:
-        return launch(RunOptions.from_args(args), ScenarioFacts.of(scenario))
+        return launch(options, ScenarioFacts.of(scenario))
     # a picture is drawn from the run's recording: a temporary one unless --record keeps it
     with tempfile.TemporaryDirectory(prefix="swarm-render-") as scratch:
         temporary = args.record is None
         if temporary:
             args.record = str(Path(scratch) / "run.rrd")
-        code = launch(RunOptions.from_args(args), ScenarioFacts.of(scenario))
+        code = launch(dataclasses.replace(options, record=args.record), ScenarioFacts.of(scenario))
         if code in (Exit.OK, Exit.FAILED) and Path(args.record).is_file():
             render_verb.render_recording(args.record, pictures)
             if temporary:
                 print("(the recording above was temporary and is now removed: --record PATH keeps it)")
     return code
+
+
+def _with_tls(args: argparse.Namespace, options):
+    """``--tls``: the world listens on a ``tls/`` endpoint, and so every child of the run talks TLS (a ``tls/``
+    endpoint turns it on in each), with the certificates the world makes in the run's credentials directory."""
+    from swarm.process.endpoints import free_port
+
+    if not uses_tls(args, args.listen):
+        return options
+    if args.insecure:
+        raise UsageError("--tls needs the run's credentials, not --insecure: over TLS the login proves each client")
+    [listen] = tls_endpoints(args, [args.listen or f"tcp/127.0.0.1:{free_port()}"])
+    names = ("--tls-names", args.tls_names) if args.tls_names else ()
+    return dataclasses.replace(options, listen=listen, extra_world_args=(*options.extra_world_args, *names))
 
 
 def _keeping_the_terminal(launch):

@@ -7,8 +7,8 @@ import argparse
 from swarm import defaults
 from swarm.cli import scenario_args as scenarios
 from swarm.cli.common import UsageError, check_writable, endpoint, run_id
-from swarm.cli.flags import add_login_flags, add_scenario_flags, add_timing_flags
-from swarm.cli.login import world_login
+from swarm.cli.flags import add_login_flags, add_scenario_flags, add_timing_flags, add_tls_flags
+from swarm.cli.login import server_tls, tls_endpoints, uses_tls, world_login
 
 __all__ = ["register"]
 
@@ -34,6 +34,7 @@ def register(verbs: argparse._SubParsersAction) -> None:
     world.add_argument("--trajectories", action="store_true", help="include trajectories in the report")
     world.add_argument("--zenoh-config", metavar="FILE", default=None, help="a Zenoh JSON5 config file to start from")
     add_login_flags(world, "the run's credentials directory: every role's file is made there if missing")
+    add_tls_flags(world, listens=True)
     world.add_argument("--wait-for-recorder", action="store_true", help="do not start before a recorder has joined")
     world.add_argument(
         "--connect",
@@ -72,10 +73,15 @@ def world_verb(args: argparse.Namespace) -> int:
     if args.router and args.connect:
         raise UsageError("--router and --connect: behind a router the world connects to it alone")
     listen, connect = (None, (args.router,)) if args.router else (args.listen, tuple(args.connect))
+    if uses_tls(args, listen, *connect):
+        listen = tls_endpoints(args, [listen])[0] if listen else None
+        connect = tuple(tls_endpoints(args, list(connect)))
+        args.router = connect[0] if args.router else None
+        credentials = server_tls(args, credentials, "world", [listen] if listen else [])
     options = WorldOptions(listen, settings, args.report, args.zenoh_config, connect, credentials)
     try:
         return serve_world(scenario, scenario.seed, options)
     except ConnectionError as exc:
         raise UsageError(
-            f"cannot {'reach the router ' + args.router if args.router else 'listen on ' + args.listen}: {exc}"
+            f"cannot {'reach the router ' + args.router if args.router else 'listen on ' + listen}: {exc}"
         ) from None

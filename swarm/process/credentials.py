@@ -10,6 +10,7 @@ import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
+from swarm.process.tls import TlsFiles
 from swarm.protocol.access import ROLES, WORLD, robot_user
 
 __all__ = [
@@ -35,6 +36,7 @@ class Credentials:
     user: str
     password: str
     users: dict[str, str] | None = None  # the world's file only: every user's password
+    tls: TlsFiles | None = None  # with --tls: the CA that checks the server (and a listener's own certificate)
 
     @property
     def robot(self) -> str | None:

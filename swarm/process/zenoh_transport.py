@@ -57,6 +57,19 @@ def _config(
     return config
 
 
+def _add_tls(config: zenoh.Config, credentials: Credentials | None) -> None:
+    """TLS for the session's ``tls/`` endpoints, when its credentials carry the run's TLS files: every session checks
+    the server's certificate against the run's CA; a listener presents its own certificate. The certificate
+    authenticates the server, the usrpwd login the client (no client certificates)."""
+    tls = credentials.tls if credentials is not None else None
+    if tls is None:
+        return
+    config.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(str(tls.ca)))
+    if tls.certificate is not None and tls.key is not None:
+        config.insert_json5("transport/link/tls/listen_certificate", json.dumps(str(tls.certificate)))
+        config.insert_json5("transport/link/tls/listen_private_key", json.dumps(str(tls.key)))
+
+
 def world_config(
     listen: str | None,
     config_file: str | None = None,
@@ -76,6 +89,7 @@ def world_config(
         "peer", listen=[listen] if listen else None, connect=list(connect) or None, config_file=config_file
     )
     config.insert_json5("downsampling", json.dumps(input_limits(run_id, robots)))
+    _add_tls(config, credentials)
     # a tick's sense messages leave in one burst, and over one link when a router (or one process) carries many
     # robots: room for 16 batches of 64 KiB instead of 2, so that the burst is not dropped (puts that find the queue
     # full still are: a sense is a drop-on-congestion put, and a hung agent never holds the world up)
@@ -105,6 +119,7 @@ def router_config(
     file: every user) only that run's users may connect, each may do only what its role may, as if connected to the
     world itself, and the world (behind the router) may carry the run."""
     config = _config("router", listen=listen, config_file=config_file)
+    _add_tls(config, credentials)
     if credentials is not None:
         config.insert_json5("transport/auth/usrpwd", json.dumps({"dictionary_file": str(dictionary)}))
         rules = access_control(credentials.run_id, robots, on_router=True)
@@ -136,6 +151,12 @@ def _answers(connect: str, timeout: float = 0.5) -> bool:
 
 def refusal(connect: str, credentials: Credentials | None) -> str:
     """The one line for a :class:`SessionRefused`."""
+    if connect.startswith("tls/") and credentials is not None:
+        ca = credentials.tls.ca if credentials.tls is not None else "no CA"
+        return (
+            f"{connect} refused {credentials.user}'s TLS session: its certificate is not one the run's CA ({ca}) "
+            "signed for this host name (another run's CA?), or the credentials are not the run's current ones"
+        )
     if credentials is None:
         return (
             f"{connect} refused a session without credentials: the run has credentials (give --credentials), "
@@ -143,7 +164,8 @@ def refusal(connect: str, credentials: Credentials | None) -> str:
         )
     return (
         f"{connect} refused {credentials.user}'s credentials: it answers, but not to them (credentials of another "
-        "run or an old password? the run's credentials directory has the current ones), or it is not a Zenoh endpoint"
+        "run or an old password? the run's credentials directory has the current ones), or it is not a Zenoh endpoint "
+        "(or one that takes TLS: add --tls)"
     )
 
 
@@ -167,6 +189,7 @@ def agent_config(connect: str, config_file: str | None = None, credentials: Cred
     config = _config("client", connect=[connect], config_file=config_file)
     config.insert_json5("connect/retry", json.dumps(RECONNECT))
     config.insert_json5("transport/unicast/open_timeout", str(OPEN_TIMEOUT_MS))
+    _add_tls(config, credentials)
     if credentials is not None:
         login = {"user": credentials.user, "password": credentials.password}
         config.insert_json5("transport/auth/usrpwd", json.dumps(login))

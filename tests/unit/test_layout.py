@@ -60,6 +60,7 @@ ONLY_IN = {
     "tqdm": ("swarm.cli",),  # the progress bar (an extra)
     "imageio": ("swarm.recording",),  # GIF and MP4 files of a run (the media extra)
     "imageio_ffmpeg": ("swarm.recording",),
+    "cryptography": ("swarm.process",),  # the run's TLS certificates (the tls extra)
 }
 
 
