@@ -256,7 +256,7 @@ def ensure_server_certificate(credentials: str | Path, run_id: str, role: str, n
         if current and set(names) <= _names_of(_load_certificate(files.certificate)):
             return files
         if not ca_key.is_file():
-            held = "has none" if not current else f"is not for {', '.join(names)}"
+            held = f"is not for {', '.join(names)}" if current else f"or its key {files.key.name} is missing"
             raise TlsError(
                 f"{files.certificate} {held}, and the CA key to issue one ({ca_key}) is not here: issue it where the "
                 "CA key is (the same command there), then copy it with its key"

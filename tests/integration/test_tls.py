@@ -254,6 +254,21 @@ def test_bad_tls_flags_are_one_line(args, line, tmp_path):
     assert line in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
 
 
+def test_swarm_agents_checks_the_ca_once_before_it_starts_any_agent(tmp_path):
+    shutil.copy(credentials_of("tls-no-ca", "robot-a"), tmp_path / "robot-a.json")
+    result = subprocess.run(
+        [*SWARM, "agents", "--run-id", "tls-no-ca", "--robots", "a", "--credentials", str(tmp_path), "--tls"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.strip() == (
+        f"swarm agents: error: --tls: {tmp_path}/tls/ca.pem: no CA certificate (copy tls/ca.pem of the run's "
+        "credentials directory there)"
+    )
+
+
 def test_every_config_builder_adds_the_same_tls_block(tmp_path):
     from swarm.process.zenoh_transport import agent_config, router_config, world_config
 

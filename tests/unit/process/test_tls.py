@@ -62,7 +62,7 @@ def test_without_the_ca_key_a_certificate_for_new_names_is_refused_in_one_line(t
     assert ensure_server_certificate(tmp_path, "lab", "world", ["10.0.0.5"]).certificate.is_file()  # still fine
     with pytest.raises(TlsError, match=r"world\.pem is not for 10\.0\.0\.9, and the CA key to issue one"):
         ensure_server_certificate(tmp_path, "lab", "world", ["10.0.0.9"])
-    with pytest.raises(TlsError, match=r"router\.pem has none"):
+    with pytest.raises(TlsError, match=r"router\.pem or its key router-key\.pem is missing"):
         ensure_server_certificate(tmp_path, "lab", "router", ["10.0.0.9"])
 
 
