@@ -106,12 +106,15 @@ class LiveLine:
 
     def open(self, connect: str, run_id: str, credentials_file: Path | None) -> LiveLine:
         from swarm.process.credentials import load_credentials
+        from swarm.process.tls import client_files
         from swarm.process.zenoh_transport import ZenohTransport, agent_config
         from swarm.protocol.access import VIEWER
         from swarm.protocol.keys import Keys
 
         try:
             login = None if credentials_file is None else load_credentials(credentials_file, run_id=run_id, user=VIEWER)
+            if login is not None and connect.startswith("tls/"):  # a run with --tls: the run's CA checks the world
+                login = replace(login, tls=client_files(credentials_file))
             self._transport = ZenohTransport.open(lambda: agent_config(connect, None, login), retry_for=2.0)
         except (ConnectionError, OSError, ValueError):
             return self

@@ -5,6 +5,8 @@ import json
 import re
 import subprocess
 
+import pytest
+
 from tests.support.procs import ROOT, SWARM
 from tests.support.pty_run import PtyRun
 
@@ -18,9 +20,10 @@ def frames(text: str) -> list[int]:
     return [int(m.group(1)) for m in FRAME.finditer(text)]
 
 
-def test_one_updating_line_then_where_the_report_and_recording_went(tmp_path):
+@pytest.mark.parametrize("tls", [[], ["--tls"]], ids=["tcp", "tls"])
+def test_one_updating_line_then_where_the_report_and_recording_went(tmp_path, tls):
     report, recording = tmp_path / "run.json", tmp_path / "run.rrd"
-    run = PtyRun(["run", THREE, *PACED, "--report", str(report), "--record", str(recording)])
+    run = PtyRun(["run", THREE, *PACED, "--report", str(report), "--record", str(recording), *tls])
     try:
         assert run.wait(timeout=60) == 0
     finally:
