@@ -43,6 +43,16 @@ def use_one_runtime_thread() -> None:
     os.environ.setdefault("ZENOH_RUNTIME", ONE_RUNTIME_THREAD)
 
 
+# how a node whose link was cut retries its endpoint: every 100 ms at first, then at most every 500 ms (Zenoh's
+# default, 1 s doubling to 4 s, left a healed link unused for over a second: measured in
+# tests/integration/test_partitions.py)
+RECONNECT = {"period_init_ms": 100, "period_max_ms": 100, "period_increase_factor": 1.0}
+# ... and gives up an attempt after 1 s: one begun while the link was down waits on the kernel's SYN retries (1, 3,
+# 7 s) and held a healed link unused for up to 3.6 s (Zenoh's default: 10 s); a handshake over 100 ms of lag
+# takes a few hundred ms
+OPEN_TIMEOUT_MS = 1000
+
+
 def _config(
     mode: str, *, listen: list[str] | None = None, connect: list[str] | None = None, config_file: str | None = None
 ) -> zenoh.Config:
@@ -52,6 +62,9 @@ def _config(
         config.insert_json5("listen/endpoints", json.dumps(listen))
     if connect:
         config.insert_json5("connect/endpoints", json.dumps(connect))
+        # every node that connects (agents, recorders, a world behind a router) gets a lost link back soon
+        config.insert_json5("connect/retry", json.dumps(RECONNECT))
+        config.insert_json5("transport/unicast/open_timeout", str(OPEN_TIMEOUT_MS))
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("transport/link/tx/lease", str(defaults.LEASE_MS))
     return config
@@ -152,21 +165,9 @@ def ros_config(connect: str) -> zenoh.Config:
     return _config("client", connect=[connect])
 
 
-# how a client whose link was cut retries its endpoint: every 100 ms at first, then at most every 500 ms (Zenoh's
-# default, 1 s doubling to 4 s, left a healed link unused for over a second: measured in
-# tests/integration/test_partitions.py)
-RECONNECT = {"period_init_ms": 100, "period_max_ms": 100, "period_increase_factor": 1.0}
-# ... and gives up an attempt after 1 s: one begun while the link was down waits on the kernel's SYN retries (1, 3,
-# 7 s) and held a healed link unused for up to 3.6 s (Zenoh's default: 10 s); a handshake over 100 ms of lag
-# takes a few hundred ms
-OPEN_TIMEOUT_MS = 1000
-
-
 def agent_config(connect: str, config_file: str | None = None, credentials: Credentials | None = None) -> zenoh.Config:
     """A client session of an agent, a recorder or a probe; with ``credentials`` it logs in as their user."""
     config = _config("client", connect=[connect], config_file=config_file)
-    config.insert_json5("connect/retry", json.dumps(RECONNECT))
-    config.insert_json5("transport/unicast/open_timeout", str(OPEN_TIMEOUT_MS))
     if credentials is not None:
         login = {"user": credentials.user, "password": credentials.password}
         config.insert_json5("transport/auth/usrpwd", json.dumps(login))

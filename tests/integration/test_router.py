@@ -2,6 +2,9 @@
 
 import json
 import signal
+import time
+
+import pytest
 
 from tests.support.procs import ROOT, endpoint, spawn, stop, wait_for_text
 
@@ -77,3 +80,57 @@ def test_a_world_behind_a_router_that_is_not_up_says_so_and_says_when_it_connect
     finally:
         stop(world, *([router] if router else []))
     assert "Traceback" not in log.read_text()
+
+
+def test_a_router_restarted_mid_run_is_ridden_through_by_world_agents_and_recorder(tmp_path):
+    """The router that carries a whole run is killed mid-run and started again 1 s later on the same endpoint: the
+    world (behind it) pauses with every robot lost, the agents and the recorder wait for the world, everybody
+    reconnects by themselves, the agents join again, and the run ends caught. No tick passed while nobody drove a
+    robot, so the recording, which waited too, has every tick."""
+    rr = pytest.importorskip("rerun")
+    router_at, log, report, rrd = endpoint(), tmp_path / "world.log", tmp_path / "report.json", tmp_path / "run.rrd"
+
+    def start_router(n: int):
+        started = spawn(["router", "--listen", router_at, "--insecure"], log=tmp_path / f"router-{n}.log")
+        assert wait_for_text(tmp_path / f"router-{n}.log", "routing on", timeout=30)
+        return started
+
+    router = start_router(1)
+    world = spawn(
+        ["world", str(ROOT / "tests" / "scenarios" / "three.toml"), "--router", router_at, "--run-id", "restart"]
+        + ["--insecure", "--report", str(report), "--mode", "realtime", "--tick-period", "0.05"]
+        + ["--moving-step", "0.3", "--wait-for-recorder"],
+        log=log,
+    )
+    recorder = spawn(
+        ["record", "--connect", router_at, "--run-id", "restart", "--out", str(rrd), "--insecure"],
+        log=tmp_path / "rec.log",
+    )
+    agents = [
+        spawn(
+            ["agent", "--connect", router_at, "--run-id", "restart", "--robot", rid, "--insecure"],
+            log=tmp_path / f"agent-{rid}.log",
+        )
+        for rid in "abc"
+    ]
+    try:
+        assert wait_for_text(log, "running:", timeout=60), log.read_text()
+        time.sleep(1.0)
+        router.kill()
+        router.wait(timeout=10)
+        time.sleep(1.0)
+        router = start_router(2)
+        assert world.wait(timeout=120) == 0, log.read_text()[-3000:]
+        for rid, agent in zip("abc", agents):
+            assert agent.wait(timeout=30) == 0, (tmp_path / f"agent-{rid}.log").read_text()[-2000:]
+        assert recorder.wait(timeout=60) == 0, (tmp_path / "rec.log").read_text()[-2000:]
+    finally:
+        stop(router, world, recorder, *agents)
+    data = json.loads(report.read_text())
+    assert data["outcome"] == "caught" and all(r["caught"] for r in data["robots"]), log.read_text()[-2000:]
+    for robot in data["robots"]:
+        assert len(robot["lost_ticks"]) == 1 and len(robot["rejoin_ticks"]) == 1, robot
+    print("lost and rejoined at: " + ", ".join(f"{r['lost_ticks']} {r['rejoin_ticks']}" for r in data["robots"]))
+    frame = rr.chunk.RrdReader(str(rrd)).stream().collect().reader(index="tick", contents="/**").to_pandas()
+    ticks = set(frame[["tick", "/world/robots/bodies:Ellipses2D:centers"]].dropna()["tick"])
+    assert ticks == set(range(data["ticks"] + 1))
