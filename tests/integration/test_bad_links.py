@@ -94,14 +94,14 @@ def test_a_cut_connection_is_ridden_through_and_the_robot_rejoins(tmp_path):
     cut_at = {}
 
     def cut(proxy, world_log):
-        time.sleep(1.5)
+        time.sleep(1.0)
         proxy.send_signal(signal.SIGUSR1)
         cut_at["t"] = time.time()
 
     data = run_through(
         tmp_path,
         "cut",
-        (["--cut-s", "3"], ["--mode", "realtime", "--tick-period", "0.1", "--moving-step", "0.25"]),
+        (["--cut-s", "3"], ["--mode", "realtime", "--tick-period", "0.05", "--moving-step", "0.25"]),
         slow="c",
         during=cut,
     )
@@ -111,6 +111,6 @@ def test_a_cut_connection_is_ridden_through_and_the_robot_rejoins(tmp_path):
     lost_after = c["lost_at"][0] - cut_at["t"]
     print(f"c lost {lost_after:.2f} s after the cut at tick {c['lost_ticks'][0]}, rejoined at {c['rejoin_ticks'][0]}")
     assert lost_after < 1.5
-    assert (c["rejoin_ticks"][0] - c["lost_ticks"][0]) * 0.1 >= 2.5  # held while the proxy refused it
+    assert (c["rejoin_ticks"][0] - c["lost_ticks"][0]) * 0.05 >= 2.5  # held while the proxy refused it
     c_log = (tmp_path / "agent-c.log").read_text()
     assert "the world is back after" in c_log and "rejoined run cut" in c_log, c_log

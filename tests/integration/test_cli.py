@@ -1,5 +1,7 @@
 """The swarm command from outside: every verb as a subprocess, its flags, outputs, exit codes and one-line errors."""
 
+import contextlib
+import io
 import json
 import subprocess
 
@@ -40,9 +42,15 @@ def test_every_verb_has_help_that_names_each_of_its_options():
     assert {("perf", "planner"), ("perf", "tick"), ("perf", "record"), ("perf", "swap")} <= {
         tuple(v) for v in names if len(v) == 2
     }
+    from swarm.cli import main
+
+    assert run("--help").stdout.startswith("usage: swarm")  # the console path once; each verb in this process
     for verb in names:
-        result = run(*verb, "--help")
-        assert result.returncode == 0 and result.stdout.startswith(f"usage: swarm {' '.join(verb)}"), verb
+        shown = io.StringIO()
+        with contextlib.redirect_stdout(shown), pytest.raises(SystemExit) as exited:
+            main([*verb, "--help"])
+        assert exited.value.code == 0 and shown.getvalue().startswith(f"usage: swarm {' '.join(verb)}"), verb
+        result = argparse.Namespace(stdout=shown.getvalue())
         parser = build_parser()
         for part in verb:  # the verb's own parser, to list its options
             sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

@@ -39,7 +39,7 @@ def test_a_host_cut_off_for_3_s_rejoins_and_the_run_completes(tmp_path, mode):
     if mode == "realtime":
         timing = ["--mode", "realtime", "--tick-period", "0.1", "--moving-step", "0.3", "--wait-for-recorder"]
     else:
-        timing = ["--step-timeout", "0.5", "--moving-step", "0.02", "--max-ticks", "100000"]
+        timing = ["--step-timeout", "0.5", "--moving-step", "0.01", "--max-ticks", "100000"]
     with hosts("W", "B", "C", "D") as net:
         where = f"tcp/{net.address('W')}:{PORT}"
         world_log = tmp_path / "world.log"
@@ -65,7 +65,7 @@ def test_a_host_cut_off_for_3_s_rejoins_and_the_run_completes(tmp_path, mode):
         }
         try:
             assert wait_for_text(world_log, "running:", timeout=60), world_log.read_text()[-2000:]
-            time.sleep(2.0)
+            time.sleep(2.0 if recorded else 0.5)  # lockstep runs as fast as the agents answer: a short run
             for host in ("C", "D"):
                 net.cut(host)
             time.sleep(PARTITION)
