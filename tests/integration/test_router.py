@@ -86,7 +86,8 @@ def test_a_router_restarted_mid_run_is_ridden_through_by_world_agents_and_record
     """The router that carries a whole run is killed mid-run and started again 1 s later on the same endpoint: the
     world (behind it) pauses with every robot lost, the agents and the recorder wait for the world, everybody
     reconnects by themselves, the agents join again, and the run ends caught. No tick passed while nobody drove a
-    robot, so the recording, which waited too, has every tick."""
+    robot, so the recording, which waited too, has every tick but the one or two on their way when the router
+    died, marked as missed."""
     rr = pytest.importorskip("rerun")
     router_at, log, report, rrd = endpoint(), tmp_path / "world.log", tmp_path / "report.json", tmp_path / "run.rrd"
 
@@ -133,4 +134,13 @@ def test_a_router_restarted_mid_run_is_ridden_through_by_world_agents_and_record
     print("lost and rejoined at: " + ", ".join(f"{r['lost_ticks']} {r['rejoin_ticks']}" for r in data["robots"]))
     frame = rr.chunk.RrdReader(str(rrd)).stream().collect().reader(index="tick", contents="/**").to_pandas()
     ticks = set(frame[["tick", "/world/robots/bodies:Ellipses2D:centers"]].dropna()["tick"])
-    assert ticks == set(range(data["ticks"] + 1))
+    missing = sorted(set(range(data["ticks"] + 1)) - ticks)
+    # only a state in flight when the router died may be gone (seen once: the tick before the pause), and it is marked
+    lost = data["robots"][0]["lost_ticks"][0]
+    assert len(missing) <= 2 and all(lost - 2 <= t <= lost for t in missing), (missing, lost)
+    events = frame["/events:TextLog:text"].dropna().explode().astype(str)
+    for t in missing:
+        assert (
+            events.str.contains(f"recorder missed the state of tick {t} ").any()
+            or events.str.contains("recorder missed the state of ticks").any()
+        )

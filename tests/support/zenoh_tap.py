@@ -25,6 +25,7 @@ class Tap:
     def __init__(self, endpoint: str, run_id: str, user: str | None = None):
         self.endpoint, self.prefix, self.run_id, self.user = endpoint, f"swarm/{run_id}", run_id, user
         self.messages: list[tuple[str, bytes]] = []
+        self._seen: list[tuple[str, dict | None]] = []  # self.messages decoded so far, in order (None: not an object)
         self.attachments: list[tuple[str, bytes, bytes]] = []  # (key, payload, attachment) of the samples that had one
         self.encodings: set[str] = set()  # the Zenoh encodings the samples came with
         self._lock = threading.Lock()
@@ -82,19 +83,17 @@ class Tap:
         return self.session.liveliness().declare_token(f"{self.prefix}/{key}")
 
     def decoded(self, kind: str | None = None) -> list[tuple[str, dict]]:
+        """Every message so far that is a JSON object (of type ``kind``), decoded once each: a test that polls this
+        every few milliseconds through a whole run would otherwise decode the run's history again and again."""
         with self._lock:
-            items = list(self.messages)
-        out = []
-        for key, payload in items:
+            fresh = self.messages[len(self._seen) :]
+        for key, payload in fresh:
             try:
                 message = json.loads(payload.decode("utf-8"))
             except (ValueError, RecursionError):  # our own hostile puts
-                continue
-            if not isinstance(message, dict):
-                continue
-            if kind is None or message.get("type") == kind:
-                out.append((key, message))
-        return out
+                message = None
+            self._seen.append((key, message if isinstance(message, dict) else None))
+        return [(k, m) for k, m in self._seen if m is not None and (kind is None or m.get("type") == kind)]
 
     def newest_sense(self, robot: str) -> dict | None:
         """The newest sense message for ``robot`` so far, if any."""
