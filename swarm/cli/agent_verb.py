@@ -7,7 +7,7 @@ import argparse
 from swarm import defaults
 from swarm.cli.common import UsageError, endpoint, non_negative_int, positive_float, run_id
 from swarm.cli.flags import add_login_flags, add_tls_flags, add_world_grace_flag
-from swarm.cli.login import client_tls, login, tls_endpoints, uses_tls
+from swarm.cli.login import client_connection, login
 
 __all__ = ["add_agent_flags", "agent_verb", "register"]
 
@@ -72,10 +72,7 @@ def agent_verb(args: argparse.Namespace, *, driver=None, name: str | None = None
     from swarm.protocol.access import robot_user
 
     credentials = login(args, robot_user(args.robot), wait=args.join_timeout)  # swarm run & may be making it
-    connect = args.connect
-    if uses_tls(args, connect):
-        [connect] = tls_endpoints(args, [connect])
-        credentials = client_tls(args, credentials, wait=args.join_timeout)
+    connect, credentials = client_connection(args, credentials, wait=args.join_timeout)
     options = AgentOptions(
         connect,
         settings,

@@ -13,7 +13,7 @@ from swarm.cli.common import UsageError
 if TYPE_CHECKING:
     from swarm.core.scenario import Scenario
 
-__all__ = ["client_tls", "login", "server_tls", "tls_endpoints", "uses_tls", "world_login"]
+__all__ = ["client_connection", "client_tls", "login", "server_tls", "tls_endpoints", "uses_tls", "world_login"]
 
 
 def login(args: argparse.Namespace, user: str, *, wait: float = 0.0):
@@ -118,3 +118,13 @@ def client_tls(args: argparse.Namespace, credentials, *, wait: float = 0.0):
         return dataclasses.replace(credentials, tls=client_files(args.credentials))
     except TlsError as exc:
         raise UsageError(f"--tls: {exc}") from None
+
+
+def client_connection(args: argparse.Namespace, credentials, *, wait: float):
+    """A client's (an agent's, a recorder's) endpoint and credentials: as given, or with TLS (``--tls``, or a
+    ``tls/`` endpoint) the ``tls/`` endpoint and the credentials with the run's CA, waited for up to ``wait``
+    seconds (swarm run's world may be making it)."""
+    if not uses_tls(args, args.connect):
+        return args.connect, credentials
+    [connect] = tls_endpoints(args, [args.connect])
+    return connect, client_tls(args, credentials, wait=wait)

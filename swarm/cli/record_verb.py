@@ -7,7 +7,7 @@ import argparse
 from swarm import defaults
 from swarm.cli.common import check_writable, endpoint, positive_float, robot_choice, run_id
 from swarm.cli.flags import add_login_flags, add_tls_flags, add_world_grace_flag
-from swarm.cli.login import client_tls, login, tls_endpoints, uses_tls
+from swarm.cli.login import client_connection, login
 
 __all__ = ["register"]
 
@@ -50,10 +50,7 @@ def record_verb(args: argparse.Namespace) -> int:
     from swarm.world.recorder import RecorderOptions, run_recorder
 
     check_writable(args.out, "recording")
-    credentials, connect = login(args, "recorder"), args.connect
-    if uses_tls(args, connect):
-        [connect] = tls_endpoints(args, [connect])
-        credentials = client_tls(args, credentials, wait=args.join_timeout)  # swarm run's world may be making it
+    connect, credentials = client_connection(args, login(args, "recorder"), wait=args.join_timeout)
     return run_recorder(
         RecorderOptions(
             connect=connect,
