@@ -130,7 +130,7 @@ def agents_verb(args: argparse.Namespace) -> int:
             host.start()
             where = f"; logs in {args.logs}" if args.logs else ""
             say(f"[agents] {len(host.agents)} agent(s) for run {args.run_id} at {connect}{where}")
-            host.wait(lambda: bool(stopping), lambda robot, code: None)
+            host.wait(lambda: bool(stopping))
         finally:
             if stopping:
                 say(f"[agents] stopping {sum(code is None for code in host.codes().values())} agent(s)")

@@ -13,8 +13,8 @@ from pathlib import Path
 from swarm import defaults
 from swarm.defaults import Exit
 from swarm.log import say
-from swarm.process.children import spawn_child, stop_all
-from swarm.process.template_client import AgentTemplate
+from swarm.process.children import stop_all
+from swarm.process.template_client import AgentTemplate, start_agents
 
 __all__ = ["HostAgents", "HostAgentsOptions", "exit_meaning"]
 
@@ -70,49 +70,23 @@ class HostAgents:
     def start(self) -> None:
         """Every robot's agent: forked from one template (its imports made once), or each started on its own where
         the template cannot fork."""
-        robots = self.options.robots
-        argvs = [self._argv(robot) for robot in robots]
-        logs = [self.log_of(robot) for robot in robots]
+        argvs = {robot: self._argv(robot) for robot in self.options.robots}
+        logs = None if self.options.logs is None else {robot: self.log_of(robot) for robot in argvs}
         try:
             template = AgentTemplate(self.python)
         except OSError as exc:
             say(f"[agents] cannot fork agents from a template ({exc}): starting each on its own")
             template = None
-        if template is not None:
-            try:
-                try:
-                    forked = template.spawn(argvs, logs=logs if self.options.logs else None)
-                except OSError as exc:
-                    say(f"[agents] {exc}: starting the remaining agents on their own")
-                    forked = template.forked
-                for refusal in template.refusals:
-                    say(f"[agents] {refusal}: starting that agent on its own")
-                self.agents.update((robot, child) for robot, child in zip(robots, forked) if child is not None)
-            finally:
+        try:
+            start_agents(template, self.python, argvs, self.agents.__setitem__, tag="agents", logs=logs)
+        finally:
+            if template is not None:
                 template.close()
-        for robot, argv, log in zip(robots, argvs, logs):
-            if robot not in self.agents:
-                out = open(log, "a") if log else None
-                try:
-                    self.agents[robot] = spawn_child(
-                        self.python + argv, stdout=out, stderr=None if out is None else out
-                    )
-                finally:
-                    if out is not None:
-                        out.close()
 
-    def wait(self, stop_asked: Callable[[], bool], on_exit: Callable[[str, int], None]) -> bool:
-        """Until every agent has exited (``on_exit(robot, code)`` as each does) or a stop is asked; whether all
-        exited by themselves."""
-        running = dict(self.agents)
-        while running and not stop_asked():
-            for robot, process in list(running.items()):
-                code = process.poll()
-                if code is not None:
-                    del running[robot]
-                    on_exit(robot, code)
+    def wait(self, stop_asked: Callable[[], bool]) -> None:
+        """Until every agent has exited or a stop is asked."""
+        while not stop_asked() and any(process.poll() is None for process in self.agents.values()):
             time.sleep(0.05)
-        return not running
 
     def stop(self) -> None:
         """Stop every agent still running (SIGTERM, then SIGKILL after STOP_GRACE seconds), and reap them all."""

@@ -34,7 +34,7 @@ from swarm.process.credentials import ensure_credentials, role_file, run_users
 from swarm.process.endpoints import free_port, listening
 from swarm.process.live_progress import LiveLine, Tally
 from swarm.process.options import RunOptions, ScenarioFacts
-from swarm.process.template_client import AgentTemplate, ForkedChild
+from swarm.process.template_client import AgentTemplate, ForkedChild, start_agents
 from swarm.protocol.access import RECORDER, VIEWER, robot_user
 
 __all__ = ["Run", "format_report", "launch"]
@@ -154,22 +154,7 @@ class Run:
             if ours or o.teleop:
                 self._wait_untillistening(o.timing.join_timeout)
             argvs = {robot: self._agent_argv(robot, agent_login[robot]) for robot in ours}
-            if template is not None:
-                try:
-                    forked = template.spawn(list(argvs.values()))
-                except OSError as exc:
-                    say(f"[run] {exc}: starting the remaining agents on their own")
-                    forked = template.forked
-                for refusal in template.refusals:
-                    say(f"[run] {refusal}: starting that agent on its own")
-                for robot, child in zip(argvs, forked):
-                    if child is not None:
-                        self.agents[robot] = child
-                        self.processes.append(child)
-            for robot, argv in argvs.items():
-                if robot not in self.agents:
-                    self.agents[robot] = spawn_child(self.python + argv, stderr=log_pipe)
-                    self.processes.append(self.agents[robot])
+            start_agents(template, self.python, argvs, self._started_agent, tag="run", stderr=log_pipe)
             if o.teleop:  # on this terminal: its keys, its status line (a child of ours: stopped with the rest)
                 argv = self._agent_argv(o.teleop, agent_login[o.teleop], verb="teleop")
                 self.teleop = self.agents[o.teleop] = spawn_child(self.python + argv, stdin=None)
@@ -189,6 +174,10 @@ class Run:
                 f"[run] waiting up to {o.timing.join_timeout:g} s for external agents of {', '.join(o.external)}: "
                 f"--connect {self.endpoint} --run-id {self.run_id} ({logins})"
             )
+
+    def _started_agent(self, robot: str, process) -> None:
+        self.agents[robot] = process
+        self.processes.append(process)
 
     def _wait_untillistening(self, timeout: float) -> None:
         """Agents started before the world listens only retry their connection: wait (at most ``timeout`` s, and no

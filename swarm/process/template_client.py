@@ -13,10 +13,12 @@ import signal
 import socket
 import subprocess
 import time
+from collections.abc import Callable
 
+from swarm.log import say
 from swarm.process.children import LINUX, prctl, spawn_child, stop_all
 
-__all__ = ["AgentTemplate", "ForkedChild"]
+__all__ = ["AgentTemplate", "ForkedChild", "start_agents"]
 
 PR_SET_CHILD_SUBREAPER, PR_GET_CHILD_SUBREAPER = 36, 37
 
@@ -140,3 +142,40 @@ class AgentTemplate:
 
     def _restore(self) -> None:
         prctl(PR_SET_CHILD_SUBREAPER, self._was_subreaper)
+
+
+def start_agents(
+    template: AgentTemplate | None,
+    python: list[str],
+    argvs: dict[str, list[str]],
+    started: Callable[[str, ForkedChild | subprocess.Popen], None],
+    *,
+    tag: str,
+    logs: dict[str, str] | None = None,
+    stderr: int | None = None,
+) -> None:
+    """Each robot's agent, ``swarm <argv>``: forked from ``template``, or started on its own where the template
+    cannot fork it (or there is none); ``started(robot, process)`` as soon as each is known, so that a caller
+    stopping everything after a failure stops these too. ``logs``: robot -> a file for that agent's output;
+    ``stderr``: where the output of the agents started on their own goes otherwise; ``tag``: our log lines'."""
+    forked: set[str] = set()
+    if template is not None:
+        try:
+            children = template.spawn(list(argvs.values()), logs=None if logs is None else [logs[r] for r in argvs])
+        except OSError as exc:
+            say(f"[{tag}] {exc}: starting the remaining agents on their own")
+            children = template.forked
+        for refusal in template.refusals:
+            say(f"[{tag}] {refusal}: starting that agent on its own")
+        for robot, child in zip(argvs, children):
+            if child is not None:
+                forked.add(robot)
+                started(robot, child)
+    for robot, argv in argvs.items():
+        if robot in forked:
+            continue
+        if logs is None:
+            started(robot, spawn_child(python + argv, stderr=stderr))
+            continue
+        with open(logs[robot], "a") as out:
+            started(robot, spawn_child(python + argv, stdout=out, stderr=out))
