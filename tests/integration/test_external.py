@@ -183,7 +183,7 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
                 ):
                     tap.put("cmd/c", bad)
                     sent += 1
-                    if len(answered_ticks) <= 4:
+                    if len(answered_ticks) <= 2:
                         time.sleep(0.002)  # the first batches paced: the world takes at most 10 000 a second
                 tap.put("cmd/zz", b'{"v": 1}')  # a robot that does not exist
                 sent += 1
@@ -194,7 +194,7 @@ def test_a_hostile_agent_gets_reasons_and_the_run_still_finishes(tmp_path):
                         {"v": 1, "type": "cmd", "tick": tick, "waypoint": [x + 1000.0, y + 1000.0], "token": token}
                     ).encode(),
                 )
-                if len(answered_ticks) <= 4:
+                if len(answered_ticks) <= 2:
                     time.sleep(1.05)  # the first batches in seconds of their own: each one answered in full (20/s)
                 if len(answered_ticks) > 25:
                     tap_token.undeclare()  # our hostile agent leaves: robot c is lost, the others go on

@@ -465,7 +465,7 @@ def test_a_killed_robot_loses_at_most_its_last_tick_of_planning_data(tmp_path):
             "--moving-step",
             "0.01",  # ~2 000 ticks to the targets: b is still on its way when it is killed at tick 150
             "--max-ticks",
-            "50000",
+            "700",  # the others go on after b is lost, then the run ends (a timeout: exit 0), not 1 850 ticks later
             "--rejoin-timeout",
             "1",
         ],

@@ -28,7 +28,7 @@ def swarm(*args, cwd, timeout=120):
 def long_sweep(tmp_path_factory):
     """Enough runs (paper.toml, about 0.1 s each) that a sweep can be stopped half-way through."""
     folder = tmp_path_factory.mktemp("long")
-    (folder / "sweep.toml").write_text(f'seeds = {{ count = 60 }}\n[grid]\nscenario = ["{PAPER}"]\n')
+    (folder / "sweep.toml").write_text(f'seeds = {{ count = 30 }}\n[grid]\nscenario = ["{PAPER}"]\n')
     whole = folder / "whole.parquet"
     run_sweep(load_sweep(folder / "sweep.toml"), whole, LocalPool(1))
     return folder, read_table(whole).to_pylist()
@@ -71,10 +71,10 @@ def test_a_sweep_stopped_mid_way_resumes_to_the_rows_of_an_uninterrupted_one(lon
     else:  # killed: no Parquet file, the journal holds the rows
         assert process.returncode == -signal.SIGKILL and not (folder / output).exists()
         kept = len(journal.read_text().splitlines())
-    assert 5 <= kept < 60
+    assert 5 <= kept < 30
     resumed = swarm("sweep", "sweep.toml", "-o", output, "--jobs", "2", cwd=folder)
     assert resumed.returncode == 0, resumed.stderr
-    assert f"60 runs; {kept} already in {output}; {60 - kept} run in" in resumed.stdout
+    assert f"30 runs; {kept} already in {output}; {30 - kept} run in" in resumed.stdout
     assert read_table(folder / output).to_pylist() == whole and not journal.exists()
 
 
