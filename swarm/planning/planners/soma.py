@@ -5,7 +5,9 @@ Beyond the paper, for safety (documented in docs/method.md):
   observations), not where it was seen;
 - a hard clearance ``margin``: a candidate whose surface gap to a predicted body is below it pays a steep
   linear penalty, so SOMA picks a safe waypoint whenever one exists, and the least unsafe one otherwise;
-- world bounds are a wall the waypoint may not cross.
+- world bounds are a wall the waypoint may not cross;
+- a hard last line between robots (``half_gap``): the chosen waypoint keeps to our half of the gap to every sensed
+  peer (swarm/planning/safety.py), so robots that all obey it never touch.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from swarm.geometry.outline import Outline, signed_distances
 from swarm.planning.fitness import MapTerms, imaginary_map
 from swarm.planning.perception import ScanMotion, scan_pieces, scan_shapes
 from swarm.planning.planners.base import Planner, register_planner
+from swarm.planning.safety import half_gap_waypoint
 from swarm.planning.soma_search import SomaSettings, soma_map
 from swarm.planning.tracking import (
     PieceMemory,
@@ -114,6 +117,11 @@ class SomaParams:
         max=1.0,
         doc="held up (for right_of_way) while the mean progress per tick toward the target over the trap "
         "window is below this fraction of the moving step",
+    )
+    half_gap: bool = spec(
+        True,
+        doc="hard last line between robots: the chosen waypoint is moved to the nearest point of our half of the gap "
+        "to every sensed peer (docs/method.md); if every robot obeys it, none can touch; off: the soft guards only",
     )
     # Trap escape (Fig. 3)
     trap_window: int = spec(10, min=2, doc="ticks over which progress toward the target is judged")
@@ -234,6 +242,11 @@ class SomaPlanner(Planner):
         }
         result = soma_map(terms, body.moving_step, self._settings, self.rng)
         waypoint = here + np.array([result.best.real, result.best.imag])
+        peers = observation.peers
+        if params.half_gap and len(peers):
+            waypoint, _ = half_gap_waypoint(
+                here, waypoint, body.radius, body.moving_step, peers.positions, peers.radii, body.bounds
+            )
         self._last = (observation.tick, here)
         population = here + result.population.view(result.population.real.dtype).reshape(-1, 2)
         return Plan(waypoint=waypoint, fitness=result.best_cost, population=population, trapped=trapped)
