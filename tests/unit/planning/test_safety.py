@@ -177,3 +177,20 @@ def test_among_four_close_peers_only_half_gap_keeps_the_waypoint_in_our_cell():
     normals, limits = half_gap_limits(np.zeros(2), 0.5, peers, np.full(4, 0.5))
     assert ((normals @ _soma("a", half_gap=False).plan(seen).waypoint) > limits + 0.01).any()
     assert ((normals @ _soma("a").plan(seen).waypoint) <= limits).all()
+
+
+def test_half_gap_off_gives_the_trajectories_of_before_the_rule():
+    """circle-swap-8 with ``half_gap = false``: bit for bit the golden trajectory recorded before the rule existed
+    (commit 1a3ab4e; with the rule on it changes, tests/golden/)."""
+    from swarm.core.episode import run_episode
+    from swarm.core.scenario import load_scenario
+    from tests.support.golden_trajectories import ROOT, digest
+
+    scenario = load_scenario(ROOT / "scenarios" / "circle-swap-8.toml")
+    robots = tuple(
+        dataclasses.replace(r, planner_params=dataclasses.replace(r.planner_params, half_gap=False))
+        for r in scenario.robots
+    )
+    result = run_episode(dataclasses.replace(scenario, robots=robots), keep_trajectories=True)
+    assert result.ticks == 63
+    assert digest(result.trajectories) == "6aad791367ac5935fd3dc25733a85a1feb79c90e39d5999a9b4baf6985ab20e6"
