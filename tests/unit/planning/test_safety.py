@@ -132,6 +132,27 @@ def test_robots_that_obey_it_never_touch_along_straight_synchronous_moves(fit, b
     assert apart > 1000  # the cases are not all overlaps
 
 
+@pytest.mark.parametrize("fit", ["project", "shorten"])
+def test_a_buffer_keeps_pairs_twice_as_far_apart(fit):
+    """With epsilon = 0.05 a pair at least 0.1 m apart stays so along the tick, and a closer pair does not close in
+    (SOMA keeps 10⁻⁶ m: half its margin stalled `pursuit`, docs/results.md)."""
+    buffer = 0.05
+    for seed in range(600):
+        here, radii, steps, offsets = _random_robots(np.random.default_rng(seed))
+        ends = here.copy()
+        for i in range(len(here)):
+            others = np.arange(len(here)) != i
+            waypoint, _ = half_gap_waypoint(
+                here[i], here[i] + offsets[i], radii[i], steps[i], here[others], radii[others], fit=fit, epsilon=buffer
+            )
+            ends[i] = here[i] + world_move(here[i], waypoint, steps[i], None, radii[i])
+        for i in range(len(here)):
+            for j in range(i + 1, len(here)):
+                start = float(np.hypot(*(here[i] - here[j]))) - radii[i] - radii[j]
+                swept = float(swept_pair_gaps(here[i], ends[i], radii[i], here[j], ends[j], radii[j]))
+                assert swept >= min(start, 2 * buffer) - 1e-9, (seed, i, j, start, swept)
+
+
 def test_without_the_rule_the_same_cases_do_touch():
     """The property above is not vacuous: the raw waypoints of the same cases touch in many of them."""
     touched = 0
