@@ -35,11 +35,12 @@ def test_a_host_cut_off_for_3_s_rejoins_and_the_run_completes(tmp_path, mode):
     names the partition; the recording holds every tick before and after it, and marks the gap."""
     run_id, report, rrd = f"part-{mode}", tmp_path / "world.json", tmp_path / "run.rrd"
     recorded = mode == "realtime"
-    # both runs last about 8 s: 10 ticks a second in realtime; in lockstep, as fast as the agents answer
+    # realtime: about 8 s at 10 ticks a second; lockstep: as fast as the agents answer, so a and b may be home before
+    # the healing, and the world then waits (the rejoin timeout) for c's agent alone
     if mode == "realtime":
         timing = ["--mode", "realtime", "--tick-period", "0.1", "--moving-step", "0.3", "--wait-for-recorder"]
     else:
-        timing = ["--step-timeout", "0.5", "--moving-step", "0.01", "--max-ticks", "100000"]
+        timing = ["--step-timeout", "0.5", "--moving-step", "0.02", "--max-ticks", "100000"]
     with hosts("W", "B", "C", "D") as net:
         where = f"tcp/{net.address('W')}:{PORT}"
         world_log = tmp_path / "world.log"
