@@ -30,11 +30,14 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Sensed:
-    """Bodies within sensor range: ids, centres (k, 2) in metres and radii (k,) in metres."""
+    """Bodies within sensor range: ids, centres (k, 2) in metres and radii (k,) in metres; ``velocities`` (k, 2) in
+    m/s is the world's own (each body's move over the last tick / dt, exact), None when not given (an older world,
+    or a view built by a planner). Our planners do not read it: they estimate velocities from their own history."""
 
     ids: tuple[str, ...] = ()
     positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    velocities: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.ids)

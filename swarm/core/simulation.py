@@ -134,6 +134,7 @@ class World:
         }
         self.crowd = self._start_crowd(seed)
         self._robots_before = self.robot_positions.copy()  # a tick ago: the robots' velocities, for the crowd
+        self._obstacles_before = self._sample(0)[0]  # the disc obstacles a tick ago: their velocities, for sensing
         self._overlap_obstacle = np.zeros((len(self.robot_ids), len(self.body_ids)), dtype=bool)
         self._overlap_pairs = np.zeros(0, dtype=np.int64)  # i·n + j of the robot pairs (i, j) overlapping now
         self._known = np.zeros((len(self.robot_ids), len(self.body_ids)), dtype=bool)  # ever detected, per robot
@@ -157,6 +158,16 @@ class World:
     @property
     def obstacle_positions(self) -> np.ndarray:
         return self._sample(self.tick)[0]
+
+    @property
+    def robot_velocities(self) -> np.ndarray:
+        """(robots, 2) m/s: each robot's move over the last tick / dt, as the world made it (zero at tick 0)."""
+        return (self.robot_positions - self._robots_before) / self.scenario.dt
+
+    @property
+    def obstacle_velocities(self) -> np.ndarray:
+        """(obstacles, 2) m/s: each disc obstacle's move over the last tick / dt (zero at tick 0 and when still)."""
+        return (self.obstacle_positions - self._obstacles_before) / self.scenario.dt
 
     @property
     def target_positions(self) -> np.ndarray:
@@ -272,11 +283,13 @@ class World:
             robot_ids=self.robot_ids,
             positions=self.robot_positions.copy(),
             headings=self.robot_headings.copy(),
+            velocities=(self.robot_positions - self._robots_before) / self.scenario.dt,
             radii=self.robot_radii,
             targets=target_xy,
             has_target=has_target,
             obstacle_ids=self.obstacle_ids,
             obstacle_positions=obstacles,
+            obstacle_velocities=(obstacles - self._obstacles_before) / self.scenario.dt,
             obstacle_radii=self.obstacle_radii,
             obstacles=Rows.of_mask(detected[:, :m]),
             peers=Rows.of(peers.i[seen], peers.j[seen], n),
@@ -351,6 +364,7 @@ class World:
             velocities = (previous - self._robots_before) / self.scenario.dt
             self.crowd.step(previous, velocities, self.robot_radii, self.scenario.dt)
         self._robots_before = previous
+        self._obstacles_before = before[0]
         self.tick += 1
         self._evaluate((previous, *before))
         return self.events

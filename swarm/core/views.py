@@ -43,11 +43,13 @@ class Views:
     robot_ids: tuple[str, ...]
     positions: np.ndarray  # (n, 2)
     headings: np.ndarray  # (n,)
+    velocities: np.ndarray  # (n, 2) m/s: each robot's move over the last tick / dt
     radii: np.ndarray  # (n,)
     targets: np.ndarray  # (n, 2): the position of each robot's target; rows without one: NaN
     has_target: np.ndarray  # (n,) bool: it has a target that is not caught
     obstacle_ids: tuple[str, ...]
     obstacle_positions: np.ndarray  # (m, 2) at this tick
+    obstacle_velocities: np.ndarray  # (m, 2) m/s: each one's move over the last tick / dt
     obstacle_radii: np.ndarray  # (m,)
     obstacles: Rows  # the disc obstacles each robot senses
     peers: Rows  # the robots each robot senses
@@ -80,8 +82,14 @@ class Views:
                 tuple(self.obstacle_ids[k] for k in seen.tolist()),
                 self.obstacle_positions[seen],
                 self.obstacle_radii[seen],
+                self.obstacle_velocities[seen],
             ),
-            peers=Sensed(tuple(self.robot_ids[k] for k in peers.tolist()), self.positions[peers], self.radii[peers]),
+            peers=Sensed(
+                tuple(self.robot_ids[k] for k in peers.tolist()),
+                self.positions[peers],
+                self.radii[peers],
+                self.velocities[peers],
+            ),
             shapes=self._shapes(i),
             heading=heading,
         )

@@ -68,9 +68,16 @@ def _point(p: Sequence[float]) -> tuple[float, float]:
 
 
 def _bodies(sensed: Sensed) -> list[Body]:
+    if sensed.velocities is None:
+        return [
+            Body(id=body_id, position=(float(p[0]), float(p[1])), radius=float(r))
+            for body_id, p, r in zip(sensed.ids, sensed.positions.tolist(), sensed.radii.tolist())
+        ]
     return [
-        Body(id=body_id, position=(float(p[0]), float(p[1])), radius=float(r))
-        for body_id, p, r in zip(sensed.ids, sensed.positions.tolist(), sensed.radii.tolist())
+        Body(id=body_id, position=(float(p[0]), float(p[1])), radius=float(r), velocity=(float(u[0]), float(u[1])))
+        for body_id, p, r, u in zip(
+            sensed.ids, sensed.positions.tolist(), sensed.radii.tolist(), sensed.velocities.tolist()
+        )
     ]
 
 
@@ -116,10 +123,12 @@ def _scan(message: LaserScan) -> Scan:
 def _sensed(bodies: list[Body]) -> Sensed:
     if not bodies:
         return Sensed()
+    known = all(b.velocity is not UNSET for b in bodies)  # an older world sends none
     return Sensed(
         tuple(b.id for b in bodies),
         np.array([b.position for b in bodies], dtype=float),
         np.array([b.radius for b in bodies], dtype=float),
+        np.array([b.velocity for b in bodies], dtype=float) if known else None,
     )
 
 
@@ -348,9 +357,10 @@ def state_from_world(world: World, events: list[WorldEvent]) -> State:
                 clearance=_finite_or_none(c),
                 target_distance=_finite_or_none(d),
                 heading=h,
+                velocity=(u[0], u[1]),
                 scan_f32=UNSET if k not in world.scans else pack_f32(world.scans[k]),
             )
-            for k, (rid, p, r, c, d, h) in enumerate(
+            for k, (rid, p, r, c, d, h, u) in enumerate(
                 zip(
                     robot_ids,
                     world.robot_positions.tolist(),
@@ -358,6 +368,7 @@ def state_from_world(world: World, events: list[WorldEvent]) -> State:
                     world.clearance_now.tolist(),
                     world.target_distance_now.tolist(),
                     world.robot_headings.tolist(),
+                    world.robot_velocities.tolist(),
                 )
             )
         ],
@@ -367,9 +378,15 @@ def state_from_world(world: World, events: list[WorldEvent]) -> State:
                 position=(p[0], p[1]),
                 radius=r,
                 detected_by=[robot_ids[k] for k in np.flatnonzero(detected[:, j])],
+                velocity=(u[0], u[1]),
             )
-            for j, (oid, p, r) in enumerate(
-                zip(world.obstacle_ids, world.obstacle_positions.tolist(), world.obstacle_radii.tolist())
+            for j, (oid, p, r, u) in enumerate(
+                zip(
+                    world.obstacle_ids,
+                    world.obstacle_positions.tolist(),
+                    world.obstacle_radii.tolist(),
+                    world.obstacle_velocities.tolist(),
+                )
             )
         ],
         targets=[

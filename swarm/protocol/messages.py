@@ -129,6 +129,13 @@ Finite = Annotated[float, Meta(ge=-1e300, le=1e300)]
 Radians = Annotated[float, Meta(ge=-1e6, le=1e6, description="radians, counter-clockwise from +x")]
 Heading = Annotated[float, Meta(ge=-4.0, le=4.0, description="radians in [-π, π], counter-clockwise from +x")]
 Speed = Annotated[float, Meta(ge=-1e9, le=1e9, description="m/s")]
+Motion = Annotated[
+    tuple[Finite, Finite],
+    Meta(
+        description="[vx, vy] in m/s: the world's own move of the body over the last tick / dt (exact, not an "
+        "estimate); [0, 0] at tick 0 and for a body that did not move"
+    ),
+]
 TurnRate = Annotated[float, Meta(ge=-1e9, le=1e9, description="rad/s, counter-clockwise")]
 Text = Annotated[str, Meta(max_length=256)]
 Packed = Annotated[
@@ -262,6 +269,7 @@ class Body(Struct, kw_only=True):
     id: Annotated[Id, Meta(description="stable across ticks")]
     position: Point
     radius: Metres
+    velocity: Motion | UnsetType = UNSET
 
 
 ShapePoints = Annotated[
@@ -368,6 +376,7 @@ class RobotState(Struct, kw_only=True):
     ]
     target_distance: Annotated[Metres | None, Meta(description="distance to its target (m); null if none")]
     heading: Heading | UnsetType = UNSET
+    velocity: Motion | UnsetType = UNSET
     scan_f32: (
         Annotated[Packed, Meta(description="lidar robots: this tick's ranges (layout in info's sensor)")] | UnsetType
     ) = UNSET
@@ -378,6 +387,7 @@ class ObstacleState(Struct, kw_only=True):
     position: Point
     radius: Metres
     detected_by: Annotated[list[Id], Meta(max_length=MAX_ITEMS, description="robots that sense it now")]
+    velocity: Motion | UnsetType = UNSET
 
 
 class ShapeState(Struct, kw_only=True):

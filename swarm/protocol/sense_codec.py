@@ -55,6 +55,8 @@ class SenseEncoder:
                     np.where(views.has_target[:, None], views.targets, 0.0).ravel(),
                     views.obstacle_positions.ravel(),
                     views.obstacle_radii,
+                    views.velocities.ravel(),
+                    views.obstacle_velocities.ravel(),
                 ]
             ).astype(float, copy=False)
         )
@@ -63,12 +65,14 @@ class SenseEncoder:
         targets = [
             b"[" + x + b"," + y + b"]" for x, y in zip(numbers[4 * n : 6 * n : 2], numbers[4 * n + 1 : 6 * n : 2])
         ]
-        o = numbers[6 * n :]
+        o = numbers[6 * n : 6 * n + 3 * m]
+        u = numbers[6 * n + 3 * m :]  # the robots' velocities, then the obstacles'
+        moving = [b',"velocity":[' + x + b"," + y + b"]}" for x, y in zip(u[0::2], u[1::2])]
         obstacles = [
-            head + x + b"," + y + b'],"radius":' + r + b"}"
-            for head, x, y, r in zip(self._obstacle, o[0 : 2 * m : 2], o[1 : 2 * m : 2], o[2 * m :])
+            head + x + b"," + y + b'],"radius":' + r + tail
+            for head, x, y, r, tail in zip(self._obstacle, o[0 : 2 * m : 2], o[1 : 2 * m : 2], o[2 * m :], moving[n:])
         ]
-        peers = [head + p + b'],"radius":' + r + b"}" for head, p, r in zip(self._peer, xy, radii)]
+        peers = [head + p + b'],"radius":' + r + tail for head, p, r, tail in zip(self._peer, xy, radii, moving)]
         head = b'{"type":"sense","tick":' + _json(int(views.tick)) + b',"time":' + _json(views.time)
         middle = b'],"deadline":' + _json(deadline)
         shapes = self._shapes(views)

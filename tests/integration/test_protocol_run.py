@@ -1,4 +1,5 @@
-"""Every message of a real run (world and agents over Zenoh, a tap on every key) validates."""
+"""Every message of a real run (world and agents over Zenoh, a tap on every key) validates; its sensed bodies and
+state bodies carry the world's own velocities."""
 
 import json
 import re
@@ -74,5 +75,21 @@ def test_every_message_of_a_real_run_validates(tmp_path):
     debug = [decode(data, Debug) for _, data in sent]
     assert {m.robot for m in debug} == set("abc") and any(m.map is not None for m in debug)
     assert all(schema_accepts(data) for _, data in sent)
+    # every sensed body carries the world's velocity: the rock's is zero, a robot's is its last move / dt (dt = 1)
+    messages = [json.loads(payload) for _, payload in raw]
+    sensed = [b for m in messages if m["type"] == "sense" for b in m["obstacles"] + m["peers"]]
+    assert sensed and all(len(b["velocity"]) == 2 for b in sensed)
+    assert all(b["velocity"] == [0.0, 0.0] for b in sensed if b["id"] == "rock")
+    states = sorted((m for m in messages if m["type"] == "state"), key=lambda m: m["tick"])
+    where = {(m["tick"], r["id"]): r["position"] for m in states for r in m["robots"]}
+    moved = 0
+    for m in states:
+        assert all(o["velocity"] == [0.0, 0.0] for o in m["obstacles"])
+        for r in m["robots"]:
+            before = where.get((m["tick"] - 1, r["id"]), r["position"] if m["tick"] == 0 else None)
+            if before is not None:
+                assert r["velocity"] == [r["position"][0] - before[0], r["position"][1] - before[1]]
+                moved += r["velocity"] != [0.0, 0.0]
+    assert moved
     ended = [decode(p, Status) for _, p in raw if json.loads(p)["type"] == "status"]
     assert ended[-1].phase == "ended" and ended[-1].outcome == "caught"

@@ -129,9 +129,17 @@ def reference_observation(w: World, robot_id: str, detection) -> Observation:
         robot_id,
         here.copy(),
         target,
-        Sensed(tuple(w.obstacle_ids[k] for k in np.flatnonzero(seen)), obstacles[seen].copy(), w.obstacle_radii[seen]),
         Sensed(
-            tuple(w.robot_ids[k] for k in np.flatnonzero(peer)), w.robot_positions[peer].copy(), w.robot_radii[peer]
+            tuple(w.obstacle_ids[k] for k in np.flatnonzero(seen)),
+            obstacles[seen].copy(),
+            w.obstacle_radii[seen],
+            w.obstacle_velocities[seen],
+        ),
+        Sensed(
+            tuple(w.robot_ids[k] for k in np.flatnonzero(peer)),
+            w.robot_positions[peer].copy(),
+            w.robot_radii[peer],
+            w.robot_velocities[peer],
         ),
         shapes,
         heading,
@@ -229,6 +237,9 @@ def assert_same(a: Observation, b: Observation) -> None:
     for x, y in ((a.obstacles, b.obstacles), (a.peers, b.peers)):
         assert x.ids == y.ids
         assert x.positions.tobytes() == y.positions.tobytes() and x.radii.tobytes() == y.radii.tobytes()
+        assert (x.velocities is None) == (y.velocities is None)
+        if x.velocities is not None:
+            assert x.velocities.tobytes() == y.velocities.tobytes()
     assert a.shapes.ids == b.shapes.ids and a.shapes.closed == b.shapes.closed
     assert a.shapes.thickness == b.shapes.thickness
     assert [v.tobytes() for v in a.shapes.vertices] == [v.tobytes() for v in b.shapes.vertices]
