@@ -21,6 +21,10 @@ CLUSTER_EXTRA = "pip install 'swarm-soma[cluster]'"
 
 Task = tuple[Any, ...]
 
+# the Dask settings of a local cluster's workers: no stack sampling of the running task, no GIL sampling (a
+# cluster of one's own keeps its own settings)
+QUIET_WORKERS = {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.gil.enabled": False}
+
 
 class ExecutorUnavailable(RuntimeError):
     """An executor whose library is not installed, or whose cluster cannot be reached: the message says which."""
@@ -127,10 +131,15 @@ class DaskExecutor:
             if scheduler:
                 self.client = Client(scheduler, timeout=30)
             else:
-                # processes, one thread each: a run holds the GIL, as in the local pool
-                self.cluster = LocalCluster(
-                    n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None
-                )
+                import dask
+
+                # processes, one thread each: a run holds the GIL, as in the local pool; without the worker's
+                # statistical profiler, which samples the running task's stack every 10 ms and took that GIL from
+                # it (measured: +12 to +32 % runs/s, 3 alternated sweeps of 100 runs of paper.toml on 2 workers)
+                with dask.config.set(QUIET_WORKERS):
+                    self.cluster = LocalCluster(
+                        n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None
+                    )
                 self.client = Client(self.cluster)
         except (OSError, TimeoutError) as exc:
             raise ExecutorUnavailable(f"cannot reach a Dask scheduler at {scheduler}: {exc}".splitlines()[0]) from None

@@ -86,10 +86,15 @@ def test_dask_gives_the_same_rows_through_the_command_line(sweep_path, local_row
 @pytest.mark.timeout(120)
 def test_a_local_dask_cluster_of_jobs_workers_is_started_and_closed(sweep_path, tmp_path):
     pytest.importorskip("distributed", reason="Dask is not installed (pip install 'swarm-soma[cluster]')")
+    import dask
+
     executor = DaskExecutor(jobs=2)
     try:
         assert executor.label == "dask (local, 2 workers)"
         results = dict(executor.map_unordered(pow, [(2, 3), (3, 2)]))
+        # its workers do not sample the running task's stack (the profiler took the GIL from the runs)
+        settings = executor.client.run(lambda: dask.config.get("distributed.worker.profile.enabled"))
     finally:
         executor.close()
     assert results == {0: 8, 1: 9} and executor.cluster.status.name == "closed"
+    assert list(settings.values()) == [False, False]
