@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from swarm.cli import perf_local, perf_sweep, perf_zenoh
+from swarm.cli import perf_local, perf_sweep, perf_viewer, perf_zenoh
 from swarm.cli.common import Parser
 
 __all__ = ["register"]
@@ -17,3 +17,4 @@ def register(verbs: argparse._SubParsersAction) -> None:
     perf_local.register(perf_verbs)
     perf_zenoh.register(perf_verbs)
     perf_sweep.register(perf_verbs)
+    perf_viewer.register(perf_verbs)

@@ -58,6 +58,7 @@ ONLY_IN = {
     "dask": ("swarm.analysis",),
     "distributed": ("swarm.analysis",),
     "tqdm": ("swarm.cli",),  # the progress bar (an extra)
+    "playwright": ("swarm.cli",),  # swarm perf viewer's headless browser (the viewer extra)
     "imageio": ("swarm.recording",),  # GIF and MP4 files of a run (the media extra)
     "imageio_ffmpeg": ("swarm.recording",),
     "cryptography": ("swarm.process",),  # the run's TLS certificates (the tls extra)
