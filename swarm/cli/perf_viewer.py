@@ -7,6 +7,7 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -68,6 +69,8 @@ def perf_viewer(args: argparse.Namespace) -> int:
         raise UsageError(f"--size: expected WIDTHxHEIGHT, got {args.size!r}") from None
     if not args.seconds > 0 or not args.wait > 0:
         raise UsageError("--seconds and --wait must be > 0")
+    # a SIGTERM (timeout, a CI job's end) unwinds: every rerun server and browser started is stopped on the way
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
     files = [a for a in args.recordings if not a.isdigit()]
     missing = [f for f in files if not Path(f).is_file()]
     if missing:
