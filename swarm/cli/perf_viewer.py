@@ -56,8 +56,6 @@ def perf_viewer(args: argparse.Namespace) -> int:
     except ImportError:
         print("swarm perf viewer: needs Playwright: pip install 'swarm-soma[viewer]'", file=sys.stderr)
         return 2
-    from swarm.analysis.viewer_bench import CHROMIUM_ARGS, as_seconds, line, measure, summary
-
     chromium = _chromium(args.chromium)
     if chromium is None:
         where = args.chromium or "on PATH (" + ", ".join(CHROMIUM_CANDIDATES) + ")"
@@ -69,12 +67,21 @@ def perf_viewer(args: argparse.Namespace) -> int:
         raise UsageError(f"--size: expected WIDTHxHEIGHT, got {args.size!r}") from None
     if not args.seconds > 0 or not args.wait > 0:
         raise UsageError("--seconds and --wait must be > 0")
-    # a SIGTERM (timeout, a CI job's end) unwinds: every rerun server and browser started is stopped on the way
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
     files = [a for a in args.recordings if not a.isdigit()]
     missing = [f for f in files if not Path(f).is_file()]
     if missing:
         raise UsageError(f"no such recording: {missing[0]}")
+    # a SIGTERM (timeout, a CI job's end) unwinds: every rerun server and browser started is stopped on the way
+    previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
+    try:
+        return _measure_all(args, sync_playwright, chromium, (width, height))
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _measure_all(args: argparse.Namespace, sync_playwright, chromium: str, size: tuple[int, int]) -> int:
+    from swarm.analysis.viewer_bench import CHROMIUM_ARGS, as_seconds, line, measure, summary
+
     with tempfile.TemporaryDirectory(prefix="swarm-perf-viewer-") as tmp:
         folder = Path(args.keep) if args.keep else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
@@ -89,9 +96,7 @@ def perf_viewer(args: argparse.Namespace) -> int:
                 row: list[dict[str, Any]] = [{}] * len(paths)
                 for i in order:
                     shot = str(shots / f"{Path(paths[i]).stem}-{k}.png") if shots else None
-                    row[i] = measure(
-                        playwright, paths[i], chromium, args.seconds, args.wait, (width, height), shot, CHROMIUM_ARGS
-                    )
+                    row[i] = measure(playwright, paths[i], chromium, args.seconds, args.wait, size, shot, CHROMIUM_ARGS)
                     if not args.json:
                         print(f"  round {k + 1}: {line(paths[i], row[i])}", file=sys.stderr, flush=True)
                 rounds.append(row)
