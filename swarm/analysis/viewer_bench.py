@@ -15,13 +15,14 @@ import os
 import re
 import shutil
 import signal
-import socket
 import statistics
 import subprocess
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+from swarm.process.endpoints import accepts_connections, free_port
 
 __all__ = ["CHROMIUM_ARGS", "as_seconds", "line", "measure", "summary"]
 
@@ -46,20 +47,6 @@ SCRUB = """async ([seconds, requests]) => {
 }"""
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _listening(port: int) -> bool:
-    try:
-        socket.create_connection(("127.0.0.1", port), 0.2).close()
-        return True
-    except OSError:
-        return False
-
-
 def measure(
     playwright,
     path: str,
@@ -74,7 +61,7 @@ def measure(
     last tick, frames/s while every frame draws the next tick (``fps``). Both processes are stopped either way."""
     from swarm.recording.stream import rerun_executable
 
-    web, grpc = _free_port(), _free_port()
+    web, grpc = free_port(), free_port()
     home = tempfile.mkdtemp(prefix="swarm-perf-viewer-home-")
     server = subprocess.Popen(
         [rerun_executable(), path, "--web-viewer", "--bind", "127.0.0.1"]
@@ -88,7 +75,7 @@ def measure(
     browser = None
     try:
         deadline = time.monotonic() + 30
-        while not (_listening(web) and _listening(grpc)):
+        while not (accepts_connections(web) and accepts_connections(grpc)):
             if server.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f"rerun did not serve {path} (exit {server.poll()})")
             time.sleep(0.1)

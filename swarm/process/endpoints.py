@@ -7,7 +7,7 @@ import re
 import socket
 from pathlib import Path
 
-__all__ = ["EndpointError", "check_endpoint", "free_port", "listening"]
+__all__ = ["EndpointError", "accepts_connections", "check_endpoint", "free_port", "listening"]
 
 _ENDPOINT = re.compile(r"^(tcp|udp|tls|quic|ws|unixsock-stream)/[^\s]+$")
 
@@ -31,6 +31,15 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def accepts_connections(port: int, timeout: float = 0.2) -> bool:
+    """Whether a TCP connection to ``port`` on loopback is accepted within ``timeout`` seconds."""
+    try:
+        socket.create_connection(("127.0.0.1", port), timeout).close()
+        return True
+    except OSError:
+        return False
 
 
 def listening(endpoint: str) -> bool | None:
