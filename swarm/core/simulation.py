@@ -283,7 +283,7 @@ class World:
             robot_ids=self.robot_ids,
             positions=self.robot_positions.copy(),
             headings=self.robot_headings.copy(),
-            velocities=(self.robot_positions - self._robots_before) / self.scenario.dt,
+            velocities=self.robot_velocities,
             radii=self.robot_radii,
             targets=target_xy,
             has_target=has_target,

@@ -68,16 +68,15 @@ def _point(p: Sequence[float]) -> tuple[float, float]:
 
 
 def _bodies(sensed: Sensed) -> list[Body]:
-    if sensed.velocities is None:
-        return [
-            Body(id=body_id, position=(float(p[0]), float(p[1])), radius=float(r))
-            for body_id, p, r in zip(sensed.ids, sensed.positions.tolist(), sensed.radii.tolist())
-        ]
+    velocities = [UNSET] * len(sensed) if sensed.velocities is None else sensed.velocities.tolist()
     return [
-        Body(id=body_id, position=(float(p[0]), float(p[1])), radius=float(r), velocity=(float(u[0]), float(u[1])))
-        for body_id, p, r, u in zip(
-            sensed.ids, sensed.positions.tolist(), sensed.radii.tolist(), sensed.velocities.tolist()
+        Body(
+            id=body_id,
+            position=(float(p[0]), float(p[1])),
+            radius=float(r),
+            velocity=u if u is UNSET else (float(u[0]), float(u[1])),
         )
+        for body_id, p, r, u in zip(sensed.ids, sensed.positions.tolist(), sensed.radii.tolist(), velocities)
     ]
 
 
